@@ -1,0 +1,190 @@
+//! Film: the linear RGB pixels a renderer writes, their sRGB encoding, and image files.
+//!
+//! Renderers fill an [`Image`] of linear `f32` colours. [`write_image`] picks the format from the
+//! extension (`.png`: clamped to [0, 1], sRGB, 8 bits; `.exr`: linear float), writes a
+//! temporary file beside the target and renames it, so a failed run never leaves half an image.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+
+/// A linear RGB image, row-major from the top-left pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    pub fn new(width: u32, height: u32) -> Self {
+        Image {
+            width,
+            height,
+            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+        }
+    }
+
+    pub fn get(&self, x: u32, y: u32) -> Vec3 {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// The 8-bit sRGB encoding of every pixel, RGB interleaved.
+    pub fn to_srgb8(&self) -> Vec<u8> {
+        self.pixels
+            .iter()
+            .flat_map(|p| p.to_array().map(encode_srgb8))
+            .collect()
+    }
+}
+
+/// Linear value to 8-bit sRGB: clamp to [0, 1] (NaN becomes 0), the sRGB transfer curve,
+/// round to nearest.
+pub fn encode_srgb8(linear: f32) -> u8 {
+    let c = if linear > 0.0 { linear.min(1.0) } else { 0.0 };
+    let s = if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5).floor().clamp(0.0, 255.0) as u8
+}
+
+/// 8-bit sRGB back to linear.
+pub fn decode_srgb8(v: u8) -> f32 {
+    let s = v as f32 / 255.0;
+    if s <= 0.040_45 {
+        s / 12.92
+    } else {
+        ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Output formats, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    Png,
+    Exr,
+}
+
+/// The format for `path`, or an error naming the extension; also checks the directory exists,
+/// so a render is not wasted on an output that cannot be written.
+pub fn check_output_path(path: &Path) -> Result<OutputFormat> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let format = match ext.as_deref() {
+        Some("png") => OutputFormat::Png,
+        Some("exr") => OutputFormat::Exr,
+        other => {
+            return Err(Error::output(
+                path,
+                format!(
+                    "unknown output extension {}: use .png (8-bit sRGB) or .exr (linear float)",
+                    other.map_or("(none)".to_string(), |e| format!(".{e}"))
+                ),
+            ));
+        }
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::output(
+            path,
+            format!("output directory {} does not exist", dir.display()),
+        ));
+    }
+    Ok(format)
+}
+
+/// Writes `image` to `path` through a temporary file in the same directory and a rename.
+pub fn write_image(image: &Image, path: &Path) -> Result<()> {
+    let format = check_output_path(path)?;
+    let tmp = temporary_path(path);
+    let result = write_format(image, &tmp, format).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|e| Error::output(path, format!("cannot rename: {e}")))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn temporary_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+fn write_format(image: &Image, tmp: &Path, format: OutputFormat) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| Error::output(tmp, format!("cannot write: {e}"));
+    let file = File::create(tmp).map_err(|e| err(&e))?;
+    let mut out = BufWriter::new(file);
+    match format {
+        OutputFormat::Png => {
+            let buf = image::RgbImage::from_raw(image.width, image.height, image.to_srgb8())
+                .expect("buffer size matches the image");
+            buf.write_to(&mut out, image::ImageFormat::Png)
+                .map_err(|e| err(&e))?;
+        }
+        OutputFormat::Exr => {
+            let data: Vec<f32> = image.pixels.iter().flat_map(|p| p.to_array()).collect();
+            let buf = image::Rgb32FImage::from_raw(image.width, image.height, data)
+                .expect("buffer size matches the image");
+            buf.write_to(&mut out, image::ImageFormat::OpenExr)
+                .map_err(|e| err(&e))?;
+        }
+    }
+    out.into_inner()
+        .map_err(|e| err(&e))?
+        .sync_all()
+        .map_err(|e| err(&e))
+}
+
+/// Reads a PNG (decoded from sRGB) or EXR (linear) into a linear image.
+pub fn read_image(path: &Path) -> Result<Image> {
+    let img = image::open(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read image: {e}")))?;
+    let is_exr = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let pixels = if is_exr {
+        img.to_rgb32f().pixels().map(|p| Vec3::from(p.0)).collect()
+    } else {
+        img.to_rgb8()
+            .pixels()
+            .map(|p| Vec3::from(p.0.map(decode_srgb8)))
+            .collect()
+    };
+    Ok(Image {
+        width: img.width(),
+        height: img.height(),
+        pixels,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips_every_level() {
+        for v in 0..=255u8 {
+            assert_eq!(encode_srgb8(decode_srgb8(v)), v);
+        }
+        assert_eq!(encode_srgb8(f32::NAN), 0);
+        assert_eq!(encode_srgb8(2.0), 255);
+        assert_eq!(encode_srgb8(-1.0), 0);
+        // Mid-grey: linear 0.2140 is sRGB 0.5 (128 after rounding 127.5).
+        assert_eq!(encode_srgb8(0.214_041), 128);
+    }
+}

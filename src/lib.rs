@@ -1,0 +1,52 @@
+//! lancer — *lancer de rayons*: a Whitted ray tracer for triangle scenes.
+//!
+//! Data flow (see README.md for the user's view):
+//!
+//! ```text
+//! scene file (TOML) + OBJ/MTL ── scene::Scene::load ──> Scene { triangles, materials, lights, camera, settings }
+//!                                                          │
+//!                                  render::render(scene, engine)
+//!                                                          │  reference: f64, one ray at a time (the oracle)
+//!                                                          ▼
+//!                                  RenderOutput { film::Image (linear RGB), ray counts }
+//!                                                          │
+//!                                  film::write_image ──> PNG (8-bit sRGB) or EXR (linear float)
+//! ```
+//!
+//! Modules by responsibility: [`scene`] (files, camera, lights, materials), [`render`]
+//! (engines, shading, the self-intersection rule), [`film`] (pixels, colour, image I/O).
+
+pub mod error;
+pub mod film;
+pub mod render;
+pub mod scene;
+
+pub use error::{Error, Result};
+pub use film::Image;
+pub use render::{Engine, RayCounts, RenderOutput, render};
+pub use scene::{RenderSettings, Scene};
+
+/// The SIMD features this build was compiled with (`target-cpu=native` through
+/// `.cargo/config.toml`); the packet engine needs AVX2 and FMA to be fast on x86-64.
+pub fn simd_features() -> Vec<&'static str> {
+    let mut v = Vec::new();
+    if cfg!(target_feature = "sse4.1") {
+        v.push("sse4.1");
+    }
+    if cfg!(target_feature = "avx") {
+        v.push("avx");
+    }
+    if cfg!(target_feature = "avx2") {
+        v.push("avx2");
+    }
+    if cfg!(target_feature = "fma") {
+        v.push("fma");
+    }
+    v
+}
+
+/// Whether the build has the SIMD features the packet engine is tuned for. False when, for
+/// instance, a `RUSTFLAGS` variable in the environment replaced `.cargo/config.toml`.
+pub fn has_tuned_simd() -> bool {
+    !cfg!(target_arch = "x86_64") || (cfg!(target_feature = "avx2") && cfg!(target_feature = "fma"))
+}

@@ -1,0 +1,244 @@
+//! The `lancer` command line: parses flags, calls the library, reports. All rendering logic
+//! lives in the library crate.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lancer::{Engine, Error, Scene, film, render};
+use serde::Serialize;
+
+#[derive(Parser)]
+#[command(
+    name = "lancer",
+    version,
+    about = "lancer: a Whitted ray tracer for triangle scenes (Phong, hard shadows, mirrors, Fresnel glass)",
+    long_about = "lancer renders triangle scenes described by a TOML scene file (see README.md, \
+\"Scene files\") or a bare Wavefront OBJ.\n\nExit codes: 0 success, 1 render or input error, 2 usage error."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.
+    #[command(
+        long_about = "Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.\n\n\
+SCENE is a TOML scene file, or a bare .obj: then the camera frames the mesh's bounding box from \
+its +z side (40 degree vertical field of view, slightly above), one white point light (0.9) sits \
+at the eye, ambient is 0.1, the background black, and the image 640x480 at max depth 5, unless \
+flags say otherwise. Settings given as flags override the scene file's [render] table."
+    )]
+    Render(RenderArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (.toml) or bare mesh (.obj).
+    scene: PathBuf,
+    /// Output image: .png (8-bit sRGB) or .exr (linear float). Written to a temporary file in
+    /// the same directory, then renamed.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: Option<u32>,
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: Option<u32>,
+    /// Maximum recursion depth (0 to 64): the primary ray is level 0, reflected and refracted
+    /// rays are spawned while level < max depth.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    max_depth: Option<u32>,
+    /// Samples per pixel (1 to 65536); 1 is the pixel centre.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    spp: Option<u32>,
+    /// Worker threads; 0 means one per core.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Rendering engine.
+    #[arg(long, value_enum, default_value_t = Engine::Reference)]
+    engine: Engine,
+    /// Write the run's figures (times, rays by kind, ...) to this JSON file.
+    #[arg(long, value_name = "FILE.json")]
+    stats: Option<PathBuf>,
+    /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
+    #[arg(long)]
+    strict: bool,
+}
+
+#[derive(Serialize)]
+struct Stats {
+    scene: String,
+    engine: &'static str,
+    threads: usize,
+    width: u32,
+    height: u32,
+    max_depth: u32,
+    spp: u32,
+    triangles: usize,
+    load_ms: f64,
+    build_ms: f64,
+    render_ms: f64,
+    write_ms: f64,
+    total_ms: f64,
+    rays: lancer::RayCounts,
+    rays_total: u64,
+    mrays_per_s: f64,
+    background_pixels: u64,
+    simd: Vec<&'static str>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => run_render(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("lancer: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+fn run_render(args: RenderArgs) -> Result<(), Error> {
+    let start = Instant::now();
+    film::check_output_path(&args.output)?;
+    if let Some(stats) = &args.stats {
+        check_stats_path(stats)?;
+    }
+    if !lancer::has_tuned_simd() {
+        eprintln!(
+            "lancer: warning: built without AVX2/FMA ({:?}); a RUSTFLAGS variable may have replaced .cargo/config.toml",
+            lancer::simd_features()
+        );
+    }
+
+    let mut scene = Scene::load(&args.scene)?;
+    for w in &scene.warnings {
+        if args.strict {
+            return Err(Error::Strict(w.clone()));
+        }
+        eprintln!("lancer: warning: {w}");
+    }
+    let s = &mut scene.settings;
+    s.width = args.width.unwrap_or(s.width);
+    s.height = args.height.unwrap_or(s.height);
+    s.max_depth = args.max_depth.unwrap_or(s.max_depth);
+    s.spp = args.spp.unwrap_or(s.spp);
+    let settings = *s;
+    let load_ms = ms(start);
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .map_err(|e| Error::setting("--threads", e.to_string()))?;
+    let threads = pool.current_num_threads();
+    let bar = ProgressBar::with_draw_target(
+        Some(settings.width as u64 * settings.height as u64),
+        ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} rendering [{bar:40}] {percent}% {elapsed} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let output = pool.install(|| render(&scene, args.engine, &|n| bar.inc(n)))?;
+    bar.finish_and_clear();
+
+    let write_start = Instant::now();
+    film::write_image(&output.image, &args.output)?;
+    let write_ms = ms(write_start);
+    let total_ms = ms(start);
+
+    let rays_total = output.rays.total();
+    let stats = Stats {
+        scene: args.scene.display().to_string(),
+        engine: args.engine.name(),
+        threads,
+        width: settings.width,
+        height: settings.height,
+        max_depth: settings.max_depth,
+        spp: settings.spp,
+        triangles: scene.triangles.len(),
+        load_ms,
+        build_ms: output.build_ms,
+        render_ms: output.render_ms,
+        write_ms,
+        total_ms,
+        rays: output.rays,
+        rays_total,
+        mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
+        background_pixels: output.background_pixels,
+        simd: lancer::simd_features(),
+    };
+    let r = &stats.rays;
+    eprintln!(
+        "lancer: {} triangles, {}x{} depth {} spp {}, {} engine, {} threads | load {:.1} ms, build {:.1} ms, render {:.1} ms, write {:.1} ms, total {:.1} ms | rays {} primary, {} shadow, {} reflection, {} refraction | {:.2} Mrays/s | {} background pixels -> {}",
+        stats.triangles,
+        stats.width,
+        stats.height,
+        stats.max_depth,
+        stats.spp,
+        stats.engine,
+        threads,
+        load_ms,
+        stats.build_ms,
+        stats.render_ms,
+        write_ms,
+        total_ms,
+        r.primary,
+        r.shadow,
+        r.reflection,
+        r.refraction,
+        stats.mrays_per_s,
+        stats.background_pixels,
+        args.output.display()
+    );
+    if let Some(path) = &args.stats {
+        let json = serde_json::to_string_pretty(&stats).expect("stats serialise");
+        write_atomically(path, json.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn check_stats_path(path: &Path) -> Result<(), Error> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if dir.is_dir() {
+        Ok(())
+    } else {
+        Err(Error::output(
+            path,
+            format!("stats directory {} does not exist", dir.display()),
+        ))
+    }
+}
+
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            Error::output(path, format!("cannot write: {e}"))
+        })
+}

@@ -1,0 +1,322 @@
+//! The reference renderer: the oracle every fast path is checked against.
+//!
+//! One ray at a time, plain recursion, f64 arithmetic, no SIMD and no tricks; it implements the
+//! shading of `../shared/docs/seed-room.md` line by line. Scenes of up to
+//! [`BRUTE_FORCE_MAX_TRIANGLES`] triangles are intersected by testing every triangle; larger ones
+//! use obvhs's own BVH2 and single-ray traversal (so the oracle shares no traversal code with the
+//! packet engine), built over triangle boxes padded enough that f32 box tests can never reject
+//! a triangle the f64 triangle test would hit. Self-intersection: [`super::offset`].
+
+use std::time::{Duration, Instant};
+
+use glam::{DVec3, Vec3A};
+use obvhs::{
+    Boundable, BvhBuildParams,
+    aabb::Aabb,
+    bvh2::{Bvh2, builder::build_bvh2},
+    ray::{Ray, RayHit},
+};
+use rayon::prelude::*;
+
+use super::offset::{shadow_t_max, spawn_origin};
+use super::shading::{reflect, refract};
+use super::{Progress, RayCounts, RenderOutput};
+use crate::film::Image;
+use crate::scene::{MaterialKind, Scene};
+
+/// Up to this many triangles, every ray tests every triangle.
+pub const BRUTE_FORCE_MAX_TRIANGLES: usize = 64;
+
+/// Relative padding of BVH boxes, as a fraction of the scene's largest coordinate magnitude:
+/// far above the f32 rounding of ray origins and directions (about 1e-7 relative).
+const BOX_PADDING: f32 = 1e-5;
+
+/// A triangle in f64: first vertex, two edges, unit geometric normal (by winding).
+#[derive(Clone, Copy, Debug)]
+struct Triangle {
+    v0: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+    normal: DVec3,
+}
+
+impl Triangle {
+    /// Möller–Trumbore: distance along `d` to the hit in (0, t_max), edges inclusive.
+    fn intersect(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
+        let p = d.cross(self.e2);
+        let det = self.e1.dot(p);
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let s = o - self.v0;
+        let u = s.dot(p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let q = s.cross(self.e1);
+        let v = d.dot(q) * inv;
+        if !(v >= 0.0 && u + v <= 1.0) {
+            return None;
+        }
+        let t = self.e2.dot(q) * inv;
+        (t > 0.0 && t < t_max).then_some(t)
+    }
+}
+
+struct PaddedBox(Aabb);
+
+impl Boundable for PaddedBox {
+    fn aabb(&self) -> Aabb {
+        self.0
+    }
+}
+
+/// The scene prepared for the reference renderer.
+pub struct Reference<'s> {
+    scene: &'s Scene,
+    triangles: Vec<Triangle>,
+    bvh: Option<Bvh2>,
+}
+
+impl<'s> Reference<'s> {
+    /// Converts the triangles to f64 and, above the brute-force limit, builds the BVH.
+    pub fn new(scene: &'s Scene) -> Self {
+        let triangles: Vec<Triangle> = scene
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| v.as_dvec3());
+                let (e1, e2) = (b - a, c - a);
+                Triangle {
+                    v0: a,
+                    e1,
+                    e2,
+                    normal: e1.cross(e2).normalize_or_zero(),
+                }
+            })
+            .collect();
+        let bvh = (triangles.len() > BRUTE_FORCE_MAX_TRIANGLES).then(|| {
+            let (lo, hi) = scene.bounds().expect("non-empty scene");
+            let magnitude = lo
+                .abs()
+                .max(hi.abs())
+                .max_element()
+                .max(scene.camera.eye.abs().max_element() as f32);
+            let pad = Vec3A::splat(magnitude * BOX_PADDING);
+            let boxes: Vec<PaddedBox> = scene
+                .triangles
+                .iter()
+                .map(|t| {
+                    let lo = Vec3A::from(t[0].min(t[1]).min(t[2]));
+                    let hi = Vec3A::from(t[0].max(t[1]).max(t[2]));
+                    PaddedBox(Aabb::new(lo - pad, hi + pad))
+                })
+                .collect();
+            build_bvh2(
+                &boxes,
+                BvhBuildParams::fast_build(),
+                &mut Duration::default(),
+            )
+        });
+        Reference {
+            scene,
+            triangles,
+            bvh,
+        }
+    }
+
+    /// The nearest hit along the ray (distance, triangle index), if any.
+    pub fn closest(&self, o: DVec3, d: DVec3) -> Option<(f64, usize)> {
+        let mut best: Option<(f64, usize)> = None;
+        match &self.bvh {
+            None => {
+                for (i, tri) in self.triangles.iter().enumerate() {
+                    let t_max = best.map_or(f64::INFINITY, |b| b.0);
+                    if let Some(t) = tri.intersect(o, d, t_max) {
+                        best = Some((t, i));
+                    }
+                }
+            }
+            Some(bvh) => {
+                let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, f32::INFINITY);
+                let mut hit = RayHit::none();
+                bvh.ray_traverse(ray, &mut hit, |_, id| {
+                    let i = bvh.primitive_indices[id] as usize;
+                    let t_max = best.map_or(f64::INFINITY, |b| b.0);
+                    match self.triangles[i].intersect(o, d, t_max) {
+                        Some(t) => {
+                            best = Some((t, i));
+                            // Round up so the traversal never prunes a box the f64 hit needs.
+                            (t as f32) * (1.0 + 8.0 * f32::EPSILON)
+                        }
+                        None => f32::INFINITY,
+                    }
+                });
+            }
+        }
+        best
+    }
+
+    /// Whether anything lies along the ray strictly between 0 and `t_max`.
+    pub fn occluded(&self, o: DVec3, d: DVec3, t_max: f64) -> bool {
+        match &self.bvh {
+            None => self
+                .triangles
+                .iter()
+                .any(|tri| tri.intersect(o, d, t_max).is_some()),
+            Some(bvh) => {
+                let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, t_max as f32 * 1.0001);
+                !bvh.ray_traverse_miss(ray, |_, id| {
+                    let i = bvh.primitive_indices[id] as usize;
+                    match self.triangles[i].intersect(o, d, t_max) {
+                        Some(_) => 0.0,
+                        None => f32::INFINITY,
+                    }
+                })
+            }
+        }
+    }
+
+    /// The colour seen along a ray of recursion `level` (the primary ray is level 0).
+    pub fn trace(&self, o: DVec3, d: DVec3, level: u32, rays: &mut RayCounts) -> DVec3 {
+        self.trace_hit(o, d, level, rays).0
+    }
+
+    /// [`Self::trace`], and whether the ray hit anything.
+    pub fn trace_hit(&self, o: DVec3, d: DVec3, level: u32, rays: &mut RayCounts) -> (DVec3, bool) {
+        let s = &self.scene.settings;
+        let Some((t, id)) = self.closest(o, d) else {
+            return (s.background.as_dvec3(), false);
+        };
+        let tri = &self.triangles[id];
+        let m = &self.scene.materials[self.scene.triangle_material[id] as usize];
+        if m.kind == MaterialKind::Constant {
+            return (m.kd.as_dvec3(), true);
+        }
+        let p = o + d * t;
+        let entering = tri.normal.dot(d) < 0.0;
+        let n = if entering { tri.normal } else { -tri.normal };
+        let (kd, ks) = (m.kd.as_dvec3(), m.ks.as_dvec3());
+        let mut colour = m.ka.as_dvec3() * s.ambient.as_dvec3();
+
+        for light in &self.scene.lights {
+            let lp = light.position.as_dvec3();
+            let l = (lp - p).normalize_or_zero();
+            let n_dot_l = n.dot(l);
+            if n_dot_l <= 0.0 {
+                continue;
+            }
+            rays.shadow += 1;
+            let so = spawn_origin(p, o, n);
+            let to_light = lp - so;
+            let dist = to_light.length();
+            if self.occluded(so, to_light / dist, shadow_t_max(so, lp, dist)) {
+                continue;
+            }
+            let intensity = light.color.as_dvec3();
+            colour += kd * intensity * n_dot_l;
+            if m.kind.has_highlight() {
+                let r = n * (2.0 * n_dot_l) - l;
+                let r_dot_v = -r.dot(d);
+                if r_dot_v > 0.0 {
+                    colour += ks * intensity * r_dot_v.powf(m.ns as f64);
+                }
+            }
+        }
+
+        if level >= s.max_depth {
+            return (colour, true);
+        }
+        let child = |weight: DVec3, dir: DVec3, side: DVec3, rays: &mut RayCounts| {
+            if weight == DVec3::ZERO {
+                return DVec3::ZERO;
+            }
+            weight * self.trace(spawn_origin(p, o, side), dir, level + 1, rays)
+        };
+        match m.kind {
+            MaterialKind::Mirror if ks != DVec3::ZERO => {
+                rays.reflection += 1;
+                colour += child(ks, reflect(d, n), n, rays);
+            }
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                let ni = m.ni as f64;
+                let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
+                let r = refract(d, n, n1, n2);
+                if r.reflectance > 0.0 {
+                    rays.reflection += 1;
+                    colour += child(DVec3::splat(r.reflectance), reflect(d, n), n, rays);
+                }
+                if let (MaterialKind::Glass, Some(dir)) = (m.kind, r.transmitted) {
+                    let weight = m.tf.as_dvec3() * (1.0 - r.reflectance);
+                    if weight != DVec3::ZERO {
+                        rays.refraction += 1;
+                        colour += child(weight, dir, -n, rays);
+                    }
+                }
+            }
+            _ => {}
+        }
+        (colour, true)
+    }
+}
+
+/// Film positions of the `spp` samples in a pixel, as offsets in [0, 1)²: sample 0 is the centre;
+/// the others follow a golden-ratio lattice (deterministic, so renders repeat exactly).
+pub fn sample_offset(i: u32, spp: u32) -> (f64, f64) {
+    const GOLDEN: f64 = 0.618_033_988_749_894_8;
+    let x = (i as f64 + 0.5) / spp as f64;
+    let y = (0.5 + i as f64 * GOLDEN).fract();
+    (x, y)
+}
+
+/// Renders the whole image, rows in parallel on the current rayon pool.
+pub fn render(scene: &Scene, progress: Progress) -> RenderOutput {
+    let build_start = Instant::now();
+    let reference = Reference::new(scene);
+    let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
+    let render_start = Instant::now();
+    let s = &scene.settings;
+    let (w, h) = (s.width, s.height);
+    let eye = scene.camera.eye;
+    let rows: Vec<(Vec<glam::Vec3>, RayCounts, u64)> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut rays = RayCounts::default();
+            let mut background = 0;
+            let row = (0..w)
+                .map(|x| {
+                    let mut sum = DVec3::ZERO;
+                    let mut all_missed = true;
+                    for i in 0..s.spp {
+                        let (dx, dy) = sample_offset(i, s.spp);
+                        let d = scene.camera.direction(x as f64 + dx, y as f64 + dy, w, h);
+                        rays.primary += 1;
+                        let (colour, hit) = reference.trace_hit(eye, d, 0, &mut rays);
+                        all_missed &= !hit;
+                        sum += colour;
+                    }
+                    background += all_missed as u64;
+                    (sum / s.spp as f64).as_vec3()
+                })
+                .collect();
+            progress(w as u64);
+            (row, rays, background)
+        })
+        .collect();
+    let mut image = Image::new(w, h);
+    let mut rays = RayCounts::default();
+    let mut background_pixels = 0;
+    for (y, (row, r, b)) in rows.into_iter().enumerate() {
+        image.pixels[y * w as usize..(y + 1) * w as usize].copy_from_slice(&row);
+        rays += r;
+        background_pixels += b;
+    }
+    RenderOutput {
+        image,
+        rays,
+        background_pixels,
+        build_ms,
+        render_ms: render_start.elapsed().as_secs_f64() * 1e3,
+    }
+}

@@ -1,0 +1,314 @@
+//! The TOML scene format (documented in README.md, "Scene files"): parsing with unknown keys
+//! rejected, validation with errors that name the key, and assembly of a [`Scene`].
+//!
+//! Paths inside a scene file are relative to the scene file.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use glam::{DVec3, Vec3};
+use serde::Deserialize;
+
+use super::obj::{self, MeshTransform};
+use super::{
+    Camera, MaterialKind, PointLight, RenderSettings, Scene, frame_bounds, invalid_setting,
+};
+use crate::error::{Error, Result};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    camera: CameraTable,
+    #[serde(default)]
+    render: RenderTable,
+    #[serde(default)]
+    light: Vec<LightTable>,
+    #[serde(default)]
+    mesh: Vec<MeshTable>,
+    #[serde(default)]
+    material: BTreeMap<String, MaterialToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraTable {
+    eye: [f64; 3],
+    look_at: [f64; 3],
+    #[serde(default = "default_up")]
+    up: [f64; 3],
+    vfov: f64,
+}
+
+fn default_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RenderTable {
+    width: Option<u32>,
+    height: Option<u32>,
+    max_depth: Option<u32>,
+    spp: Option<u32>,
+    background: Option<[f32; 3]>,
+    ambient: Option<[f32; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightTable {
+    position: [f32; 3],
+    color: [f32; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Scale {
+    Uniform(f64),
+    PerAxis([f64; 3]),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeshTable {
+    file: String,
+    scale: Option<Scale>,
+    rotate: Option<[f64; 3]>,
+    translate: Option<[f64; 3]>,
+    material: Option<String>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct MaterialToml {
+    Ka: Option<[f32; 3]>,
+    Kd: Option<[f32; 3]>,
+    Ks: Option<[f32; 3]>,
+    Ns: Option<f32>,
+    Ni: Option<f32>,
+    Tf: Option<[f32; 3]>,
+    d: Option<f32>,
+    illum: Option<u8>,
+}
+
+/// 1-based line and column of byte offset `at` in `text`.
+fn line_col(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |n| before.len() - n - 1)
+        + 1;
+    (line, col)
+}
+
+pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read scene file: {e}")))?;
+    let parsed: SceneFile = toml::from_str(&text).map_err(|e| {
+        let location = e.span().map(|s| {
+            let (l, c) = line_col(&text, s.start);
+            format!("line {l}, column {c}")
+        });
+        Error::input(path, location, e.message().trim().to_string())
+    })?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+
+    let c = &parsed.camera;
+    let camera = Camera::new(c.eye.into(), c.look_at.into(), c.up.into(), c.vfov)
+        .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
+
+    let r = &parsed.render;
+    let d = RenderSettings::default();
+    let settings = RenderSettings {
+        width: r.width.unwrap_or(d.width),
+        height: r.height.unwrap_or(d.height),
+        max_depth: r.max_depth.unwrap_or(d.max_depth),
+        spp: r.spp.unwrap_or(d.spp),
+        background: r.background.map(Vec3::from).unwrap_or(d.background),
+        ambient: r.ambient.map(Vec3::from).unwrap_or(d.ambient),
+    };
+    settings
+        .validate()
+        .map_err(|(key, msg)| invalid_setting(path, key, msg))?;
+
+    let mut lights = Vec::new();
+    for (i, l) in parsed.light.iter().enumerate() {
+        let (position, color) = (Vec3::from(l.position), Vec3::from(l.color));
+        if !position.is_finite() || !color.is_finite() || color.min_element() < 0.0 {
+            return Err(Error::input(
+                path,
+                Some(format!("light[{i}]")),
+                "position must be finite and color finite and non-negative",
+            ));
+        }
+        lights.push(PointLight { position, color });
+    }
+
+    let mut table = obj::MaterialTable::default();
+    let mut warnings = Vec::new();
+    let mut triangles = Vec::new();
+    let mut triangle_material = Vec::new();
+    let mut overrides = Vec::new();
+    if parsed.mesh.is_empty() {
+        return Err(Error::input(path, None, "the scene has no [[mesh]]"));
+    }
+    for (i, m) in parsed.mesh.iter().enumerate() {
+        let key = |k: &str| Some(format!("mesh[{i}].{k}"));
+        let file = dir.join(&m.file);
+        if !file.is_file() {
+            return Err(Error::input(
+                path,
+                key("file"),
+                format!("mesh file {} does not exist", file.display()),
+            ));
+        }
+        let transform = MeshTransform {
+            scale: match m.scale {
+                None => DVec3::ONE,
+                Some(Scale::Uniform(s)) => DVec3::splat(s),
+                Some(Scale::PerAxis(s)) => s.into(),
+            },
+            rotate_deg: m.rotate.map(DVec3::from).unwrap_or(DVec3::ZERO),
+            translate: m.translate.map(DVec3::from).unwrap_or(DVec3::ZERO),
+        };
+        let finite = transform.scale.is_finite()
+            && transform.rotate_deg.is_finite()
+            && transform.translate.is_finite();
+        if !finite || transform.scale.abs().min_element() == 0.0 {
+            return Err(Error::input(
+                path,
+                key("scale"),
+                "scale, rotate and translate must be finite, and scale non-zero",
+            ));
+        }
+        let mesh = obj::load_obj(&file, &transform, &mut table, &mut warnings)?;
+        let start = triangles.len();
+        triangles.extend(mesh.triangles);
+        triangle_material.extend(mesh.materials);
+        if let Some(name) = &m.material {
+            overrides.push((i, start..triangles.len(), name.clone()));
+        }
+    }
+
+    for (name, t) in &parsed.material {
+        apply_material_table(path, &mut table, name, t)?;
+    }
+    for (i, range, name) in overrides {
+        let id = table.find(&name).ok_or_else(|| {
+            Error::input(
+                path,
+                Some(format!("mesh[{i}].material")),
+                format!("no material named {name} in the mesh's MTL or a [material.{name}] table"),
+            )
+        })?;
+        triangle_material[range].fill(id);
+    }
+    Ok(Scene {
+        triangles,
+        triangle_material,
+        materials: table.list,
+        lights,
+        camera,
+        settings,
+        warnings,
+    })
+}
+
+fn apply_material_table(
+    path: &Path,
+    table: &mut obj::MaterialTable,
+    name: &str,
+    t: &MaterialToml,
+) -> Result<()> {
+    let key = |k: &str| Some(format!("[material.{name}] {k}"));
+    let id = match table.find(name) {
+        Some(id) => id,
+        None => {
+            let mut m = super::Material::default_grey();
+            m.name = name.to_string();
+            table.insert(m)
+        }
+    };
+    let m = table.get_mut(id);
+    let colour = |k: &str, c: Option<[f32; 3]>, dst: &mut Vec3| -> Result<()> {
+        if let Some(c) = c {
+            let c = Vec3::from(c);
+            if !c.is_finite() || c.min_element() < 0.0 {
+                return Err(Error::input(
+                    path,
+                    key(k),
+                    "must be finite and non-negative",
+                ));
+            }
+            *dst = c;
+        }
+        Ok(())
+    };
+    colour("Kd", t.Kd, &mut m.kd)?;
+    if t.Ka.is_none() && t.Kd.is_some() {
+        m.ka = m.kd;
+    }
+    colour("Ka", t.Ka, &mut m.ka)?;
+    colour("Ks", t.Ks, &mut m.ks)?;
+    colour("Tf", t.Tf, &mut m.tf)?;
+    for (k, v, dst) in [
+        ("Ns", t.Ns, &mut m.ns),
+        ("Ni", t.Ni, &mut m.ni),
+        ("d", t.d, &mut m.dissolve),
+    ] {
+        if let Some(v) = v {
+            if !v.is_finite() || v < 0.0 {
+                return Err(Error::input(
+                    path,
+                    key(k),
+                    "must be finite and non-negative",
+                ));
+            }
+            *dst = v;
+        }
+    }
+    if m.ni <= 0.0 {
+        return Err(Error::input(path, key("Ni"), "must be positive"));
+    }
+    if let Some(illum) = t.illum {
+        m.kind = MaterialKind::from_illum(illum).ok_or_else(|| {
+            Error::input(path, key("illum"), format!("must be 0 to 10, got {illum}"))
+        })?;
+        m.illum = illum;
+    }
+    Ok(())
+}
+
+/// A bare OBJ: default settings, a camera framing its bounds, one white light at the eye.
+pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
+    if !path.is_file() {
+        return Err(Error::input(path, None, "file does not exist"));
+    }
+    let mut table = obj::MaterialTable::default();
+    let mut warnings = Vec::new();
+    let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;
+    let probe = Scene {
+        triangles: mesh.triangles,
+        triangle_material: mesh.materials,
+        materials: Vec::new(),
+        lights: Vec::new(),
+        camera: frame_bounds(Vec3::ZERO, Vec3::ONE),
+        settings: RenderSettings::default(),
+        warnings,
+    };
+    let (lo, hi) = probe
+        .bounds()
+        .ok_or_else(|| Error::input(path, None, "the OBJ has no usable triangles"))?;
+    let camera = frame_bounds(lo, hi);
+    Ok(Scene {
+        camera,
+        lights: vec![PointLight {
+            position: camera.eye.as_vec3(),
+            color: Vec3::splat(0.9),
+        }],
+        materials: table.list,
+        ..probe
+    })
+}

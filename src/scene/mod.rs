@@ -1,0 +1,157 @@
+//! The scene: triangles, materials, lights, camera and render settings, as the renderers read
+//! them.
+//!
+//! Data enters through [`Scene::load`]: a TOML scene file (`file`) naming OBJ/MTL meshes
+//! (`obj`), or a bare OBJ framed automatically. It leaves as plain arrays: one `[Vec3; 3]` and
+//! one material index per triangle, in file order. The renderers build their own acceleration
+//! structures from these arrays; nothing here is specific to one engine.
+
+pub mod camera;
+pub mod file;
+pub mod material;
+pub mod obj;
+
+use std::path::Path;
+
+use glam::{DVec3, Vec3};
+
+pub use camera::Camera;
+pub use material::{Material, MaterialKind};
+
+use crate::error::{Error, Result};
+
+/// Upper bound on image width and height.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Upper bound on `max_depth`.
+pub const MAX_DEPTH_LIMIT: u32 = 64;
+/// Upper bound on samples per pixel.
+pub const MAX_SPP: u32 = 65536;
+
+/// A point light with no distance fall-off (the seed's convention).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointLight {
+    pub position: Vec3,
+    pub color: Vec3,
+}
+
+/// What to render and how; each field can be overridden on the command line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    /// The primary ray is level 0; reflected and refracted rays are spawned while
+    /// level < max_depth.
+    pub max_depth: u32,
+    /// Samples per pixel; 1 is the pixel centre.
+    pub spp: u32,
+    /// Colour of a ray that hits nothing.
+    pub background: Vec3,
+    /// Ambient light: each hit adds `Ka * ambient`.
+    pub ambient: Vec3,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 640,
+            height: 480,
+            max_depth: 5,
+            spp: 1,
+            background: Vec3::ZERO,
+            ambient: Vec3::splat(0.1),
+        }
+    }
+}
+
+impl RenderSettings {
+    /// Checks every field's range; the error names the `[render]` key.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        let side = |key, v: u32| {
+            if v == 0 || v > MAX_IMAGE_SIDE {
+                Err((
+                    key,
+                    format!("must be between 1 and {MAX_IMAGE_SIDE}, got {v}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        side("width", self.width)?;
+        side("height", self.height)?;
+        if self.spp == 0 || self.spp > MAX_SPP {
+            return Err((
+                "spp",
+                format!("must be between 1 and {MAX_SPP}, got {}", self.spp),
+            ));
+        }
+        if self.max_depth > MAX_DEPTH_LIMIT {
+            return Err((
+                "max_depth",
+                format!("must be at most {MAX_DEPTH_LIMIT}, got {}", self.max_depth),
+            ));
+        }
+        for (key, c) in [("background", self.background), ("ambient", self.ambient)] {
+            if !c.is_finite() || c.min_element() < 0.0 {
+                return Err((key, format!("must be finite and non-negative, got {c:?}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A scene ready to render.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Vertices of each triangle, counter-clockwise seen from the side the normal points to.
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Index into `materials` for each triangle.
+    pub triangle_material: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<PointLight>,
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    /// Things the loader worked around (missing MTL, skipped triangles...), one line each.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// Loads a TOML scene file, or a bare `.obj` framed with default camera and light.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let is_obj = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+        if is_obj {
+            file::load_bare_obj(path)
+        } else {
+            file::load_scene_file(path)
+        }
+    }
+
+    /// Axis-aligned bounds of all triangles (min, max), or `None` for an empty scene.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut it = self.triangles.iter().flatten();
+        let first = *it.next()?;
+        Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
+    }
+
+    /// Whether any material spawns secondary (reflected or refracted) rays.
+    pub fn has_secondary_rays(&self) -> bool {
+        self.materials.iter().any(|m| m.kind.reflects())
+    }
+}
+
+/// A camera framing `bounds` from the front (+z side), slightly above, with a 40 degree field of
+/// view: used for bare OBJ files.
+pub fn frame_bounds(lo: Vec3, hi: Vec3) -> Camera {
+    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+    let centre = (lo + hi) * 0.5;
+    let radius = ((hi - lo).length() * 0.5).max(1e-6);
+    let vfov: f64 = 40.0;
+    let distance = radius / (vfov.to_radians() * 0.5).sin();
+    let eye = centre + DVec3::new(0.0, 0.25, 1.0).normalize() * distance;
+    Camera::new(eye, centre, DVec3::Y, vfov).expect("a framed camera is never degenerate")
+}
+
+pub(crate) fn invalid_setting(file: &Path, key: &str, message: String) -> Error {
+    Error::input(file, Some(format!("[render] {key}")), message)
+}

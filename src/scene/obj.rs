@@ -1,0 +1,399 @@
+//! OBJ and MTL input through tobj: triangles with their material ids, and the MTL parameters
+//! turned into [`Material`]s.
+//!
+//! tobj reports *what* is wrong but not *where*; when it fails, [`locate_obj_problem`] re-reads
+//! the text to name the first offending line, so the user gets `file:line: message`.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DVec3, Vec3};
+
+use super::material::{Material, MaterialKind};
+use crate::error::{Error, Result};
+
+/// All materials of a scene, looked up by name. The first definition of a name wins.
+#[derive(Clone, Debug, Default)]
+pub struct MaterialTable {
+    pub list: Vec<Material>,
+    by_name: HashMap<String, u32>,
+    default_id: Option<u32>,
+}
+
+impl MaterialTable {
+    pub fn find(&self, name: &str) -> Option<u32> {
+        self.by_name.get(name).copied()
+    }
+
+    /// Adds a material unless its name is taken; returns the id the name maps to.
+    pub fn insert(&mut self, m: Material) -> u32 {
+        if let Some(&id) = self.by_name.get(&m.name) {
+            return id;
+        }
+        let id = self.list.len() as u32;
+        self.by_name.insert(m.name.clone(), id);
+        self.list.push(m);
+        id
+    }
+
+    /// The id of the default grey material, created on first use.
+    pub fn default_id(&mut self) -> u32 {
+        if let Some(id) = self.default_id {
+            return id;
+        }
+        let mut m = Material::default_grey();
+        while self.by_name.contains_key(&m.name) {
+            m.name.push('_');
+        }
+        let id = self.insert(m);
+        self.default_id = Some(id);
+        id
+    }
+
+    pub fn get_mut(&mut self, id: u32) -> &mut Material {
+        &mut self.list[id as usize]
+    }
+}
+
+/// Scale, then rotate (about x, then y, then z, in degrees, counter-clockwise seen from the
+/// axis' positive end), then translate; applied in f64 to every vertex of a mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshTransform {
+    pub scale: DVec3,
+    pub rotate_deg: DVec3,
+    pub translate: DVec3,
+}
+
+impl Default for MeshTransform {
+    fn default() -> Self {
+        MeshTransform {
+            scale: DVec3::ONE,
+            rotate_deg: DVec3::ZERO,
+            translate: DVec3::ZERO,
+        }
+    }
+}
+
+impl MeshTransform {
+    fn matrix(&self) -> DMat3 {
+        let r = self.rotate_deg;
+        DMat3::from_rotation_z(r.z.to_radians())
+            * DMat3::from_rotation_y(r.y.to_radians())
+            * DMat3::from_rotation_x(r.x.to_radians())
+            * DMat3::from_diagonal(self.scale)
+    }
+}
+
+/// Triangles appended by [`load_obj`], with what was skipped.
+#[derive(Debug, Default)]
+pub struct LoadedMesh {
+    pub triangles: Vec<[Vec3; 3]>,
+    pub materials: Vec<u32>,
+}
+
+/// Loads `path` (triangulating polygons, accepting negative indices, resolving `mtllib`
+/// relative to the OBJ), adding its materials to `table`. Problems that can be worked around
+/// are pushed to `warnings`; the rest are errors naming the file and line.
+pub fn load_obj(
+    path: &Path,
+    transform: &MeshTransform,
+    table: &mut MaterialTable,
+    warnings: &mut Vec<String>,
+) -> Result<LoadedMesh> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read OBJ file: {e}")))?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mtl_problems: RefCell<Vec<(PathBuf, tobj::LoadError)>> = RefCell::new(Vec::new());
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |mtl| {
+        let full = dir.join(mtl);
+        let result = tobj::load_mtl(&full);
+        if let Err(e) = &result {
+            mtl_problems.borrow_mut().push((full, *e));
+        }
+        result
+    });
+    let (models, materials) = match loaded {
+        Ok(v) => v,
+        Err(e) => {
+            let (line, message) = locate_obj_problem(&text)
+                .map(|(l, m)| (Some(format!("line {l}")), m))
+                .unwrap_or((None, e.to_string()));
+            return Err(Error::input(path, line, message));
+        }
+    };
+    for (mtl, err) in mtl_problems.into_inner() {
+        if err == tobj::LoadError::OpenFileFailed {
+            warnings.push(format!(
+                "{}: material library {} not found; its faces use the default grey material",
+                path.display(),
+                mtl.display()
+            ));
+        } else {
+            let text = std::fs::read_to_string(&mtl).unwrap_or_default();
+            let (line, message) = locate_mtl_problem(&text)
+                .map(|(l, m)| (Some(format!("line {l}")), m))
+                .unwrap_or((None, err.to_string()));
+            return Err(Error::input(&mtl, line, message));
+        }
+    }
+    let materials = materials.unwrap_or_default();
+    let mut ids = Vec::with_capacity(materials.len());
+    for m in &materials {
+        let converted = convert_mtl(m, warnings);
+        if table
+            .find(&m.name)
+            .is_some_and(|id| table.list[id as usize] != converted)
+        {
+            warnings.push(format!(
+                "{}: material {} is defined again with other values; the first definition is kept",
+                path.display(),
+                m.name
+            ));
+        }
+        ids.push(table.insert(converted));
+    }
+    // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves.
+    for name in text
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("usemtl"))
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+    {
+        if !materials.iter().any(|m| m.name == name)
+            && !warnings
+                .iter()
+                .any(|w| w.contains(&format!("material {name} ")))
+        {
+            warnings.push(format!(
+                "{}: material {name} is not defined; its faces use the default grey material",
+                path.display()
+            ));
+        }
+    }
+
+    let m = transform.matrix();
+    let mut out = LoadedMesh::default();
+    let (mut non_finite, mut zero_area) = (0usize, 0usize);
+    for model in &models {
+        let mesh = &model.mesh;
+        let material = match mesh.material_id {
+            Some(i) if i < ids.len() => ids[i],
+            _ => table.default_id(),
+        };
+        for tri in mesh.indices.chunks_exact(3) {
+            let p = |k: usize| {
+                let i = tri[k] as usize * 3;
+                let v = DVec3::new(
+                    mesh.positions[i] as f64,
+                    mesh.positions[i + 1] as f64,
+                    mesh.positions[i + 2] as f64,
+                );
+                (m * v + transform.translate).as_vec3()
+            };
+            let t = [p(0), p(1), p(2)];
+            if !t.iter().all(|v| v.is_finite()) {
+                non_finite += 1;
+                continue;
+            }
+            let (a, b, c) = (t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3());
+            if (b - a).cross(c - a) == DVec3::ZERO {
+                zero_area += 1;
+                continue;
+            }
+            out.triangles.push(t);
+            out.materials.push(material);
+        }
+    }
+    if non_finite > 0 {
+        warnings.push(format!(
+            "{}: skipped {non_finite} triangle(s) with NaN or infinite vertex coordinates",
+            path.display()
+        ));
+    }
+    if zero_area > 0 {
+        warnings.push(format!(
+            "{}: skipped {zero_area} zero-area triangle(s)",
+            path.display()
+        ));
+    }
+    Ok(out)
+}
+
+/// The lancer material for an MTL entry. Missing values: Kd 0.6 grey, Ka = Kd, Ks 0, Ns 1,
+/// Ni 1, Tf 1, d 1 (or 1 − Tr), illum 2 when Ks > 0 else 1.
+fn convert_mtl(m: &tobj::Material, warnings: &mut Vec<String>) -> Material {
+    let v3 = |c: Option<[f32; 3]>| c.map(Vec3::from);
+    let kd = v3(m.diffuse).unwrap_or(Vec3::splat(0.6));
+    let ks = v3(m.specular).unwrap_or(Vec3::ZERO);
+    let param = |key: &str| m.unknown_param.get(key).map(|s| s.trim().to_string());
+    let tf = param("Tf")
+        .and_then(|s| parse_color(&s))
+        .unwrap_or(Vec3::ONE);
+    let dissolve = m
+        .dissolve
+        .or_else(|| {
+            param("Tr")
+                .and_then(|s| s.parse::<f32>().ok())
+                .map(|tr| 1.0 - tr)
+        })
+        .unwrap_or(1.0);
+    let default_illum = if ks.max_element() > 0.0 { 2 } else { 1 };
+    let mut illum = m.illumination_model.unwrap_or(default_illum);
+    let kind = MaterialKind::from_illum(illum).unwrap_or_else(|| {
+        warnings.push(format!(
+            "material {}: illum {illum} is not a Wavefront value (0-10); shaded as illum 2",
+            m.name
+        ));
+        illum = 2;
+        MaterialKind::Phong
+    });
+    Material {
+        name: m.name.clone(),
+        ka: v3(m.ambient).unwrap_or(kd),
+        kd,
+        ks,
+        ns: m.shininess.unwrap_or(1.0),
+        ni: m.optical_density.unwrap_or(1.0),
+        tf,
+        dissolve,
+        illum,
+        kind,
+    }
+}
+
+/// "r g b" or a single grey value.
+fn parse_color(s: &str) -> Option<Vec3> {
+    let v: Vec<f32> = s
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<std::result::Result<_, _>>()
+        .ok()?;
+    match v.as_slice() {
+        [g] => Some(Vec3::splat(*g)),
+        [r, g, b] => Some(Vec3::new(*r, *g, *b)),
+        _ => None,
+    }
+}
+
+fn floats_ok(rest: &str, min: usize, max: usize) -> bool {
+    let parts: Vec<&str> = rest.split_whitespace().collect();
+    parts.len() >= min && parts.len() <= max && parts.iter().all(|p| p.parse::<f32>().is_ok())
+}
+
+/// The first line of an OBJ text that tobj would reject, with what is wrong with it.
+pub fn locate_obj_problem(text: &str) -> Option<(usize, String)> {
+    let (mut nv, mut nvt, mut nvn) = (0i64, 0i64, 0i64);
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = line.trim();
+        let (key, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+        match key {
+            "v" => {
+                if !floats_ok(rest, 3, 7) {
+                    return Some((line_no, format!("bad vertex `{line}`: expected 3 numbers")));
+                }
+                nv += 1;
+            }
+            "vt" => {
+                if !floats_ok(rest, 1, 3) {
+                    return Some((line_no, format!("bad texture coordinate `{line}`")));
+                }
+                nvt += 1;
+            }
+            "vn" => {
+                if !floats_ok(rest, 3, 3) {
+                    return Some((line_no, format!("bad normal `{line}`: expected 3 numbers")));
+                }
+                nvn += 1;
+            }
+            "f" => {
+                let corners: Vec<&str> = rest.split_whitespace().collect();
+                if corners.len() < 3 {
+                    return Some((line_no, format!("face `{line}` has fewer than 3 vertices")));
+                }
+                for c in corners {
+                    for (slot, (part, count, what)) in c
+                        .split('/')
+                        .zip([
+                            (nv, "vertices"),
+                            (nvt, "texture coordinates"),
+                            (nvn, "normals"),
+                        ])
+                        .map(|(p, (n, w))| (p, n, w))
+                        .enumerate()
+                    {
+                        if part.is_empty() && slot > 0 {
+                            continue;
+                        }
+                        let Ok(idx) = part.parse::<i64>() else {
+                            return Some((line_no, format!("bad face index `{c}` in `{line}`")));
+                        };
+                        if idx == 0 || idx > count || idx < -count {
+                            return Some((
+                                line_no,
+                                format!(
+                                    "face index {idx} is out of range: {count} {what} defined before this line"
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The first line of an MTL text that tobj would reject, with what is wrong with it.
+pub fn locate_mtl_problem(text: &str) -> Option<(usize, String)> {
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        let (key, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+        let ok = match key {
+            "Ka" | "Kd" | "Ks" | "Ke" => floats_ok(rest, 3, 3),
+            "Ns" | "Ni" | "d" => floats_ok(rest, 1, 1),
+            "illum" => rest.trim().parse::<u8>().is_ok(),
+            "newmtl" => !rest.trim().is_empty(),
+            _ => true,
+        };
+        if !ok {
+            return Some((i + 1, format!("bad material statement `{line}`")));
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locates_out_of_range_face() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n";
+        let (line, msg) = locate_obj_problem(text).unwrap();
+        assert_eq!(line, 5);
+        assert!(msg.contains("out of range"), "{msg}");
+        assert!(locate_obj_problem("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n").is_none());
+    }
+
+    #[test]
+    fn transform_order_is_scale_rotate_translate() {
+        let t = MeshTransform {
+            scale: DVec3::new(2.0, 1.0, 1.0),
+            rotate_deg: DVec3::new(0.0, 90.0, 0.0),
+            translate: DVec3::new(0.0, 0.0, 10.0),
+        };
+        // (1,0,0) -> scale (2,0,0) -> +90 about y (counter-clockwise from +y) -> (0,0,-2) -> +z 10.
+        let p = t.matrix() * DVec3::X + t.translate;
+        assert!((p - DVec3::new(0.0, 0.0, 8.0)).length() < 1e-12, "{p}");
+    }
+}
