@@ -184,7 +184,8 @@ mod tests {
         assert_eq!(encode_srgb8(f32::NAN), 0);
         assert_eq!(encode_srgb8(2.0), 255);
         assert_eq!(encode_srgb8(-1.0), 0);
-        // Mid-grey: linear 0.2140 is sRGB 0.5 (128 after rounding 127.5).
-        assert_eq!(encode_srgb8(0.214_041), 128);
+        // 18 % grey is sRGB 0.4614 (117.65 of 255); the linear toe: 0.001 * 12.92 * 255 = 3.29.
+        assert_eq!(encode_srgb8(0.18), 118);
+        assert_eq!(encode_srgb8(0.001), 3);
     }
 }

@@ -21,6 +21,14 @@ pub struct Refraction {
 /// Refracts unit direction `d` arriving at a surface with unit normal `n` facing it
 /// (`d·n <= 0`), going from index `n1` into index `n2`.
 pub fn refract(d: DVec3, n: DVec3, n1: f64, n2: f64) -> Refraction {
+    if n1 == n2 {
+        // An index-matched boundary is no boundary: exactly nothing is reflected (the general
+        // formulas would leave a rounding residue of about 1e-32 and spawn a useless ray).
+        return Refraction {
+            reflectance: 0.0,
+            transmitted: Some(d),
+        };
+    }
     let cos_i = (-d.dot(n)).clamp(0.0, 1.0);
     let eta = n1 / n2;
     let sin2_t = eta * eta * (1.0 - cos_i * cos_i);

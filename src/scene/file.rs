@@ -107,11 +107,18 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::input(path, None, format!("cannot read scene file: {e}")))?;
     let parsed: SceneFile = toml::from_str(&text).map_err(|e| {
-        let location = e.span().map(|s| {
-            let (l, c) = line_col(&text, s.start);
-            format!("line {l}, column {c}")
-        });
-        Error::input(path, location, e.message().trim().to_string())
+        let (location, quoted) = match e.span() {
+            Some(span) => {
+                let (l, c) = line_col(&text, span.start);
+                let line_text = text.lines().nth(l - 1).unwrap_or("").trim();
+                (
+                    Some(format!("line {l}, column {c}")),
+                    format!(" (in `{line_text}`)"),
+                )
+            }
+            None => (None, String::new()),
+        };
+        Error::input(path, location, format!("{}{quoted}", e.message().trim()))
     })?;
     let dir = path.parent().unwrap_or(Path::new(""));
 

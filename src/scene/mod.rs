@@ -10,6 +10,7 @@ pub mod camera;
 pub mod file;
 pub mod material;
 pub mod obj;
+pub mod procedural;
 
 use std::path::Path;
 

@@ -129,7 +129,9 @@ pub fn load_obj(
             return Err(Error::input(path, line, message));
         }
     };
-    for (mtl, err) in mtl_problems.into_inner() {
+    let mtl_problems = mtl_problems.into_inner();
+    let mtl_missing = !mtl_problems.is_empty();
+    for (mtl, err) in mtl_problems {
         if err == tobj::LoadError::OpenFileFailed {
             warnings.push(format!(
                 "{}: material library {} not found; its faces use the default grey material",
@@ -160,14 +162,16 @@ pub fn load_obj(
         }
         ids.push(table.insert(converted));
     }
-    // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves.
+    // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves
+    // (unless the library itself is missing, which has had its one warning).
     for name in text
         .lines()
         .filter_map(|l| l.trim_start().strip_prefix("usemtl"))
         .map(str::trim)
         .filter(|n| !n.is_empty())
     {
-        if !materials.iter().any(|m| m.name == name)
+        if !mtl_missing
+            && !materials.iter().any(|m| m.name == name)
             && !warnings
                 .iter()
                 .any(|w| w.contains(&format!("material {name} ")))

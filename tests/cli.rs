@@ -1,0 +1,429 @@
+//! The command line as a user meets it: renders, statistics, and every kind of bad input.
+//! Bad input must give a message naming the file and the line or key, a non-zero exit code
+//! (1 for input and render errors, 2 for usage errors), no panic, and no output file.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use common::repo;
+
+fn lancer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lancer"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+struct Dir(tempfile::TempDir);
+
+impl Dir {
+    fn new() -> Self {
+        Dir(tempfile::tempdir().unwrap())
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.path().join(name)
+    }
+    /// Only the files the test wrote, plus any output: no temporary left behind.
+    fn names(&self) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(self.0.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+}
+
+const TRIANGLE_OBJ: &str = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+
+fn scene_text(mesh: &str, render_extra: &str) -> String {
+    format!(
+        "[camera]\neye = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nvfov = 60.0\n\n\
+[render]\nwidth = 16\nheight = 12\n{render_extra}\n\n[[light]]\nposition = [0.0, 0.0, 3.0]\n\
+color = [1.0, 1.0, 1.0]\n\n[[mesh]]\nfile = \"{mesh}\"\n"
+    )
+}
+
+/// Runs a render expected to fail; checks exit code, message fragments and that no image
+/// (nor a temporary) was written.
+fn expect_failure(d: &Dir, scene: &Path, extra: &[&str], code: i32, fragments: &[&str]) -> String {
+    let out = d.path("out.png");
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let before = d.names();
+    let o = lancer(&args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    for f in fragments {
+        assert!(err.contains(f), "{args:?}: message lacks {f:?}: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(d.names(), before, "files changed on failure");
+    err
+}
+
+#[test]
+fn renders_a_png_with_stats() {
+    let d = Dir::new();
+    let out = d.path("seed.png");
+    let stats = d.path("stats.json");
+    let o = lancer(&[
+        "render",
+        repo("scenes/seed-room.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--max-depth",
+        "3",
+        "--threads",
+        "2",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("48 triangles") && err.contains("Mrays/s"),
+        "{err}"
+    );
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 48));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    for key in [
+        "load_ms",
+        "build_ms",
+        "render_ms",
+        "write_ms",
+        "total_ms",
+        "triangles",
+        "width",
+        "height",
+        "max_depth",
+        "spp",
+        "engine",
+        "threads",
+        "rays",
+        "background_pixels",
+    ] {
+        assert!(json.get(key).is_some(), "stats lack {key}: {json}");
+    }
+    assert_eq!(json["rays"]["primary"], 64 * 48);
+    for kind in ["shadow", "reflection", "refraction"] {
+        assert!(json["rays"][kind].as_u64().unwrap() > 0, "{kind}: {json}");
+    }
+    assert_eq!(
+        (json["width"].as_u64(), json["max_depth"].as_u64()),
+        (Some(64), Some(3))
+    );
+    assert_eq!(json["threads"], 2);
+    assert_eq!(json["engine"], "reference");
+    assert_eq!(json["background_pixels"], 0);
+    assert_eq!(d.names(), vec!["seed.png", "stats.json"]);
+}
+
+#[test]
+fn renders_exr_and_bare_obj() {
+    let d = Dir::new();
+    let obj = d.file("tri.obj", TRIANGLE_OBJ);
+    let out = d.path("tri.exr");
+    let o = lancer(&[
+        "render",
+        obj.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "20",
+        "--height",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = lancer::film::read_image(&out).unwrap();
+    assert_eq!((img.width, img.height), (20, 20));
+    // Framed on its bounds: the triangle fills the centre, the corners show the background.
+    assert!(img.get(10, 10).max_element() > 0.05, "{}", img.get(10, 10));
+    assert_eq!(img.get(0, 0), glam::Vec3::ZERO);
+}
+
+#[test]
+fn help_explains_every_flag() {
+    let o = lancer(&["render", "--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--output",
+        "--width",
+        "--height",
+        "--max-depth",
+        "--spp",
+        "--threads",
+        "--engine",
+        "--stats",
+        "--strict",
+        "bare .obj",
+    ] {
+        assert!(text.contains(flag), "help lacks {flag}");
+    }
+    assert!(lancer(&["--help"]).status.success());
+}
+
+#[test]
+fn missing_scene_and_mesh_files() {
+    let d = Dir::new();
+    expect_failure(
+        &d,
+        &d.path("nope.toml"),
+        &[],
+        1,
+        &["nope.toml", "cannot read scene file"],
+    );
+    let scene = d.file("s.toml", &scene_text("missing.obj", ""));
+    expect_failure(
+        &d,
+        &scene,
+        &[],
+        1,
+        &["s.toml", "mesh[0].file", "missing.obj"],
+    );
+    expect_failure(
+        &d,
+        &d.path("nope.obj"),
+        &[],
+        1,
+        &["nope.obj", "does not exist"],
+    );
+}
+
+#[test]
+fn toml_errors_name_line_and_column_or_key() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    // The unclosed array on line 2 is detected where the next key starts.
+    let syntax = d.file(
+        "syntax.toml",
+        "[camera]\neye = [0.0, 0.0, 3.0\nlook_at = 1\n",
+    );
+    expect_failure(
+        &d,
+        &syntax,
+        &[],
+        1,
+        &["syntax.toml", "line 3, column 1", "comma"],
+    );
+    let unknown = d.file("unknown.toml", &scene_text("tri.obj", "colour_depth = 8"));
+    expect_failure(
+        &d,
+        &unknown,
+        &[],
+        1,
+        &["unknown.toml", "line 9", "colour_depth"],
+    );
+    let wrong = d.file("wrong.toml", &scene_text("tri.obj", "spp = \"many\""));
+    expect_failure(&d, &wrong, &[], 1, &["wrong.toml", "line 9", "spp"]);
+    let no_camera = d.file("nocam.toml", "[[mesh]]\nfile = \"tri.obj\"\n");
+    expect_failure(&d, &no_camera, &[], 1, &["nocam.toml", "camera"]);
+}
+
+#[test]
+fn out_of_range_settings_in_the_file_name_the_key() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    // width 0 replaces the scene's own width line: the key must be named.
+    for (extra, key) in [
+        ("spp = 0", "spp"),
+        ("max_depth = 65", "max_depth"),
+        ("background = [1.0, -1.0, 0.0]", "background"),
+    ] {
+        let scene = d.file("bad.toml", &scene_text("tri.obj", extra));
+        expect_failure(
+            &d,
+            &scene,
+            &[],
+            1,
+            &["bad.toml", &format!("[render] {key}")],
+        );
+    }
+    for (w, h) in [(0, 12), (16385, 12), (16, 0)] {
+        let text = scene_text("tri.obj", "")
+            .replace("width = 16", &format!("width = {w}"))
+            .replace("height = 12", &format!("height = {h}"));
+        let scene = d.file("size.toml", &text);
+        let key = if w == 16 {
+            "[render] height"
+        } else {
+            "[render] width"
+        };
+        expect_failure(&d, &scene, &[], 1, &["size.toml", key]);
+    }
+}
+
+#[test]
+fn out_of_range_flags_are_usage_errors() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let scene = d.file("ok.toml", &scene_text("tri.obj", ""));
+    for flags in [
+        &["--width", "0"][..],
+        &["--height", "16385"],
+        &["--spp", "0"],
+        &["--max-depth", "65"],
+        &["--engine", "gpu"],
+        &["--bogus"],
+    ] {
+        expect_failure(&d, &scene, flags, 2, &[flags[0]]);
+    }
+}
+
+#[test]
+fn bad_outputs_fail_before_rendering() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let scene = d.file("ok.toml", &scene_text("tri.obj", ""));
+    for (out, fragment) in [
+        ("out.jpg", "unknown output extension .jpg"),
+        ("out", "(none)"),
+    ] {
+        let o = lancer(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            d.path(out).to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(stderr(&o).contains(fragment), "{}", stderr(&o));
+    }
+    let missing_dir = d.path("no/such/dir/out.png");
+    let o = lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        missing_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("output directory") && stderr(&o).contains("does not exist"));
+    assert_eq!(d.names(), vec!["ok.toml", "tri.obj"]);
+}
+
+#[test]
+fn obj_errors_name_the_line() {
+    let d = Dir::new();
+    d.file("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
+    let scene = d.file("s.toml", &scene_text("range.obj", ""));
+    expect_failure(&d, &scene, &[], 1, &["range.obj", "line 5", "out of range"]);
+    d.file("neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n");
+    let scene = d.file("s.toml", &scene_text("neg.obj", ""));
+    expect_failure(&d, &scene, &[], 1, &["neg.obj", "line 4", "out of range"]);
+    d.file("garbage.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
+    let scene = d.file("s.toml", &scene_text("garbage.obj", ""));
+    expect_failure(&d, &scene, &[], 1, &["garbage.obj", "line 2"]);
+}
+
+#[test]
+fn non_finite_and_zero_area_triangles_are_skipped_and_counted() {
+    let d = Dir::new();
+    d.file(
+        "mixed.obj",
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv nan 0 0\nv 0 inf 0\nv 2 2 0\nv 3 3 0\n\
+f 1 2 3\nf 1 2 4\nf 5 2 3\nf 1 6 7\nf 3 3 2\n",
+    );
+    let scene = d.file("s.toml", &scene_text("mixed.obj", ""));
+    let out = d.path("out.png");
+    let o = lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("mixed.obj: skipped 2 triangle(s) with NaN or infinite"),
+        "{err}"
+    );
+    assert!(
+        err.contains("mixed.obj: skipped 2 zero-area triangle(s)"),
+        "{err}"
+    );
+    assert!(err.contains("1 triangles"), "{err}");
+    std::fs::remove_file(&out).unwrap();
+    expect_failure(&d, &scene, &["--strict"], 1, &["--strict", "mixed.obj"]);
+}
+
+#[test]
+fn missing_mtl_or_material_warns_once_and_renders_grey() {
+    let d = Dir::new();
+    d.file(
+        "a.obj",
+        &format!("mtllib nowhere.mtl\nusemtl shiny\n{TRIANGLE_OBJ}"),
+    );
+    let scene = d.file("s.toml", &scene_text("a.obj", ""));
+    let out = d.path("out.png");
+    let o = lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("warning").count(), 1, "{err}");
+    assert!(
+        err.contains("nowhere.mtl") && err.contains("default grey"),
+        "{err}"
+    );
+    std::fs::remove_file(&out).unwrap();
+    expect_failure(&d, &scene, &["--strict"], 1, &["nowhere.mtl"]);
+
+    d.file("m.mtl", "newmtl other\nKd 1 0 0\n");
+    d.file(
+        "b.obj",
+        &format!("mtllib m.mtl\nusemtl shiny\n{TRIANGLE_OBJ}"),
+    );
+    let scene = d.file("s.toml", &scene_text("b.obj", ""));
+    let o = lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("warning").count(), 1, "{err}");
+    assert!(err.contains("material shiny is not defined"), "{err}");
+}
+
+#[test]
+fn mesh_material_override_must_exist() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let scene = d.file(
+        "s.toml",
+        &format!("{}material = \"nothing\"\n", scene_text("tri.obj", "")),
+    );
+    expect_failure(
+        &d,
+        &scene,
+        &[],
+        1,
+        &["s.toml", "mesh[0].material", "nothing"],
+    );
+}

@@ -1,0 +1,99 @@
+//! Helpers shared by the integration tests: scenes built in code, so each test states its
+//! whole setup.
+#![allow(dead_code)]
+
+use glam::{DVec3, Vec3};
+use lancer::scene::{Camera, Material, MaterialKind, PointLight, RenderSettings, Scene};
+
+/// A material of `kind` with the given colours; Ka = Kd, Ns 1, Ni 1, Tf 1.
+pub fn material(name: &str, kind: MaterialKind, kd: Vec3, ks: Vec3, ns: f32) -> Material {
+    let illum = match kind {
+        MaterialKind::Constant => 0,
+        MaterialKind::Diffuse => 1,
+        MaterialKind::Phong => 2,
+        MaterialKind::Mirror => 3,
+        MaterialKind::FresnelMirror => 5,
+        MaterialKind::Glass => 7,
+    };
+    Material {
+        name: name.into(),
+        ka: kd,
+        kd,
+        ks,
+        ns,
+        ni: 1.0,
+        tf: Vec3::ONE,
+        dissolve: 1.0,
+        illum,
+        kind,
+    }
+}
+
+/// Two triangles covering the parallelogram `o`, `o + a`, `o + a + b`, `o + b`; the normal is
+/// `a × b`.
+pub fn quad(o: Vec3, a: Vec3, b: Vec3) -> [[Vec3; 3]; 2] {
+    [[o, o + a, o + a + b], [o, o + a + b, o + b]]
+}
+
+/// An axis-aligned box from `lo` to `hi`, 12 triangles with outward normals.
+pub fn cuboid(lo: Vec3, hi: Vec3) -> Vec<[Vec3; 3]> {
+    let d = hi - lo;
+    let (x, y, z) = (Vec3::X * d.x, Vec3::Y * d.y, Vec3::Z * d.z);
+    let mut t = Vec::new();
+    t.extend(quad(lo, x, z)); // x × z = -y: bottom
+    t.extend(quad(lo + y, z, x)); // z × x = +y: top
+    t.extend(quad(lo, y, x)); // y × x = -z: back
+    t.extend(quad(lo + z, x, y)); // x × y = +z: front
+    t.extend(quad(lo, z, y)); // z × y = -x: left
+    t.extend(quad(lo + x, y, z)); // y × z = +x: right
+    t
+}
+
+/// A scene from parts: `objects` pairs triangles with an index into `materials`.
+pub fn scene(
+    objects: Vec<(Vec<[Vec3; 3]>, u32)>,
+    materials: Vec<Material>,
+    lights: Vec<PointLight>,
+    camera: Camera,
+    settings: RenderSettings,
+) -> Scene {
+    let mut triangles = Vec::new();
+    let mut triangle_material = Vec::new();
+    for (tris, m) in objects {
+        triangle_material.extend(std::iter::repeat_n(m, tris.len()));
+        triangles.extend(tris);
+    }
+    Scene {
+        triangles,
+        triangle_material,
+        materials,
+        lights,
+        camera,
+        settings,
+        warnings: Vec::new(),
+    }
+}
+
+pub fn camera(eye: [f64; 3], look_at: [f64; 3], vfov: f64) -> Camera {
+    Camera::new(DVec3::from(eye), DVec3::from(look_at), DVec3::Y, vfov).unwrap()
+}
+
+pub fn settings(width: u32, height: u32, max_depth: u32) -> RenderSettings {
+    RenderSettings {
+        width,
+        height,
+        max_depth,
+        spp: 1,
+        background: Vec3::new(1.0, 0.0, 1.0),
+        ambient: Vec3::ZERO,
+    }
+}
+
+pub fn render_reference(scene: &Scene) -> lancer::RenderOutput {
+    lancer::render(scene, lancer::Engine::Reference, &|_| {}).unwrap()
+}
+
+/// Path of a file in the repository.
+pub fn repo(path: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
