@@ -16,6 +16,7 @@
 //! Modules by responsibility: [`scene`] (files, camera, lights, materials), [`render`]
 //! (engines, shading, the self-intersection rule), [`film`] (pixels, colour, image I/O).
 
+pub mod accel;
 pub mod error;
 pub mod film;
 pub mod render;
@@ -23,7 +24,7 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub use film::Image;
-pub use render::{Engine, RayCounts, RenderOutput, render};
+pub use render::{Engine, RayCounts, RenderOutput, render, render_with};
 pub use scene::{RenderSettings, Scene};
 
 /// The SIMD features this build was compiled with (`target-cpu=native` through

@@ -7,7 +7,8 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lancer::{Engine, Error, Scene, film, render};
+use lancer::render::wavefront::{PacketOptions, PacketWidth};
+use lancer::{Engine, Error, Scene, film, render_with};
 use serde::Serialize;
 
 #[derive(Parser)]
@@ -60,9 +61,20 @@ struct RenderArgs {
     /// Worker threads; 0 means one per core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Rendering engine.
-    #[arg(long, value_enum, default_value_t = Engine::Reference)]
+    /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
+    #[arg(long, value_enum, default_value_t = Engine::Packet)]
     engine: Engine,
+    /// Packet engine: rays per packet (SIMD lanes).
+    #[arg(long, value_enum, default_value_t = PacketWidth::Eight)]
+    lanes: PacketWidth,
+    /// Packet engine: tile side in pixels (1 to 1024).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    tile: u32,
+    /// Packet engine: drop reflected/refracted rays whose weight is below W (0 to 1). The
+    /// default 0 drops nothing that could change the image; W > 0 trades accuracy for speed
+    /// (see PERF.md for the measured error).
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_weight)]
+    min_weight: f32,
     /// Write the run's figures (times, rays by kind, ...) to this JSON file.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
@@ -155,7 +167,13 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let output = pool.install(|| render(&scene, args.engine, &|n| bar.inc(n)))?;
+    let options = PacketOptions {
+        tile: args.tile,
+        width: args.lanes,
+        min_weight: args.min_weight,
+        ..PacketOptions::default()
+    };
+    let output = pool.install(|| render_with(&scene, args.engine, options, &|n| bar.inc(n)))?;
     bar.finish_and_clear();
 
     let write_start = Instant::now();
@@ -212,6 +230,15 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         write_atomically(path, json.as_bytes())?;
     }
     Ok(())
+}
+
+fn parse_weight(s: &str) -> Result<f32, String> {
+    let w: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1.0).contains(&w) {
+        Ok(w)
+    } else {
+        Err(format!("must be between 0 and 1, got {w}"))
+    }
 }
 
 fn check_stats_path(path: &Path) -> Result<(), Error> {

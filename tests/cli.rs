@@ -136,7 +136,7 @@ fn renders_a_png_with_stats() {
         (Some(64), Some(3))
     );
     assert_eq!(json["threads"], 2);
-    assert_eq!(json["engine"], "reference");
+    assert_eq!(json["engine"], "packet");
     assert_eq!(json["background_pixels"], 0);
     assert_eq!(d.names(), vec!["seed.png", "stats.json"]);
 }

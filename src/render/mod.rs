@@ -7,6 +7,7 @@
 pub mod offset;
 pub mod reference;
 pub mod shading;
+pub mod wavefront;
 
 use std::ops::AddAssign;
 
@@ -20,6 +21,8 @@ use crate::scene::Scene;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Engine {
+    /// SoA triangles, BVH, SIMD ray packets traced in wavefronts per recursion level (f32).
+    Packet,
     /// Scalar f64 Whitted ray tracer: one ray at a time, plain recursion; the oracle.
     Reference,
 }
@@ -27,6 +30,7 @@ pub enum Engine {
 impl Engine {
     pub fn name(self) -> &'static str {
         match self {
+            Engine::Packet => "packet",
             Engine::Reference => "reference",
         }
     }
@@ -67,18 +71,66 @@ pub struct RenderOutput {
     pub build_ms: f64,
     /// Time spent tracing and shading, in milliseconds.
     pub render_ms: f64,
+    /// Per pixel, a signature of every ray event (see [`path`]), when asked for: two engines
+    /// whose signatures agree at a pixel traced the same triangles and occlusions there.
+    pub path: Option<Vec<u64>>,
+}
+
+/// Path signatures: each ray event hashes to a 64-bit value and a pixel's signature is their
+/// wrapping sum, so it does not depend on the order in which an engine visits the events.
+pub mod path {
+    /// Triangle id recorded for a ray that hits nothing.
+    pub const MISS: u64 = u64::MAX;
+
+    fn mix(mut z: u64) -> u64 {
+        // splitmix64's finaliser.
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// A ray of recursion `level` whose nearest hit is scene triangle `tri` (or [`MISS`]).
+    pub fn hit(level: u32, tri: u64) -> u64 {
+        mix(tri.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ level as u64)
+    }
+
+    /// A shadow ray cast at recursion `level` towards light `light`, blocked or not.
+    pub fn shadow(level: u32, light: usize, blocked: bool) -> u64 {
+        mix(0xa076_1d64_78bd_642f ^ ((level as u64) << 32) ^ ((light as u64) << 1) ^ blocked as u64)
+    }
 }
 
 /// Called by engines as pixels finish, with the number just finished; must be cheap.
 pub type Progress<'a> = &'a (dyn Fn(u64) + Sync);
 
-/// Renders `scene` with `engine` on the current rayon pool.
+/// Renders `scene` with `engine` (the packet engine with default options) on the current
+/// rayon pool.
 pub fn render(scene: &Scene, engine: Engine, progress: Progress) -> Result<RenderOutput> {
+    render_with(scene, engine, wavefront::PacketOptions::default(), progress)
+}
+
+/// [`render`] with explicit packet-engine options (ignored by the reference).
+pub fn render_with(
+    scene: &Scene,
+    engine: Engine,
+    options: wavefront::PacketOptions,
+    progress: Progress,
+) -> Result<RenderOutput> {
     scene
         .settings
         .validate()
         .map_err(|(key, message)| Error::setting(key, message))?;
-    match engine {
-        Engine::Reference => Ok(reference::render(scene, progress)),
-    }
+    Ok(match engine {
+        Engine::Packet => wavefront::render(scene, options, progress),
+        Engine::Reference => reference::render(scene, options.record_paths, progress),
+    })
+}
+
+/// Film positions of the `spp` samples in a pixel, as offsets in [0, 1)²: sample 0 is the centre;
+/// the others follow a golden-ratio lattice (deterministic, so renders repeat exactly).
+pub fn sample_offset(i: u32, spp: u32) -> (f64, f64) {
+    const GOLDEN: f64 = 0.618_033_988_749_894_8;
+    let x = (i as f64 + 0.5) / spp as f64;
+    let y = (0.5 + i as f64 * GOLDEN).fract();
+    (x, y)
 }

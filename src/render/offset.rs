@@ -8,7 +8,7 @@
 //! in f32 can represent at that magnitude. A shadow ray also stops the same distance short of
 //! its light, so a light lying on a surface is not shadowed by that surface.
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 
 /// How many f32 ULPs of the working magnitude a spawned origin is moved off its surface.
 pub const OFFSET_ULPS: f64 = 64.0;
@@ -59,5 +59,44 @@ mod tests {
         assert!((b / a - 1024.0).abs() < 1e-9, "{a} {b}");
         // At the seed room's scale the offset is tens of micrometres: far below its 1 cm gap.
         assert!(a < 1e-4 && a > 1e-6, "{a}");
+    }
+}
+
+/// [`spawn_origin`] in f32 for the packet engine.
+#[inline(always)]
+pub fn spawn_origin_f32(p: Vec3, from: Vec3, n: Vec3) -> Vec3 {
+    let magnitude = p.abs().max_element().max(from.abs().max_element());
+    p + n * offset_distance_f32(magnitude)
+}
+
+/// [`shadow_t_max`] in f32 for the packet engine.
+#[inline(always)]
+pub fn shadow_t_max_f32(origin: Vec3, light: Vec3, dist: f32) -> f32 {
+    let magnitude = origin.abs().max_element().max(light.abs().max_element());
+    dist - offset_distance_f32(magnitude)
+}
+
+/// [`offset_distance`] in f32 arithmetic, for the packet engine: 64 ULPs of `magnitude` is
+/// its power-of-two exponent times 64 · 2⁻²³ (exact).
+#[inline(always)]
+pub fn offset_distance_f32(magnitude: f32) -> f32 {
+    let m = magnitude.abs().max(f32::MIN_POSITIVE);
+    let power_of_two = f32::from_bits(m.to_bits() & 0x7f80_0000);
+    power_of_two * (OFFSET_ULPS as f32 * f32::EPSILON)
+}
+
+#[cfg(test)]
+mod f32_tests {
+    use super::*;
+
+    #[test]
+    fn f32_offset_equals_f64_offset() {
+        for x in [0.0f32, 1e-40, 1e-3, 0.75, 1.0, 4.999, 5.0, 1e4, 3e38] {
+            assert_eq!(
+                offset_distance_f32(x) as f64,
+                offset_distance(x as f64),
+                "at {x}"
+            );
+        }
     }
 }

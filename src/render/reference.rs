@@ -20,7 +20,7 @@ use rayon::prelude::*;
 
 use super::offset::{shadow_t_max, spawn_origin};
 use super::shading::{reflect, refract};
-use super::{Progress, RayCounts, RenderOutput};
+use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
 
@@ -180,15 +180,25 @@ impl<'s> Reference<'s> {
 
     /// The colour seen along a ray of recursion `level` (the primary ray is level 0).
     pub fn trace(&self, o: DVec3, d: DVec3, level: u32, rays: &mut RayCounts) -> DVec3 {
-        self.trace_hit(o, d, level, rays).0
+        self.trace_hit(o, d, level, rays, &mut 0).0
     }
 
-    /// [`Self::trace`], and whether the ray hit anything.
-    pub fn trace_hit(&self, o: DVec3, d: DVec3, level: u32, rays: &mut RayCounts) -> (DVec3, bool) {
+    /// [`Self::trace`], and whether the ray hit anything; adds the events of the ray's tree to
+    /// the path signature `sig` (see [`super::path`]).
+    pub fn trace_hit(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        level: u32,
+        rays: &mut RayCounts,
+        sig: &mut u64,
+    ) -> (DVec3, bool) {
         let s = &self.scene.settings;
         let Some((t, id)) = self.closest(o, d) else {
+            *sig = sig.wrapping_add(path::hit(level, path::MISS));
             return (s.background.as_dvec3(), false);
         };
+        *sig = sig.wrapping_add(path::hit(level, id as u64));
         let tri = &self.triangles[id];
         let m = &self.scene.materials[self.scene.triangle_material[id] as usize];
         if m.kind == MaterialKind::Constant {
@@ -200,7 +210,7 @@ impl<'s> Reference<'s> {
         let (kd, ks) = (m.kd.as_dvec3(), m.ks.as_dvec3());
         let mut colour = m.ka.as_dvec3() * s.ambient.as_dvec3();
 
-        for light in &self.scene.lights {
+        for (li, light) in self.scene.lights.iter().enumerate() {
             let lp = light.position.as_dvec3();
             let l = (lp - p).normalize_or_zero();
             let n_dot_l = n.dot(l);
@@ -211,7 +221,9 @@ impl<'s> Reference<'s> {
             let so = spawn_origin(p, o, n);
             let to_light = lp - so;
             let dist = to_light.length();
-            if self.occluded(so, to_light / dist, shadow_t_max(so, lp, dist)) {
+            let blocked = self.occluded(so, to_light / dist, shadow_t_max(so, lp, dist));
+            *sig = sig.wrapping_add(path::shadow(level, li, blocked));
+            if blocked {
                 continue;
             }
             let intensity = light.color.as_dvec3();
@@ -228,11 +240,12 @@ impl<'s> Reference<'s> {
         if level >= s.max_depth {
             return (colour, true);
         }
-        let child = |weight: DVec3, dir: DVec3, side: DVec3, rays: &mut RayCounts| {
+        let mut child = |weight: DVec3, dir: DVec3, side: DVec3, rays: &mut RayCounts| {
             if weight == DVec3::ZERO {
                 return DVec3::ZERO;
             }
-            weight * self.trace(spawn_origin(p, o, side), dir, level + 1, rays)
+            let origin = spawn_origin(p, o, side);
+            weight * self.trace_hit(origin, dir, level + 1, rays, sig).0
         };
         match m.kind {
             MaterialKind::Mirror if ks != DVec3::ZERO => {
@@ -261,17 +274,8 @@ impl<'s> Reference<'s> {
     }
 }
 
-/// Film positions of the `spp` samples in a pixel, as offsets in [0, 1)²: sample 0 is the centre;
-/// the others follow a golden-ratio lattice (deterministic, so renders repeat exactly).
-pub fn sample_offset(i: u32, spp: u32) -> (f64, f64) {
-    const GOLDEN: f64 = 0.618_033_988_749_894_8;
-    let x = (i as f64 + 0.5) / spp as f64;
-    let y = (0.5 + i as f64 * GOLDEN).fract();
-    (x, y)
-}
-
 /// Renders the whole image, rows in parallel on the current rayon pool.
-pub fn render(scene: &Scene, progress: Progress) -> RenderOutput {
+pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOutput {
     let build_start = Instant::now();
     let reference = Reference::new(scene);
     let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
@@ -279,36 +283,44 @@ pub fn render(scene: &Scene, progress: Progress) -> RenderOutput {
     let s = &scene.settings;
     let (w, h) = (s.width, s.height);
     let eye = scene.camera.eye;
-    let rows: Vec<(Vec<glam::Vec3>, RayCounts, u64)> = (0..h)
+    type Row = (Vec<glam::Vec3>, Vec<u64>, RayCounts, u64);
+    let rows: Vec<Row> = (0..h)
         .into_par_iter()
         .map(|y| {
             let mut rays = RayCounts::default();
             let mut background = 0;
+            let mut sigs = Vec::with_capacity(if record_paths { w as usize } else { 0 });
             let row = (0..w)
                 .map(|x| {
+                    let mut sig = 0u64;
                     let mut sum = DVec3::ZERO;
                     let mut all_missed = true;
                     for i in 0..s.spp {
                         let (dx, dy) = sample_offset(i, s.spp);
                         let d = scene.camera.direction(x as f64 + dx, y as f64 + dy, w, h);
                         rays.primary += 1;
-                        let (colour, hit) = reference.trace_hit(eye, d, 0, &mut rays);
+                        let (colour, hit) = reference.trace_hit(eye, d, 0, &mut rays, &mut sig);
                         all_missed &= !hit;
                         sum += colour;
                     }
                     background += all_missed as u64;
+                    if record_paths {
+                        sigs.push(sig);
+                    }
                     (sum / s.spp as f64).as_vec3()
                 })
                 .collect();
             progress(w as u64);
-            (row, rays, background)
+            (row, sigs, rays, background)
         })
         .collect();
     let mut image = Image::new(w, h);
     let mut rays = RayCounts::default();
     let mut background_pixels = 0;
-    for (y, (row, r, b)) in rows.into_iter().enumerate() {
+    let mut signatures = Vec::new();
+    for (y, (row, sigs, r, b)) in rows.into_iter().enumerate() {
         image.pixels[y * w as usize..(y + 1) * w as usize].copy_from_slice(&row);
+        signatures.extend(sigs);
         rays += r;
         background_pixels += b;
     }
@@ -318,5 +330,6 @@ pub fn render(scene: &Scene, progress: Progress) -> RenderOutput {
         background_pixels,
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
+        path: record_paths.then_some(signatures),
     }
 }

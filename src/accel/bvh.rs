@@ -1,0 +1,122 @@
+//! The packet engine's BVH: built by obvhs (BVH2 with PLOC), then flattened into our own node
+//! array: depth-first, the two children of a node adjacent, leaves pointing at contiguous
+//! `TriangleSoa` ranges, and each inner node marked with the axis that orders its children.
+
+use std::time::Duration;
+
+use glam::Vec3;
+use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, triangle::Triangle};
+
+/// One node, 32 bytes. A leaf (`count > 0`) holds triangles `first..first + count` of the
+/// SoA; an inner node (`count == 0`) has children `first` and `first + 1`, and `axis` says
+/// along which axis the first child lies on the negative side (so a ray with a positive
+/// direction there visits it first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Node {
+    pub min: [f32; 3],
+    pub first: u32,
+    pub max: [f32; 3],
+    pub count: u16,
+    pub axis: u16,
+}
+
+/// Build quality presets of obvhs, chosen by measurement (PERF.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BuildQuality {
+    Fastest,
+    VeryFast,
+    Fast,
+    #[default]
+    Medium,
+    Slow,
+}
+
+impl BuildQuality {
+    fn params(self) -> BvhBuildParams {
+        match self {
+            BuildQuality::Fastest => BvhBuildParams::fastest_build(),
+            BuildQuality::VeryFast => BvhBuildParams::very_fast_build(),
+            BuildQuality::Fast => BvhBuildParams::fast_build(),
+            BuildQuality::Medium => BvhBuildParams::medium_build(),
+            BuildQuality::Slow => BvhBuildParams::slow_build(),
+        }
+    }
+}
+
+/// Builds the tree; returns the nodes and the triangle order its leaves index.
+pub fn build(
+    triangles: &[[Vec3; 3]],
+    quality: BuildQuality,
+    max_leaf: u32,
+) -> (Vec<Node>, Vec<u32>, usize) {
+    let tris: Vec<Triangle> = triangles
+        .iter()
+        .map(|t| Triangle {
+            v0: t[0].into(),
+            v1: t[1].into(),
+            v2: t[2].into(),
+        })
+        .collect();
+    let mut params = quality.params();
+    params.max_prims_per_leaf = max_leaf.clamp(1, 255);
+    let bvh = build_bvh2(&tris, params, &mut Duration::default());
+
+    let mut nodes: Vec<Node> = Vec::with_capacity(bvh.nodes.len());
+    let mut order: Vec<u32> = Vec::with_capacity(triangles.len());
+    let mut max_depth = 0;
+    // Iterative depth-first copy: (source node, destination slot, depth).
+    nodes.push(placeholder());
+    let mut work = vec![(0usize, 0usize, 1usize)];
+    while let Some((src, dst, depth)) = work.pop() {
+        max_depth = max_depth.max(depth);
+        let n = &bvh.nodes[src];
+        let (min, max) = (n.aabb.min, n.aabb.max);
+        if n.is_leaf() {
+            let first = order.len() as u32;
+            for k in n.first_index..n.first_index + n.prim_count {
+                order.push(bvh.primitive_indices[k as usize]);
+            }
+            nodes[dst] = Node {
+                min: min.into(),
+                first,
+                max: max.into(),
+                count: n.prim_count as u16,
+                axis: 0,
+            };
+        } else {
+            let (l, r) = (n.first_index as usize, n.first_index as usize + 1);
+            let (lc, rc) = (centre(&bvh.nodes[l].aabb), centre(&bvh.nodes[r].aabb));
+            let axis = (rc - lc).abs().max_position();
+            // Put the child with the smaller centre on `axis` first.
+            let (a, b) = if lc[axis] <= rc[axis] { (l, r) } else { (r, l) };
+            let first = nodes.len();
+            nodes.push(placeholder());
+            nodes.push(placeholder());
+            nodes[dst] = Node {
+                min: min.into(),
+                first: first as u32,
+                max: max.into(),
+                count: 0,
+                axis: axis as u16,
+            };
+            work.push((b, first + 1, depth + 1));
+            work.push((a, first, depth + 1));
+        }
+    }
+    (nodes, order, max_depth)
+}
+
+fn centre(b: &Aabb) -> Vec3 {
+    ((b.min + b.max) * 0.5).into()
+}
+
+fn placeholder() -> Node {
+    Node {
+        min: [0.0; 3],
+        first: 0,
+        max: [0.0; 3],
+        count: 0,
+        axis: 0,
+    }
+}

@@ -1,0 +1,217 @@
+//! `Lanes`: the few SIMD operations the packet kernels need, over `wide`'s 4- and 8-lane f32
+//! vectors, so the packet width is a type parameter (`Packet4` vs `Packet8` are measured in
+//! PERF.md) rather than code written twice.
+//!
+//! Masks are lane vectors with all bits set (true) or clear (false), as `wide` produces them.
+//! Triangle ids travel in lanes as raw bits (`splat_bits`), so `select` moves them with the
+//! distances they belong to.
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+use wide::{f32x4, f32x8};
+
+/// A vector of `N` f32 lanes.
+pub trait Lanes:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + BitAnd<Output = Self>
+    + BitOr<Output = Self>
+    + Not<Output = Self>
+    + Send
+    + Sync
+{
+    const N: usize;
+    fn splat(x: f32) -> Self;
+    /// A lane holding these raw bits (a triangle id, say).
+    fn splat_bits(bits: u32) -> Self;
+    /// Lanes from `s[..N]`.
+    fn load(s: &[f32]) -> Self;
+    /// Writes the lanes to `out[..N]`.
+    fn store(self, out: &mut [f32]);
+    /// Writes the lanes' raw bits to `out[..N]`.
+    fn store_bits(self, out: &mut [u32]);
+    fn lt(self, o: Self) -> Self;
+    fn le(self, o: Self) -> Self;
+    fn gt(self, o: Self) -> Self;
+    fn ge(self, o: Self) -> Self;
+    /// `if mask { a } else { b }` lane by lane (`self` is the mask).
+    fn select(self, a: Self, b: Self) -> Self;
+    /// Minimum and maximum without NaN handling (inputs are never NaN where used).
+    fn min(self, o: Self) -> Self;
+    fn max(self, o: Self) -> Self;
+    /// `self * a + b`, fused where the CPU has FMA.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    /// `self^n` lane by lane (self >= 0).
+    fn powf(self, n: Self) -> Self;
+    /// Bit i set when lane i of the mask is true.
+    fn bitmask(self) -> u32;
+    fn any(self) -> bool;
+    fn none(self) -> bool;
+    /// The mask of the first `n` lanes.
+    fn first_lanes(n: usize) -> Self;
+}
+
+macro_rules! impl_lanes {
+    ($t:ty, $n:expr) => {
+        impl Lanes for $t {
+            const N: usize = $n;
+            #[inline(always)]
+            fn splat(x: f32) -> Self {
+                <$t>::splat(x)
+            }
+            #[inline(always)]
+            fn splat_bits(bits: u32) -> Self {
+                <$t>::splat(f32::from_bits(bits))
+            }
+            #[inline(always)]
+            fn load(s: &[f32]) -> Self {
+                let a: [f32; $n] = s[..$n].try_into().expect("N lanes");
+                <$t>::from(a)
+            }
+            #[inline(always)]
+            fn store(self, out: &mut [f32]) {
+                out[..$n].copy_from_slice(&self.to_array());
+            }
+            #[inline(always)]
+            fn store_bits(self, out: &mut [u32]) {
+                for (o, v) in out[..$n].iter_mut().zip(self.to_array()) {
+                    *o = v.to_bits();
+                }
+            }
+            #[inline(always)]
+            fn lt(self, o: Self) -> Self {
+                self.simd_lt(o)
+            }
+            #[inline(always)]
+            fn le(self, o: Self) -> Self {
+                self.simd_le(o)
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> Self {
+                self.simd_gt(o)
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> Self {
+                self.simd_ge(o)
+            }
+            #[inline(always)]
+            fn select(self, a: Self, b: Self) -> Self {
+                self.bitselect(a, b)
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                self.fast_min(o)
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                self.fast_max(o)
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$t>::mul_add(self, a, b)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn powf(self, n: Self) -> Self {
+                self.pow_f32x(n)
+            }
+            #[inline(always)]
+            fn bitmask(self) -> u32 {
+                self.to_bitmask()
+            }
+            #[inline(always)]
+            fn any(self) -> bool {
+                <$t>::any(self)
+            }
+            #[inline(always)]
+            fn none(self) -> bool {
+                <$t>::none(self)
+            }
+            #[inline(always)]
+            fn first_lanes(n: usize) -> Self {
+                let mut a = [0.0f32; $n];
+                for (i, v) in a.iter_mut().enumerate() {
+                    *v = if i < n { f32::from_bits(u32::MAX) } else { 0.0 };
+                }
+                <$t>::from(a)
+            }
+        }
+    };
+}
+
+/// `powf_simd` under one name for both widths.
+trait PowLanes: Sized {
+    fn pow_f32x(self, n: Self) -> Self;
+}
+impl PowLanes for f32x8 {
+    #[inline(always)]
+    fn pow_f32x(self, n: Self) -> Self {
+        self.powf_simd(n)
+    }
+}
+impl PowLanes for f32x4 {
+    #[inline(always)]
+    fn pow_f32x(self, n: Self) -> Self {
+        self.powf_simd(n)
+    }
+}
+
+impl_lanes!(f32x4, 4);
+impl_lanes!(f32x8, 8);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check<L: Lanes>() {
+        let v: Vec<f32> = (0..L::N).map(|i| i as f32).collect();
+        let a = L::load(&v);
+        let m = a.lt(L::splat(2.0));
+        assert_eq!(m.bitmask(), 0b11);
+        let mut out = vec![0.0; L::N];
+        m.select(L::splat(1.0), L::splat(-1.0)).store(&mut out);
+        assert_eq!(&out[..3], &[1.0, 1.0, -1.0]);
+        let mut bits = vec![0u32; L::N];
+        m.select(L::splat_bits(7), L::splat_bits(u32::MAX))
+            .store_bits(&mut bits);
+        assert_eq!(&bits[..3], &[7, 7, u32::MAX]);
+        assert_eq!(L::first_lanes(3).bitmask(), 0b111);
+        assert!(L::first_lanes(0).none());
+        // powf against std at the exponents materials use.
+        for (x, n) in [
+            (0.9f32, 500.0f32),
+            (0.5, 20.0),
+            (0.999, 1e4),
+            (0.3, 1.0),
+            (0.7, 0.0),
+        ] {
+            let mut r = vec![0.0; L::N];
+            L::splat(x).powf(L::splat(n)).store(&mut r);
+            let want = (x as f64).powf(n as f64);
+            assert!(
+                (r[0] as f64 - want).abs() <= 1e-6 * want.max(1e-3),
+                "{x}^{n}: {} vs {want}",
+                r[0]
+            );
+        }
+    }
+
+    #[test]
+    fn lanes_behave_at_both_widths() {
+        check::<f32x4>();
+        check::<f32x8>();
+    }
+}

@@ -1,0 +1,143 @@
+//! Acceleration: triangles as structure-of-arrays, the BVH over them, and the SIMD packet
+//! kernels that trace batches of rays through both.
+//!
+//! Data enters as the scene's triangle list ([`Accel::build`]); rays enter as a [`RaySoa`]
+//! batch and leave as a [`HitSoa`] (nearest hits) or an occlusion flag per ray. A scene small
+//! enough (at most [`AccelOptions::flat_max`] triangles) gets no tree: every packet sweeps the
+//! SoA arrays, which measures faster than descending a tree that size (PERF.md).
+
+pub mod bvh;
+pub mod lanes;
+pub mod packet;
+pub mod soa;
+
+use glam::Vec3;
+
+pub use bvh::{BuildQuality, Node};
+pub use lanes::Lanes;
+pub use soa::TriangleSoa;
+
+/// Marks a ray that hit nothing in [`HitSoa::tri`].
+pub const NO_HIT: u32 = u32::MAX;
+
+/// How to build the acceleration structure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AccelOptions {
+    /// Scenes with at most this many triangles get no tree.
+    pub flat_max: usize,
+    pub quality: BuildQuality,
+    /// Most triangles in one leaf.
+    pub max_leaf: u32,
+}
+
+impl Default for AccelOptions {
+    fn default() -> Self {
+        AccelOptions {
+            flat_max: 0,
+            quality: BuildQuality::default(),
+            max_leaf: 4,
+        }
+    }
+}
+
+/// Triangles in leaf order and the tree over them (empty for a flat scene).
+#[derive(Clone, Debug)]
+pub struct Accel {
+    pub tris: TriangleSoa,
+    pub nodes: Vec<Node>,
+    /// Depth of the tree (1 for a single leaf, 0 when flat); sizes the traversal stack.
+    pub depth: usize,
+}
+
+impl Accel {
+    pub fn build(triangles: &[[Vec3; 3]], materials: &[u32], options: AccelOptions) -> Self {
+        if triangles.len() <= options.flat_max || triangles.is_empty() {
+            let order: Vec<u32> = (0..triangles.len() as u32).collect();
+            return Accel {
+                tris: TriangleSoa::gather(triangles, materials, &order),
+                nodes: Vec::new(),
+                depth: 0,
+            };
+        }
+        let (nodes, order, depth) = bvh::build(triangles, options.quality, options.max_leaf);
+        Accel {
+            tris: TriangleSoa::gather(triangles, materials, &order),
+            nodes,
+            depth,
+        }
+    }
+
+    /// Bytes of triangle and node data.
+    pub fn bytes(&self) -> usize {
+        self.tris.bytes() + self.nodes.len() * std::mem::size_of::<Node>()
+    }
+}
+
+/// A batch of rays, one coordinate per array; every array has the same length, padded by
+/// [`RaySoa::pad`] to a whole number of packets.
+#[derive(Clone, Debug, Default)]
+pub struct RaySoa {
+    pub o: [Vec<f32>; 3],
+    pub d: [Vec<f32>; 3],
+    pub t_max: Vec<f32>,
+    /// Rays before padding.
+    pub len: usize,
+}
+
+impl RaySoa {
+    pub fn clear(&mut self) {
+        for a in self.o.iter_mut().chain(self.d.iter_mut()) {
+            a.clear();
+        }
+        self.t_max.clear();
+        self.len = 0;
+    }
+
+    /// Appends a ray; returns its index.
+    #[inline]
+    pub fn push(&mut self, o: Vec3, d: Vec3, t_max: f32) -> usize {
+        debug_assert_eq!(self.t_max.len(), self.len, "push after pad");
+        for k in 0..3 {
+            self.o[k].push(o[k]);
+            self.d[k].push(d[k]);
+        }
+        self.t_max.push(t_max);
+        self.len += 1;
+        self.len - 1
+    }
+
+    /// Pads with harmless rays (t_max 0: they can hit nothing) to a multiple of `n`.
+    pub fn pad(&mut self, n: usize) {
+        while !self.t_max.len().is_multiple_of(n) {
+            for k in 0..3 {
+                self.o[k].push(0.0);
+                self.d[k].push(if k == 2 { 1.0 } else { 0.0 });
+            }
+            self.t_max.push(0.0);
+        }
+    }
+
+    pub fn origin(&self, i: usize) -> Vec3 {
+        Vec3::new(self.o[0][i], self.o[1][i], self.o[2][i])
+    }
+
+    pub fn dir(&self, i: usize) -> Vec3 {
+        Vec3::new(self.d[0][i], self.d[1][i], self.d[2][i])
+    }
+}
+
+/// Nearest hits of a batch: distance and triangle (leaf-order index, [`NO_HIT`] on a miss).
+#[derive(Clone, Debug, Default)]
+pub struct HitSoa {
+    pub t: Vec<f32>,
+    pub tri: Vec<u32>,
+}
+
+impl HitSoa {
+    pub fn resize(&mut self, n: usize) {
+        self.t.clear();
+        self.t.resize(n, f32::INFINITY);
+        self.tri.clear();
+        self.tri.resize(n, NO_HIT);
+    }
+}

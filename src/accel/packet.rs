@@ -1,0 +1,279 @@
+//! Packet kernels: `L::N` rays at once against boxes and triangles.
+//!
+//! A [`Packet`] holds one ray per lane. Traversal is depth-first over the flattened BVH with an
+//! explicit stack (reused between packets, so no allocation per ray): a popped node's box is
+//! tested against every active lane whose current nearest hit lies beyond the box's entry, and
+//! the node is skipped when no lane is left. In a leaf each triangle is broadcast to all lanes
+//! and Möller–Trumbore runs on all of them at once. Shadow packets retire a lane at its first
+//! hit and stop when every lane is retired.
+//!
+//! Numerics: a zero direction component is replaced by ±1e-30 before inverting, so the slab
+//! test never computes 0 × ∞ (a ray starting on a slab plane counts as inside it); the exit
+//! distance is scaled by 1 + 2γ₃ (pbrt's bound on the slab test's rounding) so the box test is
+//! conservative; Möller–Trumbore's edge tests allow for their own rounding error (see
+//! [`intersect`]), so rays cannot slip between triangles that share an edge.
+
+use super::lanes::Lanes;
+use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
+
+/// 1 + 2γ₃ with γₙ = nε/(1 − nε), ε = 2⁻²⁴, rounded up.
+const BOX_EXIT_SCALE: f32 = 1.000_000_4;
+
+/// Rays in lanes: origin, direction, inverse direction, which lanes are real rays.
+#[derive(Clone, Copy)]
+pub struct Packet<L: Lanes> {
+    pub o: [L; 3],
+    pub d: [L; 3],
+    pub inv_d: [L; 3],
+    pub active: L,
+    /// Per axis: whether the first active lane's direction is non-negative, which orders a
+    /// node's children.
+    positive: [bool; 3],
+}
+
+impl<L: Lanes> Packet<L> {
+    /// Lanes `start..start + N` of `rays`; lanes past `rays.len` and lanes with `t_max <= 0`
+    /// are inactive.
+    #[inline(always)]
+    pub fn load(rays: &RaySoa, start: usize) -> Self {
+        let o = [0, 1, 2].map(|k| L::load(&rays.o[k][start..]));
+        let d = [0, 1, 2].map(|k| L::load(&rays.d[k][start..]));
+        let tiny = L::splat(1e-30);
+        let inv_d = d.map(|c| {
+            let safe = c
+                .abs()
+                .lt(tiny)
+                .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
+            L::splat(1.0) / safe
+        });
+        let live = L::first_lanes(rays.len.saturating_sub(start).min(L::N));
+        let active = live & L::load(&rays.t_max[start..]).gt(L::splat(0.0));
+        let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
+        let positive = [0, 1, 2].map(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1);
+        Packet {
+            o,
+            d,
+            inv_d,
+            active,
+            positive,
+        }
+    }
+}
+
+/// Lanes of `active` whose ray enters `node`'s box before `t_far`.
+#[inline(always)]
+fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
+    let mut t_min = L::splat(0.0);
+    let mut t_max = t_far;
+    for k in 0..3 {
+        let t0 = (L::splat(node.min[k]) - p.o[k]) * p.inv_d[k];
+        let t1 = (L::splat(node.max[k]) - p.o[k]) * p.inv_d[k];
+        t_min = t_min.max(t0.min(t1));
+        t_max = t_max.min(t0.max(t1));
+    }
+    active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
+}
+
+/// Möller–Trumbore of triangle `i` against the lanes of `mask`: the mask of lanes that hit it
+/// at 0 < t < `t_limit`, and those distances.
+///
+/// The edge tests are conservative: in f32, u = (s·p)/det carries a rounding error of about
+/// ε·|s|·|e2|/|det| (and v likewise with |e1|), which for a ray from far away can exceed the
+/// true distance to an edge, so two triangles sharing an edge could both reject a ray that
+/// passes between them (a crack: the seed room showed one at a wall corner). Each test
+/// therefore accepts barycentrics down to −τ (and u + v up to 1 + τ) with
+/// τ = 2 ε · max(|e1|, |e2|) · max|s| / |det|, twice the first-order size of that error: an
+/// overlap of a few 1e-7 radians seen from the ray origin (more at grazing incidence, where
+/// |det| is small and the error grows alike), far below a pixel. On the seed room, K = 0
+/// leaves one crack pixel, K = 1 and 2 none with no primary hit beyond shared-edge ties, and
+/// K = 4 and 8 let 2 and 6 silhouette pixels hit a cube the reference misses.
+#[inline(always)]
+pub fn intersect<L: Lanes>(
+    p: &Packet<L>,
+    tris: &TriangleSoa,
+    i: usize,
+    mask: L,
+    t_limit: L,
+) -> (L, L) {
+    let e1 = [0, 1, 2].map(|k| L::splat(tris.e1[k][i]));
+    let e2 = [0, 1, 2].map(|k| L::splat(tris.e2[k][i]));
+    let v0 = [0, 1, 2].map(|k| L::splat(tris.v0[k][i]));
+    let [dx, dy, dz] = p.d;
+    // pvec = d × e2
+    let px = dy * e2[2] - dz * e2[1];
+    let py = dz * e2[0] - dx * e2[2];
+    let pz = dx * e2[1] - dy * e2[0];
+    let det = e1[0] * px + e1[1] * py + e1[2] * pz;
+    let inv = L::splat(1.0) / det;
+    let s = [p.o[0] - v0[0], p.o[1] - v0[1], p.o[2] - v0[2]];
+    let u = (s[0] * px + s[1] * py + s[2] * pz) * inv;
+    // qvec = s × e1
+    let qx = s[1] * e1[2] - s[2] * e1[1];
+    let qy = s[2] * e1[0] - s[0] * e1[2];
+    let qz = s[0] * e1[1] - s[1] * e1[0];
+    let v = (dx * qx + dy * qy + dz * qz) * inv;
+    let t = (e2[0] * qx + e2[1] * qy + e2[2] * qz) * inv;
+    let s_max = s[0].abs().max(s[1].abs()).max(s[2].abs());
+    let tol = L::splat(tris.edge_tol[i]) * s_max * inv.abs();
+    let zero = L::splat(0.0);
+    // det = 0 gives inv = ±∞ and u, v, tol = ±∞ or NaN: `t` is then ±∞ or NaN and fails
+    // `t < t_limit` or `t > 0`.
+    let hit = mask
+        & u.ge(-tol)
+        & v.ge(-tol)
+        & (u + v).le(L::splat(1.0) + tol)
+        & t.gt(zero)
+        & t.lt(t_limit);
+    (hit, t)
+}
+
+/// Nearest hits of one packet: updates `t_best` and `id_best` (leaf-order triangle ids as
+/// lane bits) where a lane finds a closer triangle.
+#[inline(always)]
+pub fn closest_packet<L: Lanes>(
+    accel: &Accel,
+    p: &Packet<L>,
+    t_best: &mut L,
+    id_best: &mut L,
+    stack: &mut Vec<u32>,
+) {
+    let tris = &accel.tris;
+    let leaf = |first: usize, count: usize, mask: L, t_best: &mut L, id_best: &mut L| {
+        for i in first..first + count {
+            let (hit, t) = intersect(p, tris, i, mask, *t_best);
+            if hit.any() {
+                *t_best = hit.select(t, *t_best);
+                *id_best = hit.select(L::splat_bits(i as u32), *id_best);
+            }
+        }
+    };
+    if accel.nodes.is_empty() {
+        leaf(0, tris.len(), p.active, t_best, id_best);
+        return;
+    }
+    stack.clear();
+    stack.push(0);
+    while let Some(ni) = stack.pop() {
+        let node = &accel.nodes[ni as usize];
+        let mask = box_hit(p, node, *t_best, p.active);
+        if mask.none() {
+            continue;
+        }
+        if node.count > 0 {
+            leaf(
+                node.first as usize,
+                node.count as usize,
+                mask,
+                t_best,
+                id_best,
+            );
+        } else if p.positive[node.axis as usize] {
+            stack.push(node.first + 1);
+            stack.push(node.first);
+        } else {
+            stack.push(node.first);
+            stack.push(node.first + 1);
+        }
+    }
+}
+
+/// Which lanes of `p` are blocked strictly between 0 and `t_max`.
+#[inline(always)]
+pub fn occluded_packet<L: Lanes>(
+    accel: &Accel,
+    p: &Packet<L>,
+    t_max: L,
+    stack: &mut Vec<u32>,
+) -> L {
+    let tris = &accel.tris;
+    let mut remaining = p.active;
+    let mut blocked = L::splat(0.0).gt(L::splat(1.0)); // all false
+    let leaf = |first: usize, count: usize, mask: L, remaining: &mut L, blocked: &mut L| {
+        let mut mask = mask;
+        for i in first..first + count {
+            let (hit, _) = intersect(p, tris, i, mask, t_max);
+            if hit.any() {
+                *blocked = *blocked | hit;
+                *remaining = *remaining & !hit;
+                mask = mask & !hit;
+                if mask.none() {
+                    break;
+                }
+            }
+        }
+    };
+    if accel.nodes.is_empty() {
+        leaf(0, tris.len(), remaining, &mut remaining, &mut blocked);
+        return blocked;
+    }
+    stack.clear();
+    stack.push(0);
+    while let Some(ni) = stack.pop() {
+        let node = &accel.nodes[ni as usize];
+        let mask = box_hit(p, node, t_max, remaining);
+        if mask.none() {
+            continue;
+        }
+        if node.count > 0 {
+            leaf(
+                node.first as usize,
+                node.count as usize,
+                mask,
+                &mut remaining,
+                &mut blocked,
+            );
+            if remaining.none() {
+                break;
+            }
+        } else if p.positive[node.axis as usize] {
+            stack.push(node.first + 1);
+            stack.push(node.first);
+        } else {
+            stack.push(node.first);
+            stack.push(node.first + 1);
+        }
+    }
+    blocked
+}
+
+/// Nearest hit of every ray of `rays` (padded to a multiple of `L::N`) into `hits`.
+pub fn trace_closest<L: Lanes>(
+    accel: &Accel,
+    rays: &RaySoa,
+    hits: &mut HitSoa,
+    stack: &mut Vec<u32>,
+) {
+    let n = rays.t_max.len();
+    assert_eq!(n % L::N, 0, "ray batch not padded to the packet width");
+    hits.resize(n);
+    for start in (0..rays.len).step_by(L::N) {
+        let p = Packet::<L>::load(rays, start);
+        let mut t = L::load(&rays.t_max[start..]);
+        let mut id = L::splat_bits(NO_HIT);
+        closest_packet(accel, &p, &mut t, &mut id, stack);
+        t.store(&mut hits.t[start..]);
+        id.store_bits(&mut hits.tri[start..]);
+    }
+}
+
+/// For every ray of `rays` (padded to a multiple of `L::N`), whether something blocks it
+/// before its `t_max`: written to `blocked` as 0 or 1.
+pub fn trace_occluded<L: Lanes>(
+    accel: &Accel,
+    rays: &RaySoa,
+    blocked: &mut Vec<u8>,
+    stack: &mut Vec<u32>,
+) {
+    let n = rays.t_max.len();
+    assert_eq!(n % L::N, 0, "ray batch not padded to the packet width");
+    blocked.clear();
+    blocked.resize(n, 0);
+    for start in (0..rays.len).step_by(L::N) {
+        let p = Packet::<L>::load(rays, start);
+        let t_max = L::load(&rays.t_max[start..]);
+        let bits = occluded_packet(accel, &p, t_max, stack).bitmask();
+        for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
+            *b = ((bits >> lane) & 1) as u8;
+        }
+    }
+}

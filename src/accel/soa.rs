@@ -1,0 +1,76 @@
+//! Triangles as structure-of-arrays, in BVH leaf order: each coordinate of the first vertex
+//! and of the two edges in its own array, so the leaf loop reads a few contiguous floats per
+//! triangle and broadcasts them to every lane of a packet.
+
+use glam::Vec3;
+
+/// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
+/// `packet::intersect`).
+pub const EDGE_TOLERANCE_ULPS: f32 = 2.0;
+
+/// Triangles for the packet kernels. Index `i` here is the `i`-th triangle in leaf order;
+/// `source[i]` is its index in `Scene::triangles`.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleSoa {
+    pub v0: [Vec<f32>; 3],
+    pub e1: [Vec<f32>; 3],
+    pub e2: [Vec<f32>; 3],
+    /// Unit geometric normal by winding, (e1 × e2) normalised, for shading.
+    pub normal: [Vec<f32>; 3],
+    /// `EDGE_TOLERANCE_ULPS · ε · max(|e1|, |e2|)`: scaled per ray by |s| / |det| it bounds
+    /// the rounding error of the f32 barycentrics (see `packet::intersect`).
+    pub edge_tol: Vec<f32>,
+    pub material: Vec<u32>,
+    pub source: Vec<u32>,
+}
+
+impl TriangleSoa {
+    /// The scene's triangles in the order `order` gives (indices into `triangles`).
+    pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
+        let mut s = TriangleSoa::default();
+        let n = order.len();
+        for a in
+            s.v0.iter_mut()
+                .chain(s.e1.iter_mut())
+                .chain(s.e2.iter_mut())
+                .chain(s.normal.iter_mut())
+        {
+            a.reserve_exact(n);
+        }
+        for &i in order {
+            let [a, b, c] = triangles[i as usize];
+            // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
+            let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+            let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
+            let normal = (b64 - a64).cross(c64 - a64).normalize_or_zero().as_vec3();
+            for k in 0..3 {
+                s.v0[k].push(a[k]);
+                s.e1[k].push(e1[k]);
+                s.e2[k].push(e2[k]);
+                s.normal[k].push(normal[k]);
+            }
+            s.edge_tol
+                .push(EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length()));
+            s.material.push(materials[i as usize]);
+            s.source.push(i);
+        }
+        s
+    }
+
+    pub fn len(&self) -> usize {
+        self.source.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.source.is_empty()
+    }
+
+    pub fn normal(&self, i: usize) -> Vec3 {
+        Vec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i])
+    }
+
+    /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
+    pub fn bytes(&self) -> usize {
+        self.len() * (13 * 4 + 2 * 4)
+    }
+}

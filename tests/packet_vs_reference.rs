@@ -1,0 +1,209 @@
+//! The packet engine against the reference, the oracle.
+//!
+//! Tolerance, and why: the packet engine works in f32, the reference in f64. Where both engines
+//! hit the same triangles, colours agree to about 1e-6 relative, which flips an 8-bit value only
+//! when it lies within that distance of a rounding boundary: at least 99.5 % of pixels must be
+//! exactly equal in 8 bits and the rest within 2 levels. Where a ray passes within f32 rounding
+//! of a triangle edge the engines may hit different triangles, and then the colours may differ
+//! arbitrarily; those pixels are counted apart (by comparing primary hits) and may be at most
+//! 0.05 % of the image.
+
+mod common;
+
+use common::repo;
+use lancer::accel::NO_HIT;
+use lancer::film::encode_srgb8;
+use lancer::render::reference::Reference;
+use lancer::render::wavefront::{PacketOptions, Prepared, primary_hits};
+use lancer::scene::Scene;
+use lancer::{Engine, Image};
+
+struct Agreement {
+    pixels: usize,
+    exact: usize,
+    within2: usize,
+    different_triangle: usize,
+    worst: u8,
+}
+
+/// Compares 8-bit encodings pixel by pixel; pixels listed in `excluded` are counted apart.
+fn agreement(a: &Image, b: &Image, excluded: &[bool]) -> Agreement {
+    let mut r = Agreement {
+        pixels: a.pixels.len(),
+        exact: 0,
+        within2: 0,
+        different_triangle: 0,
+        worst: 0,
+    };
+    for (i, (pa, pb)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        if excluded[i] {
+            r.different_triangle += 1;
+            continue;
+        }
+        let diff = (0..3)
+            .map(|k| encode_srgb8(pa[k]).abs_diff(encode_srgb8(pb[k])))
+            .max()
+            .unwrap();
+        r.worst = r.worst.max(diff);
+        if diff == 0 {
+            r.exact += 1;
+        } else if diff <= 2 {
+            r.within2 += 1;
+        }
+    }
+    r
+}
+
+/// Primary hits of both engines at every pixel centre: the packet engine's must equal the
+/// reference's (triangle, and t to f32 precision) except for ties between triangles sharing an
+/// edge. Returns (pixels, pixels with a different triangle).
+fn compare_primary_hits(scene: &Scene) -> (usize, usize) {
+    let prep = Prepared::new(scene, PacketOptions::default());
+    let packet = primary_hits(&prep);
+    let oracle = Reference::new(scene);
+    let s = &scene.settings;
+    let mut different = 0;
+    for y in 0..s.height {
+        for x in 0..s.width {
+            let d = scene
+                .camera
+                .direction(x as f64 + 0.5, y as f64 + 0.5, s.width, s.height);
+            let (tri, t) = packet[(y * s.width + x) as usize];
+            match oracle.closest(scene.camera.eye, d) {
+                None => assert_eq!(
+                    tri, NO_HIT,
+                    "pixel ({x}, {y}): the packet engine hit, the reference missed"
+                ),
+                Some((t_ref, tri_ref)) => {
+                    assert_ne!(tri, NO_HIT, "pixel ({x}, {y}): the packet engine missed");
+                    let rel = (t as f64 - t_ref).abs() / t_ref;
+                    assert!(rel < 1e-5, "pixel ({x}, {y}): t {t} vs {t_ref}");
+                    if tri as usize != tri_ref {
+                        different += 1;
+                        let (a, b) = (scene.triangles[tri as usize], scene.triangles[tri_ref]);
+                        let shared = a.iter().filter(|v| b.contains(v)).count();
+                        assert!(
+                            shared >= 2,
+                            "pixel ({x}, {y}): triangles {tri} and {tri_ref} share no edge"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    (packet.len(), different)
+}
+
+fn check_scene(name: &str, scene: &Scene) {
+    let options = PacketOptions {
+        record_paths: true,
+        ..PacketOptions::default()
+    };
+    let reference = lancer::render_with(scene, Engine::Reference, options, &|_| {}).unwrap();
+    let packet = lancer::render_with(scene, Engine::Packet, options, &|_| {}).unwrap();
+    let (pr, pp) = (reference.path.unwrap(), packet.path.unwrap());
+    let excluded: Vec<bool> = pr.iter().zip(&pp).map(|(a, b)| a != b).collect();
+    let r = agreement(&reference.image, &packet.image, &excluded);
+    let pct = |n: usize| 100.0 * n as f64 / r.pixels as f64;
+    println!(
+        "{name}: {} px; exact {:.3} %, within 2 levels {:.3} %, other {:.3} %, different triangles {:.3} % ({} px), worst {} levels; background {} vs {}; rays {:?} vs {:?}",
+        r.pixels,
+        pct(r.exact),
+        pct(r.within2),
+        pct(r.pixels - r.exact - r.within2 - r.different_triangle),
+        pct(r.different_triangle),
+        r.different_triangle,
+        r.worst,
+        reference.background_pixels,
+        packet.background_pixels,
+        reference.rays,
+        packet.rays
+    );
+    assert!(pct(r.exact) >= 99.5, "{name}: too few exact pixels");
+    assert_eq!(
+        r.exact + r.within2 + r.different_triangle,
+        r.pixels,
+        "{name}: a pixel differs by more than 2 levels"
+    );
+    assert!(
+        pct(r.different_triangle) <= 0.05,
+        "{name}: too many pixels hit different triangles"
+    );
+    // A silhouette pixel can hit in one engine and miss in the other: such pixels are among
+    // those with different paths.
+    let bg_diff = reference
+        .background_pixels
+        .abs_diff(packet.background_pixels) as usize;
+    assert!(
+        bg_diff <= r.different_triangle,
+        "{name}: background pixels differ"
+    );
+}
+
+#[test]
+fn seed_room_full_size_agrees() {
+    let scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    check_scene("seed-room 1080x1080 depth 15", &scene);
+}
+
+#[test]
+fn seed_room_primary_hits_agree() {
+    let scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    let (pixels, different) = compare_primary_hits(&scene);
+    println!(
+        "seed room primary hits: {different} of {pixels} pixels on a different triangle (ties on shared edges)"
+    );
+    assert!(different * 10_000 < pixels, "{different}");
+}
+
+#[test]
+fn every_scene_agrees() {
+    let mut names: Vec<_> = std::fs::read_dir(repo("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        // The seed room has its own tests above.
+        .filter(|p| !p.ends_with("seed-room.toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 2);
+    for path in names {
+        let scene = Scene::load(&path).unwrap();
+        check_scene(&path.file_name().unwrap().to_string_lossy(), &scene);
+    }
+}
+
+/// The image must not depend on the number of threads (bit for bit), and the closed room must
+/// show no background pixel whatever the tile size.
+#[test]
+fn seed_room_is_thread_count_invariant_and_closed_for_any_tile() {
+    let mut scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    scene.settings.width = 360;
+    scene.settings.height = 360;
+    let render = |threads: usize, tile: u32| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let options = PacketOptions {
+            tile,
+            ..PacketOptions::default()
+        };
+        pool.install(|| lancer::render_with(&scene, Engine::Packet, options, &|_| {}).unwrap())
+    };
+    let one = render(1, 16);
+    assert_eq!(one.background_pixels, 0);
+    for threads in [2, 3] {
+        let other = render(threads, 16);
+        assert!(
+            one.image == other.image,
+            "{threads} threads changed the image"
+        );
+        assert_eq!(one.rays, other.rays);
+    }
+    for tile in [1, 3, 8, 13, 64, 360, 1000] {
+        let out = render(2, tile);
+        assert_eq!(out.background_pixels, 0, "tile {tile}");
+        assert_eq!(out.rays.primary, 360 * 360, "tile {tile}");
+    }
+}
