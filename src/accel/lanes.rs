@@ -8,7 +8,7 @@
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-use wide::{f32x4, f32x8};
+use wide::{f32x4, f32x8, u32x4, u32x8};
 
 /// A vector of `N` f32 lanes.
 pub trait Lanes:
@@ -55,10 +55,13 @@ pub trait Lanes:
     fn none(self) -> bool;
     /// The mask of the first `n` lanes.
     fn first_lanes(n: usize) -> Self;
+    /// The power of two of each lane's binary exponent (its sign, mantissa cleared):
+    /// 2^⌊log2 |x|⌋ for normal numbers, 0 for zero and subnormals.
+    fn exponent_power(self) -> Self;
 }
 
 macro_rules! impl_lanes {
-    ($t:ty, $n:expr) => {
+    ($t:ty, $u:ty, $n:expr) => {
         impl Lanes for $t {
             const N: usize = $n;
             #[inline(always)]
@@ -141,6 +144,11 @@ macro_rules! impl_lanes {
                 <$t>::none(self)
             }
             #[inline(always)]
+            fn exponent_power(self) -> Self {
+                let bits: $u = wide::bytemuck::cast(self);
+                wide::bytemuck::cast(bits & <$u>::splat(0x7f80_0000))
+            }
+            #[inline(always)]
             fn first_lanes(n: usize) -> Self {
                 let mut a = [0.0f32; $n];
                 for (i, v) in a.iter_mut().enumerate() {
@@ -169,8 +177,8 @@ impl PowLanes for f32x4 {
     }
 }
 
-impl_lanes!(f32x4, 4);
-impl_lanes!(f32x8, 8);
+impl_lanes!(f32x4, u32x4, 4);
+impl_lanes!(f32x8, u32x8, 8);
 
 #[cfg(test)]
 mod tests {
@@ -189,6 +197,11 @@ mod tests {
             .store_bits(&mut bits);
         assert_eq!(&bits[..3], &[7, 7, u32::MAX]);
         assert_eq!(L::first_lanes(3).bitmask(), 0b111);
+        let mut pw = vec![0.0; L::N];
+        L::splat(-5.5).exponent_power().store(&mut pw);
+        assert_eq!(pw[0], 4.0);
+        L::splat(0.75).exponent_power().store(&mut pw);
+        assert_eq!(pw[0], 0.5);
         assert!(L::first_lanes(0).none());
         // powf against std at the exponents materials use.
         for (x, n) in [

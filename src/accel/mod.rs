@@ -117,12 +117,68 @@ impl RaySoa {
         }
     }
 
+    /// Makes room for up to `n` rays padded to a multiple of `lanes`, every slot a harmless
+    /// padding ray; write rays with [`RaySoa::slices`] then fix the count with
+    /// [`RaySoa::finish`]. Writing into slices, not pushing, keeps the hot loops free of
+    /// capacity checks and of the reloads a possible reallocation forces.
+    pub fn reset(&mut self, n: usize, lanes: usize) {
+        let cap = n.next_multiple_of(lanes);
+        for k in 0..3 {
+            self.o[k].clear();
+            self.o[k].resize(cap, 0.0);
+            self.d[k].clear();
+            self.d[k].resize(cap, if k == 2 { 1.0 } else { 0.0 });
+        }
+        self.t_max.clear();
+        self.t_max.resize(cap, 0.0);
+        self.len = 0;
+    }
+
+    /// The arrays as slices, for writing rays by index after [`RaySoa::reset`].
+    pub fn slices(&mut self) -> RaySlices<'_> {
+        let [ox, oy, oz] = &mut self.o;
+        let [dx, dy, dz] = &mut self.d;
+        RaySlices {
+            o: [ox, oy, oz],
+            d: [dx, dy, dz],
+            t_max: &mut self.t_max,
+        }
+    }
+
+    /// Sets the number of rays written since [`RaySoa::reset`]; drops unused whole packets.
+    pub fn finish(&mut self, len: usize, lanes: usize) {
+        let cap = len.next_multiple_of(lanes);
+        for a in self.o.iter_mut().chain(self.d.iter_mut()) {
+            a.truncate(cap);
+        }
+        self.t_max.truncate(cap);
+        self.len = len;
+    }
+
     pub fn origin(&self, i: usize) -> Vec3 {
         Vec3::new(self.o[0][i], self.o[1][i], self.o[2][i])
     }
 
     pub fn dir(&self, i: usize) -> Vec3 {
         Vec3::new(self.d[0][i], self.d[1][i], self.d[2][i])
+    }
+}
+
+/// Mutable views of a [`RaySoa`]'s arrays.
+pub struct RaySlices<'a> {
+    pub o: [&'a mut [f32]; 3],
+    pub d: [&'a mut [f32]; 3],
+    pub t_max: &'a mut [f32],
+}
+
+impl RaySlices<'_> {
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, o: Vec3, d: Vec3, t_max: f32) {
+        for k in 0..3 {
+            self.o[k][i] = o[k];
+            self.d[k][i] = d[k];
+        }
+        self.t_max[i] = t_max;
     }
 }
 

@@ -237,6 +237,7 @@ pub fn occluded_packet<L: Lanes>(
 }
 
 /// Nearest hit of every ray of `rays` (padded to a multiple of `L::N`) into `hits`.
+#[inline(never)]
 pub fn trace_closest<L: Lanes>(
     accel: &Accel,
     rays: &RaySoa,
@@ -258,6 +259,7 @@ pub fn trace_closest<L: Lanes>(
 
 /// For every ray of `rays` (padded to a multiple of `L::N`), whether something blocks it
 /// before its `t_max`: written to `blocked` as 0 or 1.
+#[inline(never)]
 pub fn trace_occluded<L: Lanes>(
     accel: &Accel,
     rays: &RaySoa,

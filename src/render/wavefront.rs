@@ -22,7 +22,7 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::offset::{shadow_t_max_f32, spawn_origin_f32};
+use super::offset::{OFFSET_ULPS, offset_distance_f32};
 use super::shading::{reflect, refract};
 use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
 use crate::accel::packet::{trace_closest, trace_occluded};
@@ -122,74 +122,115 @@ impl<'s> Prepared<'s> {
     }
 }
 
-/// Rays of one level: geometry for the kernels, plus where each one's colour goes.
+/// Where a ray's colour goes: the tile pixel and the weight of its contribution.
+#[derive(Clone, Copy, Debug, Default)]
+struct RayInfo {
+    pixel: u32,
+    weight: Vec3,
+}
+
+/// Rays of one level: geometry for the kernels (SoA), and where each one's colour goes.
 #[derive(Default)]
 struct RayBatch {
     rays: RaySoa,
-    pixel: Vec<u32>,
-    weight: Vec<Vec3>,
+    info: Vec<RayInfo>,
 }
 
 impl RayBatch {
-    fn clear(&mut self) {
-        self.rays.clear();
-        self.pixel.clear();
-        self.weight.clear();
+    /// Room for up to `n` rays; write them with `slices` and `info`, then `finish`.
+    fn reset(&mut self, n: usize, lanes: usize) {
+        self.rays.reset(n, lanes);
+        self.info.clear();
+        self.info.resize(n, RayInfo::default());
     }
 
-    fn push(&mut self, o: Vec3, d: Vec3, pixel: u32, weight: Vec3) {
-        self.rays.push(o, d, f32::INFINITY);
-        self.pixel.push(pixel);
-        self.weight.push(weight);
+    fn finish(&mut self, len: usize, lanes: usize) {
+        self.rays.finish(len, lanes);
+        self.info.truncate(len);
+    }
+
+    fn len(&self) -> usize {
+        self.info.len()
     }
 }
 
-/// Hits that need lighting: point, normal facing the ray, the ray, its material and weight.
+/// Hits that need lighting, as arrays the SIMD light pass loads directly, padded to whole
+/// packets with zeros (a zero normal makes N·L = 0, so padding lanes light nothing).
 #[derive(Default)]
-struct SurfaceBatch {
-    p: Vec<Vec3>,
-    n: Vec<Vec3>,
-    d: Vec<Vec3>,
-    /// The incoming ray's origin (the offset rule scales with it).
-    from: Vec<Vec3>,
-    entering: Vec<bool>,
-    material: Vec<u32>,
-    pixel: Vec<u32>,
-    weight: Vec<Vec3>,
+struct SurfaceSoa {
+    p: [Vec<f32>; 3],
+    /// Geometric normal turned to face the incoming ray.
+    n: [Vec<f32>; 3],
+    d: [Vec<f32>; 3],
+    /// How far spawned rays start off the surface (the offset rule, computed once per hit).
+    offset: Vec<f32>,
+    /// Ray weight × Kd, and ray weight × Ks where the material has a highlight.
+    w_kd: [Vec<f32>; 3],
+    w_ks: [Vec<f32>; 3],
+    ns: Vec<f32>,
+    /// What the scalar passes need: pixel, weight, material, side.
+    info: Vec<SurfaceInfo>,
 }
 
-impl SurfaceBatch {
-    fn clear(&mut self) {
-        self.p.clear();
-        self.n.clear();
-        self.d.clear();
-        self.from.clear();
-        self.entering.clear();
-        self.material.clear();
-        self.pixel.clear();
-        self.weight.clear();
+#[derive(Clone, Copy, Debug, Default)]
+struct SurfaceInfo {
+    pixel: u32,
+    material: u32,
+    entering: bool,
+    weight: Vec3,
+}
+
+impl SurfaceSoa {
+    fn arrays(&mut self) -> impl Iterator<Item = &mut Vec<f32>> {
+        self.p
+            .iter_mut()
+            .chain(self.n.iter_mut())
+            .chain(self.d.iter_mut())
+            .chain(self.w_kd.iter_mut())
+            .chain(self.w_ks.iter_mut())
+            .chain([&mut self.offset, &mut self.ns])
+    }
+
+    fn reset(&mut self, n: usize, lanes: usize) {
+        let cap = n.next_multiple_of(lanes);
+        for a in self.arrays() {
+            a.clear();
+            a.resize(cap, 0.0);
+        }
+        self.info.clear();
+    }
+
+    fn finish(&mut self, lanes: usize) {
+        let cap = self.info.len().next_multiple_of(lanes);
+        for a in self.arrays() {
+            a.truncate(cap);
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.info.len()
+    }
+
+    fn p(&self, j: usize) -> Vec3 {
+        Vec3::new(self.p[0][j], self.p[1][j], self.p[2][j])
+    }
+
+    fn n(&self, j: usize) -> Vec3 {
+        Vec3::new(self.n[0][j], self.n[1][j], self.n[2][j])
+    }
+
+    fn d(&self, j: usize) -> Vec3 {
+        Vec3::new(self.d[0][j], self.d[1][j], self.d[2][j])
     }
 }
 
-/// Shadow rays towards one light, one per surface with N·L > 0.
+/// Shadow rays towards one light, one per surface with N·L > 0, with the light's Phong term
+/// for that surface (added if the ray is not blocked).
 #[derive(Default)]
 struct ShadowBatch {
     rays: RaySoa,
+    contribution: Vec<Vec3>,
     surface: Vec<u32>,
-    n_dot_l: Vec<f32>,
-    /// Unit direction from the hit point to the light (for the mirror direction R).
-    l: [Vec<f32>; 3],
-}
-
-impl ShadowBatch {
-    fn clear(&mut self) {
-        self.rays.clear();
-        self.surface.clear();
-        self.n_dot_l.clear();
-        for a in &mut self.l {
-            a.clear();
-        }
-    }
 }
 
 /// Everything a thread needs to render tiles, reused from tile to tile.
@@ -198,7 +239,7 @@ pub struct Scratch {
     current: RayBatch,
     next: RayBatch,
     hits: HitSoa,
-    surfaces: SurfaceBatch,
+    surfaces: SurfaceSoa,
     shadow: ShadowBatch,
     blocked: Vec<u8>,
     stack: Vec<u32>,
@@ -290,6 +331,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
 }
 
 /// Renders the `tw` x `th` tile at (`x0`, `y0`) into `scratch.accum` (row-major, `tw` wide).
+#[inline(never)]
 fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw: u32, th: u32) {
     let scene = prep.scene;
     let s = &scene.settings;
@@ -300,37 +342,45 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     sc.any_hit.resize(n, false);
     sc.path.clear();
     sc.path.resize(n, 0);
-    let eye = scene.camera.eye;
+    let eye = scene.camera.eye.as_vec3();
     let sample_weight = Vec3::splat(1.0 / s.spp as f32);
     let max_level = if prep.secondary { s.max_depth } else { 0 };
     for sample in 0..s.spp {
         let (dx, dy) = sample_offset(sample, s.spp);
-        sc.current.clear();
-        for by in (0..th).step_by(2) {
-            for bx in (0..tw).step_by(4) {
-                for yy in by..(by + 2).min(th) {
-                    for xx in bx..(bx + 4).min(tw) {
-                        let fx = (x0 + xx) as f64 + dx;
-                        let fy = (y0 + yy) as f64 + dy;
-                        let d = scene.camera.direction(fx, fy, s.width, s.height);
-                        sc.current
-                            .push(eye.as_vec3(), d.as_vec3(), yy * tw + xx, sample_weight);
+        sc.current.reset(n, L::N);
+        let mut k = 0;
+        {
+            let mut rays = sc.current.rays.slices();
+            for by in (0..th).step_by(2) {
+                for bx in (0..tw).step_by(4) {
+                    for yy in by..(by + 2).min(th) {
+                        for xx in bx..(bx + 4).min(tw) {
+                            let fx = (x0 + xx) as f64 + dx;
+                            let fy = (y0 + yy) as f64 + dy;
+                            let d = scene.camera.direction(fx, fy, s.width, s.height);
+                            rays.set(k, eye, d.as_vec3(), f32::INFINITY);
+                            sc.current.info[k] = RayInfo {
+                                pixel: yy * tw + xx,
+                                weight: sample_weight,
+                            };
+                            k += 1;
+                        }
                     }
                 }
             }
         }
-        sc.rays.primary += sc.current.pixel.len() as u64;
+        sc.current.finish(k, L::N);
+        sc.rays.primary += sc.current.len() as u64;
         let mut level = 0;
         loop {
-            sc.current.rays.pad(L::N);
             trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits, &mut sc.stack);
             if level == 0 {
-                for (i, &px) in sc.current.pixel.iter().enumerate() {
-                    sc.any_hit[px as usize] |= sc.hits.tri[i] != NO_HIT;
+                for (info, &tri) in sc.current.info.iter().zip(&sc.hits.tri) {
+                    sc.any_hit[info.pixel as usize] |= tri != NO_HIT;
                 }
             }
             shade_level::<L>(prep, sc, level, level < max_level);
-            if sc.next.pixel.is_empty() {
+            if sc.next.len() == 0 {
                 break;
             }
             std::mem::swap(&mut sc.current, &mut sc.next);
@@ -342,16 +392,32 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
 
 /// Shades the current batch's hits into the accumulators; spawns children into `sc.next`
 /// when `spawn` (the level is below the maximum depth).
+#[inline(never)]
 fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: bool) {
-    let scene = prep.scene;
+    gather_surfaces::<L>(prep, sc, level);
+    for li in 0..prep.scene.lights.len() {
+        light_surfaces::<L>(prep, sc, level, li);
+    }
+    let n = if spawn { sc.surfaces.len() * 2 } else { 0 };
+    sc.next.reset(n, L::N);
+    let len = if spawn { spawn_children(prep, &sc.surfaces, &mut sc.next, &mut sc.rays) } else { 0 };
+    sc.next.finish(len, L::N);
+}
+
+/// Adds the background, constant colours and ambient terms of the current batch's rays, and
+/// collects the hits that need lighting into `sc.surfaces`.
+#[inline(never)]
+fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
-    let background = scene.settings.background;
+    let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
     let batch = &sc.current;
-    let surf = &mut sc.surfaces;
-    surf.clear();
-    for i in 0..batch.pixel.len() {
-        let (px, w) = (batch.pixel[i] as usize, batch.weight[i]);
+    let sf = &mut sc.surfaces;
+    let accum = &mut sc.accum[..];
+    sf.reset(batch.len(), L::N);
+    let mut j = 0;
+    for (i, info) in batch.info.iter().enumerate() {
+        let (px, w) = (info.pixel as usize, info.weight);
         let tri = sc.hits.tri[i];
         if record {
             let id = if tri == NO_HIT {
@@ -362,182 +428,196 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
             sc.path[px] = sc.path[px].wrapping_add(path::hit(level, id));
         }
         if tri == NO_HIT {
-            sc.accum[px] += w * background;
+            accum[px] += w * background;
             continue;
         }
-        let m = &prep.materials[tris.material[tri as usize] as usize];
+        let material = tris.material[tri as usize];
+        let m = &prep.materials[material as usize];
         if m.kind == MaterialKind::Constant {
-            sc.accum[px] += w * m.kd;
+            accum[px] += w * m.kd;
             continue;
         }
         let (o, d) = (batch.rays.origin(i), batch.rays.dir(i));
         let p = o + d * sc.hits.t[i];
         let normal = tris.normal(tri as usize);
         let entering = normal.dot(d) < 0.0;
-        sc.accum[px] += w * m.ambient;
-        surf.p.push(p);
-        surf.n.push(if entering { normal } else { -normal });
-        surf.d.push(d);
-        surf.from.push(o);
-        surf.entering.push(entering);
-        surf.material.push(tris.material[tri as usize]);
-        surf.pixel.push(px as u32);
-        surf.weight.push(w);
+        let n = if entering { normal } else { -normal };
+        accum[px] += w * m.ambient;
+        let magnitude = p.abs().max_element().max(o.abs().max_element());
+        let (w_kd, w_ks) = (w * m.kd, w * m.ks_highlight);
+        for k in 0..3 {
+            sf.p[k][j] = p[k];
+            sf.n[k][j] = n[k];
+            sf.d[k][j] = d[k];
+            sf.w_kd[k][j] = w_kd[k];
+            sf.w_ks[k][j] = w_ks[k];
+        }
+        sf.offset[j] = offset_distance_f32(magnitude);
+        sf.ns[j] = m.ns;
+        sf.info.push(SurfaceInfo {
+            pixel: px as u32,
+            material,
+            entering,
+            weight: w,
+        });
+        j += 1;
     }
+    sf.finish(L::N);
+}
 
-    for (li, light) in scene.lights.iter().enumerate() {
-        let sh = &mut sc.shadow;
-        sh.clear();
-        for j in 0..surf.p.len() {
-            let (p, n) = (surf.p[j], surf.n[j]);
-            let l = (light.position - p).normalize_or_zero();
-            let n_dot_l = n.dot(l);
-            if n_dot_l <= 0.0 {
+/// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
+/// shadow ray and the Phong term (`I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`); lanes facing the
+/// light are compacted into the shadow batch, which is traced for occlusion; unblocked ones
+/// add their term to their pixel.
+#[inline(never)]
+fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: usize) {
+    let light = prep.scene.lights[li];
+    let sf = &sc.surfaces;
+    let sh = &mut sc.shadow;
+    let count = sf.len();
+    sh.rays.reset(count, L::N);
+    sh.contribution.clear();
+    sh.contribution.resize(count, Vec3::ZERO);
+    sh.surface.clear();
+    sh.surface.resize(count, 0);
+    let lp = [0, 1, 2].map(|k| L::splat(light.position[k]));
+    let intensity = [0, 1, 2].map(|k| L::splat(light.color[k]));
+    let lp_magnitude = L::splat(light.position.abs().max_element());
+    let zero = L::splat(0.0);
+    let offset_scale = L::splat(OFFSET_ULPS as f32 * f32::EPSILON);
+    let mut lanes = [[0.0f32; 16]; 10];
+    let mut written = 0;
+    {
+        let mut rays = sh.rays.slices();
+        for start in (0..count).step_by(L::N) {
+            let p = [0, 1, 2].map(|k| L::load(&sf.p[k][start..]));
+            let n = [0, 1, 2].map(|k| L::load(&sf.n[k][start..]));
+            let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
+            let inv_len = L::splat(1.0) / (to_l[0] * to_l[0] + to_l[1] * to_l[1] + to_l[2] * to_l[2]).sqrt();
+            let l = to_l.map(|c| c * inv_len);
+            let n_dot_l = n[0] * l[0] + n[1] * l[1] + n[2] * l[2];
+            let facing = n_dot_l.gt(zero);
+            let bits = facing.bitmask();
+            if bits == 0 {
                 continue;
             }
-            let so = spawn_origin_f32(p, surf.from[j], n);
-            let to_light = light.position - so;
-            let dist = to_light.length();
-            sh.rays.push(
-                so,
-                to_light / dist,
-                shadow_t_max_f32(so, light.position, dist),
-            );
-            sh.surface.push(j as u32);
-            sh.n_dot_l.push(n_dot_l);
+            // Shadow ray: from the offset origin to the light, stopping the same offset short.
+            let off = L::load(&sf.offset[start..]);
+            let so = [0, 1, 2].map(|k| p[k] + n[k] * off);
+            let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
+            let dist = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+            let inv_dist = L::splat(1.0) / dist;
+            let magnitude = so[0].abs().max(so[1].abs()).max(so[2].abs()).max(lp_magnitude);
+            let t_max = dist - magnitude.max(L::splat(f32::MIN_POSITIVE)).exponent_power() * offset_scale;
+            // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
+            let d = [0, 1, 2].map(|k| L::load(&sf.d[k][start..]));
+            let two_ndl = n_dot_l + n_dot_l;
+            let r = [0, 1, 2].map(|k| two_ndl * n[k] - l[k]);
+            let r_dot_v = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
+            let positive = r_dot_v.gt(zero);
+            let base = positive.select(r_dot_v, L::splat(0.5));
+            let spec = positive.select(base.powf(L::load(&sf.ns[start..])), zero);
             for k in 0..3 {
-                sh.l[k].push(l[k]);
+                let w_kd = L::load(&sf.w_kd[k][start..]);
+                let w_ks = L::load(&sf.w_ks[k][start..]);
+                (intensity[k] * (w_kd * n_dot_l + w_ks * spec)).store(&mut lanes[k]);
+                so[k].store(&mut lanes[3 + k]);
+                (t[k] * inv_dist).store(&mut lanes[6 + k]);
+            }
+            t_max.store(&mut lanes[9]);
+            let mut b = bits;
+            while b != 0 {
+                let lane = b.trailing_zeros() as usize;
+                b &= b - 1;
+                let at = |r: usize| lanes[r][lane];
+                rays.set(
+                    written,
+                    Vec3::new(at(3), at(4), at(5)),
+                    Vec3::new(at(6), at(7), at(8)),
+                    at(9),
+                );
+                sh.contribution[written] = Vec3::new(at(0), at(1), at(2));
+                sh.surface[written] = (start + lane) as u32;
+                written += 1;
             }
         }
-        if sh.surface.is_empty() {
-            continue;
-        }
-        sc.rays.shadow += sh.surface.len() as u64;
-        sh.rays.pad(L::N);
-        let padded = sh.rays.t_max.len();
-        sh.n_dot_l.resize(padded, 0.0);
-        for a in &mut sh.l {
-            a.resize(padded, 0.0);
-        }
-        trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked, &mut sc.stack);
-        if record {
-            for (e, &j) in sh.surface.iter().enumerate() {
-                let px = surf.pixel[j as usize] as usize;
-                let event = path::shadow(level, li, sc.blocked[e] != 0);
-                sc.path[px] = sc.path[px].wrapping_add(event);
-            }
-        }
-        phong_bulk::<L>(prep, surf, sh, &sc.blocked, light.color, &mut sc.accum);
     }
-
-    sc.next.clear();
-    if !spawn {
+    sh.rays.finish(written, L::N);
+    if written == 0 {
         return;
     }
+    sc.rays.shadow += written as u64;
+    trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked, &mut sc.stack);
+    for e in 0..written {
+        let info = &sf.info[sh.surface[e] as usize];
+        if prep.options.record_paths {
+            let event = path::shadow(level, li, sc.blocked[e] != 0);
+            let px = info.pixel as usize;
+            sc.path[px] = sc.path[px].wrapping_add(event);
+        }
+        if sc.blocked[e] == 0 {
+            sc.accum[info.pixel as usize] += sh.contribution[e];
+        }
+    }
+}
+
+/// Reflected and refracted rays of the surfaces into `next` (reset for 2 rays per surface);
+/// returns how many were written.
+#[inline(never)]
+fn spawn_children(
+    prep: &Prepared,
+    sf: &SurfaceSoa,
+    next: &mut RayBatch,
+    counts: &mut RayCounts,
+) -> usize {
     let min_weight = prep.options.min_weight;
     let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
-    for j in 0..surf.p.len() {
-        let m = &prep.materials[surf.material[j] as usize];
-        let (p, n, d, w) = (surf.p[j], surf.n[j], surf.d[j], surf.weight[j]);
-        let px = surf.pixel[j];
+    let mut rays = next.rays.slices();
+    let info = &mut next.info[..];
+    let mut k = 0;
+    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3| {
+        rays.set(k, o, d, f32::INFINITY);
+        info[k] = RayInfo { pixel, weight };
+        k += 1;
+    };
+    for (j, si) in sf.info.iter().enumerate() {
+        let m = &prep.materials[si.material as usize];
+        if !m.kind.reflects() {
+            continue;
+        }
+        let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
         match m.kind {
             MaterialKind::Mirror => {
-                let cw = w * m.ks;
-                if keep(cw) && m.ks != Vec3::ZERO {
-                    let r = reflect(d.as_dvec3(), n.as_dvec3()).as_vec3();
-                    sc.next
-                        .push(spawn_origin_f32(p, surf.from[j], n), r, px, cw);
-                    sc.rays.reflection += 1;
+                let cw = si.weight * m.ks;
+                if keep(cw) {
+                    let r = d - n * (2.0 * d.dot(n));
+                    emit(p + n * off, r, si.pixel, cw);
+                    counts.reflection += 1;
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
                 let ni = m.ni as f64;
-                let (n1, n2) = if surf.entering[j] {
-                    (1.0, ni)
-                } else {
-                    (ni, 1.0)
-                };
+                let (n1, n2) = if si.entering { (1.0, ni) } else { (ni, 1.0) };
                 let (d64, n64) = (d.as_dvec3(), n.as_dvec3());
                 let r = refract(d64, n64, n1, n2);
-                let rw = w * r.reflectance as f32;
+                let rw = si.weight * r.reflectance as f32;
                 if r.reflectance > 0.0 && keep(rw) {
                     let dir = reflect(d64, n64).as_vec3();
-                    sc.next
-                        .push(spawn_origin_f32(p, surf.from[j], n), dir, px, rw);
-                    sc.rays.reflection += 1;
+                    emit(p + n * off, dir, si.pixel, rw);
+                    counts.reflection += 1;
                 }
                 if let (MaterialKind::Glass, Some(t)) = (m.kind, r.transmitted) {
-                    let tw = w * m.tf * (1.0 - r.reflectance) as f32;
+                    let tw = si.weight * m.tf * (1.0 - r.reflectance) as f32;
                     if keep(tw) {
-                        sc.next
-                            .push(spawn_origin_f32(p, surf.from[j], -n), t.as_vec3(), px, tw);
-                        sc.rays.refraction += 1;
+                        emit(p - n * off, t.as_vec3(), si.pixel, tw);
+                        counts.refraction += 1;
                     }
                 }
             }
             _ => {}
         }
     }
-}
-
-/// Diffuse and highlight of one light for every unblocked shadow ray, `L` lanes at a time:
-/// `accum += weight × I × (Kd·N·L + Ks·max(0, R·V)^Ns)`.
-fn phong_bulk<L: Lanes>(
-    prep: &Prepared,
-    surf: &SurfaceBatch,
-    sh: &ShadowBatch,
-    blocked: &[u8],
-    intensity: Vec3,
-    accum: &mut [Vec3],
-) {
-    let count = sh.surface.len();
-    let mut lane_n = [[0.0f32; 16]; 3];
-    let mut lane_d = [[0.0f32; 16]; 3];
-    let mut lane_ns = [0.0f32; 16];
-    let mut out_diffuse = [0.0f32; 16];
-    let mut out_spec = [0.0f32; 16];
-    for start in (0..count).step_by(L::N) {
-        let lanes = (count - start).min(L::N);
-        for lane in 0..lanes {
-            let j = sh.surface[start + lane] as usize;
-            let m = &prep.materials[surf.material[j] as usize];
-            for k in 0..3 {
-                lane_n[k][lane] = surf.n[j][k];
-                lane_d[k][lane] = surf.d[j][k];
-            }
-            lane_ns[lane] = m.ns;
-        }
-        for lane in lanes..L::N {
-            for k in 0..3 {
-                lane_n[k][lane] = 0.0;
-                lane_d[k][lane] = 0.0;
-            }
-            lane_ns[lane] = 1.0;
-        }
-        let n = [0, 1, 2].map(|k| L::load(&lane_n[k]));
-        let d = [0, 1, 2].map(|k| L::load(&lane_d[k]));
-        let l = [0, 1, 2].map(|k| L::load(&sh.l[k][start..]));
-        let n_dot_l = L::load(&sh.n_dot_l[start..]);
-        // R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
-        let two_ndl = n_dot_l + n_dot_l;
-        let r = [0, 1, 2].map(|k| two_ndl * n[k] - l[k]);
-        let r_dot_v = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
-        let positive = r_dot_v.gt(L::splat(0.0));
-        let base = positive.select(r_dot_v, L::splat(0.5));
-        let spec = positive.select(base.powf(L::load(&lane_ns)), L::splat(0.0));
-        n_dot_l.store(&mut out_diffuse);
-        spec.store(&mut out_spec);
-        for lane in 0..lanes {
-            let e = start + lane;
-            if blocked[e] != 0 {
-                continue;
-            }
-            let j = sh.surface[e] as usize;
-            let m = &prep.materials[surf.material[j] as usize];
-            let local = m.kd * out_diffuse[lane] + m.ks_highlight * out_spec[lane];
-            accum[surf.pixel[j] as usize] += surf.weight[j] * intensity * local;
-        }
-    }
+    k
 }
 
 /// The nearest hit of every pixel centre's camera ray, row-major: (scene triangle index or
