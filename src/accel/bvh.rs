@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use glam::Vec3;
-use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, triangle::Triangle};
+use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2_from_tris, triangle::Triangle};
 
 /// One node, 32 bytes. A leaf (`count > 0`) holds triangles `first..first + count` of the
 /// SoA; an inner node (`count == 0`) has children `first` and `first + 1`, and `axis` says
@@ -49,6 +49,7 @@ pub fn build(
     triangles: &[[Vec3; 3]],
     quality: BuildQuality,
     max_leaf: u32,
+    pre_split: bool,
 ) -> (Vec<Node>, Vec<u32>, usize) {
     let tris: Vec<Triangle> = triangles
         .iter()
@@ -60,7 +61,8 @@ pub fn build(
         .collect();
     let mut params = quality.params();
     params.max_prims_per_leaf = max_leaf.clamp(1, 255);
-    let bvh = build_bvh2(&tris, params, &mut Duration::default());
+    params.pre_split = pre_split;
+    let bvh = build_bvh2_from_tris(&tris, params, &mut Duration::default());
 
     let mut nodes: Vec<Node> = Vec::with_capacity(bvh.nodes.len());
     let mut order: Vec<u32> = Vec::with_capacity(triangles.len());

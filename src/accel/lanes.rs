@@ -10,6 +10,12 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 use wide::{f32x4, f32x8, u32x4, u32x8};
 
+/// `[f(0), f(1), f(2)]`, always inlined (`<[T; 3]>::map` is not, in the kernels).
+#[inline(always)]
+pub fn arr3<T>(mut f: impl FnMut(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
+}
+
 /// A vector of `N` f32 lanes.
 pub trait Lanes:
     Copy
@@ -45,6 +51,8 @@ pub trait Lanes:
     fn max(self, o: Self) -> Self;
     /// `self * a + b`, fused where the CPU has FMA.
     fn mul_add(self, a: Self, b: Self) -> Self;
+    /// `self * a - b`, fused where the CPU has FMA.
+    fn mul_sub(self, a: Self, b: Self) -> Self;
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
     /// `self^n` lane by lane (self >= 0).
@@ -118,6 +126,10 @@ macro_rules! impl_lanes {
             #[inline(always)]
             fn mul_add(self, a: Self, b: Self) -> Self {
                 <$t>::mul_add(self, a, b)
+            }
+            #[inline(always)]
+            fn mul_sub(self, a: Self, b: Self) -> Self {
+                <$t>::mul_sub(self, a, b)
             }
             #[inline(always)]
             fn sqrt(self) -> Self {

@@ -28,6 +28,9 @@ pub struct AccelOptions {
     pub quality: BuildQuality,
     /// Most triangles in one leaf.
     pub max_leaf: u32,
+    /// Split the boxes of large triangles before building (a triangle may then appear in
+    /// several leaves).
+    pub pre_split: bool,
 }
 
 impl Default for AccelOptions {
@@ -35,7 +38,8 @@ impl Default for AccelOptions {
         AccelOptions {
             flat_max: 0,
             quality: BuildQuality::default(),
-            max_leaf: 4,
+            max_leaf: 2,
+            pre_split: false,
         }
     }
 }
@@ -59,7 +63,12 @@ impl Accel {
                 depth: 0,
             };
         }
-        let (nodes, order, depth) = bvh::build(triangles, options.quality, options.max_leaf);
+        let (nodes, order, depth) = bvh::build(
+            triangles,
+            options.quality,
+            options.max_leaf,
+            options.pre_split,
+        );
         Accel {
             tris: TriangleSoa::gather(triangles, materials, &order),
             nodes,
@@ -73,65 +82,35 @@ impl Accel {
     }
 }
 
-/// A batch of rays, one coordinate per array; every array has the same length, padded by
-/// [`RaySoa::pad`] to a whole number of packets.
+/// A batch of rays, one coordinate per array. The arrays are storage that only grows: the
+/// batch holds `len` rays followed by padding rays up to a whole number of packets
+/// (`padded_len`), and nothing past that is read. Rays are written by index into
+/// [`RaySoa::slices`] between [`RaySoa::reset`] and [`RaySoa::finish`]: no pushes (and so no
+/// capacity checks or reloads after a possible reallocation) in the hot loops, no clearing.
 #[derive(Clone, Debug, Default)]
 pub struct RaySoa {
     pub o: [Vec<f32>; 3],
     pub d: [Vec<f32>; 3],
     pub t_max: Vec<f32>,
-    /// Rays before padding.
-    pub len: usize,
+    len: usize,
+    padded: usize,
 }
 
 impl RaySoa {
-    pub fn clear(&mut self) {
-        for a in self.o.iter_mut().chain(self.d.iter_mut()) {
-            a.clear();
-        }
-        self.t_max.clear();
-        self.len = 0;
-    }
-
-    /// Appends a ray; returns its index.
-    #[inline]
-    pub fn push(&mut self, o: Vec3, d: Vec3, t_max: f32) -> usize {
-        debug_assert_eq!(self.t_max.len(), self.len, "push after pad");
-        for k in 0..3 {
-            self.o[k].push(o[k]);
-            self.d[k].push(d[k]);
-        }
-        self.t_max.push(t_max);
-        self.len += 1;
-        self.len - 1
-    }
-
-    /// Pads with harmless rays (t_max 0: they can hit nothing) to a multiple of `n`.
-    pub fn pad(&mut self, n: usize) {
-        while !self.t_max.len().is_multiple_of(n) {
-            for k in 0..3 {
-                self.o[k].push(0.0);
-                self.d[k].push(if k == 2 { 1.0 } else { 0.0 });
-            }
-            self.t_max.push(0.0);
-        }
-    }
-
-    /// Makes room for up to `n` rays padded to a multiple of `lanes`, every slot a harmless
-    /// padding ray; write rays with [`RaySoa::slices`] then fix the count with
-    /// [`RaySoa::finish`]. Writing into slices, not pushing, keeps the hot loops free of
-    /// capacity checks and of the reloads a possible reallocation forces.
+    /// Makes room for up to `n` rays padded to a multiple of `lanes`; the batch is empty
+    /// until [`RaySoa::finish`].
     pub fn reset(&mut self, n: usize, lanes: usize) {
         let cap = n.next_multiple_of(lanes);
-        for k in 0..3 {
-            self.o[k].clear();
-            self.o[k].resize(cap, 0.0);
-            self.d[k].clear();
-            self.d[k].resize(cap, if k == 2 { 1.0 } else { 0.0 });
+        for a in self.o.iter_mut().chain(self.d.iter_mut()) {
+            if a.len() < cap {
+                a.resize(cap, 0.0);
+            }
         }
-        self.t_max.clear();
-        self.t_max.resize(cap, 0.0);
+        if self.t_max.len() < cap {
+            self.t_max.resize(cap, 0.0);
+        }
         self.len = 0;
+        self.padded = 0;
     }
 
     /// The arrays as slices, for writing rays by index after [`RaySoa::reset`].
@@ -145,14 +124,34 @@ impl RaySoa {
         }
     }
 
-    /// Sets the number of rays written since [`RaySoa::reset`]; drops unused whole packets.
+    /// Declares rays `0..len` written and pads to a multiple of `lanes` with rays of
+    /// `t_max = 0`, which the kernels treat as inactive.
     pub fn finish(&mut self, len: usize, lanes: usize) {
-        let cap = len.next_multiple_of(lanes);
-        for a in self.o.iter_mut().chain(self.d.iter_mut()) {
-            a.truncate(cap);
+        let padded = len.next_multiple_of(lanes);
+        self.reset(padded, lanes);
+        for i in len..padded {
+            for k in 0..3 {
+                self.o[k][i] = 0.0;
+                self.d[k][i] = if k == 2 { 1.0 } else { 0.0 };
+            }
+            self.t_max[i] = 0.0;
         }
-        self.t_max.truncate(cap);
         self.len = len;
+        self.padded = padded;
+    }
+
+    /// Rays in the batch.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Rays plus padding: a multiple of the packet width it was finished for.
+    pub fn padded_len(&self) -> usize {
+        self.padded
     }
 
     pub fn origin(&self, i: usize) -> Vec3 {
@@ -190,10 +189,11 @@ pub struct HitSoa {
 }
 
 impl HitSoa {
-    pub fn resize(&mut self, n: usize) {
-        self.t.clear();
-        self.t.resize(n, f32::INFINITY);
-        self.tri.clear();
-        self.tri.resize(n, NO_HIT);
+    /// Room for `n` hits; the kernels write every one, so old values are not cleared.
+    pub fn ensure(&mut self, n: usize) {
+        if self.t.len() < n {
+            self.t.resize(n, f32::INFINITY);
+            self.tri.resize(n, NO_HIT);
+        }
     }
 }

@@ -13,7 +13,7 @@
 //! conservative; Möller–Trumbore's edge tests allow for their own rounding error (see
 //! [`intersect`]), so rays cannot slip between triangles that share an edge.
 
-use super::lanes::Lanes;
+use super::lanes::{Lanes, arr3};
 use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
 
 /// 1 + 2γ₃ with γₙ = nε/(1 − nε), ε = 2⁻²⁴, rounded up.
@@ -36,20 +36,21 @@ impl<L: Lanes> Packet<L> {
     /// are inactive.
     #[inline(always)]
     pub fn load(rays: &RaySoa, start: usize) -> Self {
-        let o = [0, 1, 2].map(|k| L::load(&rays.o[k][start..]));
-        let d = [0, 1, 2].map(|k| L::load(&rays.d[k][start..]));
+        let o = arr3(|k| L::load(&rays.o[k][start..]));
+        let d = arr3(|k| L::load(&rays.d[k][start..]));
         let tiny = L::splat(1e-30);
-        let inv_d = d.map(|c| {
+        let inv_d = arr3(|k| {
+            let c = d[k];
             let safe = c
                 .abs()
                 .lt(tiny)
                 .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
             L::splat(1.0) / safe
         });
-        let live = L::first_lanes(rays.len.saturating_sub(start).min(L::N));
+        let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
         let active = live & L::load(&rays.t_max[start..]).gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
-        let positive = [0, 1, 2].map(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1);
+        let positive = arr3(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1);
         Packet {
             o,
             d,
@@ -95,24 +96,26 @@ pub fn intersect<L: Lanes>(
     mask: L,
     t_limit: L,
 ) -> (L, L) {
-    let e1 = [0, 1, 2].map(|k| L::splat(tris.e1[k][i]));
-    let e2 = [0, 1, 2].map(|k| L::splat(tris.e2[k][i]));
-    let v0 = [0, 1, 2].map(|k| L::splat(tris.v0[k][i]));
+    let e1 = arr3(|k| L::splat(tris.e1[k][i]));
+    let e2 = arr3(|k| L::splat(tris.e2[k][i]));
+    let v0 = arr3(|k| L::splat(tris.v0[k][i]));
     let [dx, dy, dz] = p.d;
+    // Fused multiply-adds: fewer instructions and one rounding less per term.
+    let dot = |a: [L; 3], b: [L; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
     // pvec = d × e2
-    let px = dy * e2[2] - dz * e2[1];
-    let py = dz * e2[0] - dx * e2[2];
-    let pz = dx * e2[1] - dy * e2[0];
-    let det = e1[0] * px + e1[1] * py + e1[2] * pz;
+    let px = dy.mul_sub(e2[2], dz * e2[1]);
+    let py = dz.mul_sub(e2[0], dx * e2[2]);
+    let pz = dx.mul_sub(e2[1], dy * e2[0]);
+    let det = dot(e1, [px, py, pz]);
     let inv = L::splat(1.0) / det;
     let s = [p.o[0] - v0[0], p.o[1] - v0[1], p.o[2] - v0[2]];
-    let u = (s[0] * px + s[1] * py + s[2] * pz) * inv;
+    let u = dot(s, [px, py, pz]) * inv;
     // qvec = s × e1
-    let qx = s[1] * e1[2] - s[2] * e1[1];
-    let qy = s[2] * e1[0] - s[0] * e1[2];
-    let qz = s[0] * e1[1] - s[1] * e1[0];
-    let v = (dx * qx + dy * qy + dz * qz) * inv;
-    let t = (e2[0] * qx + e2[1] * qy + e2[2] * qz) * inv;
+    let qx = s[1].mul_sub(e1[2], s[2] * e1[1]);
+    let qy = s[2].mul_sub(e1[0], s[0] * e1[2]);
+    let qz = s[0].mul_sub(e1[1], s[1] * e1[0]);
+    let v = dot(p.d, [qx, qy, qz]) * inv;
+    let t = dot(e2, [qx, qy, qz]) * inv;
     let s_max = s[0].abs().max(s[1].abs()).max(s[2].abs());
     let tol = L::splat(tris.edge_tol[i]) * s_max * inv.abs();
     let zero = L::splat(0.0);
@@ -244,10 +247,13 @@ pub fn trace_closest<L: Lanes>(
     hits: &mut HitSoa,
     stack: &mut Vec<u32>,
 ) {
-    let n = rays.t_max.len();
-    assert_eq!(n % L::N, 0, "ray batch not padded to the packet width");
-    hits.resize(n);
-    for start in (0..rays.len).step_by(L::N) {
+    let n = rays.padded_len();
+    assert!(
+        n.is_multiple_of(L::N),
+        "ray batch not padded to the packet width"
+    );
+    hits.ensure(n);
+    for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let mut t = L::load(&rays.t_max[start..]);
         let mut id = L::splat_bits(NO_HIT);
@@ -266,11 +272,15 @@ pub fn trace_occluded<L: Lanes>(
     blocked: &mut Vec<u8>,
     stack: &mut Vec<u32>,
 ) {
-    let n = rays.t_max.len();
-    assert_eq!(n % L::N, 0, "ray batch not padded to the packet width");
-    blocked.clear();
-    blocked.resize(n, 0);
-    for start in (0..rays.len).step_by(L::N) {
+    let n = rays.padded_len();
+    assert!(
+        n.is_multiple_of(L::N),
+        "ray batch not padded to the packet width"
+    );
+    if blocked.len() < n {
+        blocked.resize(n, 0);
+    }
+    for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let t_max = L::load(&rays.t_max[start..]);
         let bits = occluded_packet(accel, &p, t_max, stack).bitmask();

@@ -2,7 +2,7 @@
 //! direction, refraction by Snell's law and the exact unpolarised dielectric Fresnel
 //! reflectance. The reference renderer calls these; fast paths are tested against them.
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 
 /// Mirror direction of `d` about unit normal `n`.
 pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
@@ -60,6 +60,32 @@ pub fn fresnel_dielectric(cos_i: f64, cos_t: f64, n1: f64, n2: f64) -> f64 {
     }
 }
 
+/// [`refract`] in f32 for the packet engine: the same formulas, evaluated in single precision.
+/// Returns (reflectance, transmitted direction or `None` under total internal reflection).
+#[inline]
+pub fn refract_f32(d: Vec3, n: Vec3, n1: f32, n2: f32) -> (f32, Option<Vec3>) {
+    if n1 == n2 {
+        return (0.0, Some(d));
+    }
+    let cos_i = (-d.dot(n)).clamp(0.0, 1.0);
+    let eta = n1 / n2;
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return (1.0, None);
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
+    let rp = (n1 * cos_t - n2 * cos_i) / (n1 * cos_t + n2 * cos_i);
+    let f = 0.5 * (rs * rs + rp * rp);
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let t = d * eta + n * (eta * cos_i - cos_t);
+    (f, Some(t.normalize()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,6 +108,30 @@ mod tests {
         let past = refract(at(critical + 1e-6), n, 1.5, 1.0);
         assert_eq!(past.reflectance, 1.0);
         assert!(past.transmitted.is_none());
+    }
+
+    #[test]
+    fn f32_refraction_matches_f64() {
+        let n = DVec3::Z;
+        for deg in [0.0f64, 10.0, 30.0, 41.0, 41.8, 42.0, 60.0, 89.0] {
+            let t = deg.to_radians();
+            let d = DVec3::new(t.sin(), 0.0, -t.cos());
+            for (n1, n2) in [(1.0, 1.5), (1.5, 1.0), (1.0, 1.0), (1.33, 1.0)] {
+                let a = refract(d, n, n1, n2);
+                let (f, dir) = refract_f32(d.as_vec3(), n.as_vec3(), n1 as f32, n2 as f32);
+                assert!(
+                    (a.reflectance - f as f64).abs() < 1e-5,
+                    "{deg} {n1} {n2}: {} {f}",
+                    a.reflectance
+                );
+                match (a.transmitted, dir) {
+                    (Some(x), Some(y)) => assert!((x - y.as_dvec3()).length() < 1e-5),
+                    (None, None) => {}
+                    // At the critical angle itself the two precisions may round apart.
+                    _ => assert!((deg - 41.8).abs() < 0.1, "{deg} {n1} {n2}"),
+                }
+            }
+        }
     }
 
     #[test]

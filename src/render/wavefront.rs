@@ -23,8 +23,9 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::offset::{OFFSET_ULPS, offset_distance_f32};
-use super::shading::{reflect, refract};
+use super::shading::refract_f32;
 use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
+use crate::accel::lanes::arr3;
 use crate::accel::packet::{trace_closest, trace_occluded};
 use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
@@ -137,20 +138,20 @@ struct RayBatch {
 }
 
 impl RayBatch {
-    /// Room for up to `n` rays; write them with `slices` and `info`, then `finish`.
+    /// Room for up to `n` rays; write them with `rays.slices()` and `info`, then `finish`.
     fn reset(&mut self, n: usize, lanes: usize) {
         self.rays.reset(n, lanes);
-        self.info.clear();
-        self.info.resize(n, RayInfo::default());
+        if self.info.len() < n {
+            self.info.resize(n, RayInfo::default());
+        }
     }
 
     fn finish(&mut self, len: usize, lanes: usize) {
         self.rays.finish(len, lanes);
-        self.info.truncate(len);
     }
 
     fn len(&self) -> usize {
-        self.info.len()
+        self.rays.len()
     }
 }
 
@@ -191,19 +192,22 @@ impl SurfaceSoa {
             .chain([&mut self.offset, &mut self.ns])
     }
 
+    /// Room for `n` surfaces; the arrays only grow, nothing is cleared.
     fn reset(&mut self, n: usize, lanes: usize) {
         let cap = n.next_multiple_of(lanes);
         for a in self.arrays() {
-            a.clear();
-            a.resize(cap, 0.0);
+            if a.len() < cap {
+                a.resize(cap, 0.0);
+            }
         }
         self.info.clear();
     }
 
+    /// Zeroes the padding lanes after the last surface.
     fn finish(&mut self, lanes: usize) {
-        let cap = self.info.len().next_multiple_of(lanes);
+        let (len, cap) = (self.info.len(), self.info.len().next_multiple_of(lanes));
         for a in self.arrays() {
-            a.truncate(cap);
+            a[len..cap].fill(0.0);
         }
     }
 
@@ -375,7 +379,8 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         loop {
             trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits, &mut sc.stack);
             if level == 0 {
-                for (info, &tri) in sc.current.info.iter().zip(&sc.hits.tri) {
+                let n = sc.current.len();
+                for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
                     sc.any_hit[info.pixel as usize] |= tri != NO_HIT;
                 }
             }
@@ -400,7 +405,11 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     }
     let n = if spawn { sc.surfaces.len() * 2 } else { 0 };
     sc.next.reset(n, L::N);
-    let len = if spawn { spawn_children(prep, &sc.surfaces, &mut sc.next, &mut sc.rays) } else { 0 };
+    let len = if spawn {
+        spawn_children(prep, &sc.surfaces, &mut sc.next, &mut sc.rays)
+    } else {
+        0
+    };
     sc.next.finish(len, L::N);
 }
 
@@ -416,7 +425,7 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let accum = &mut sc.accum[..];
     sf.reset(batch.len(), L::N);
     let mut j = 0;
-    for (i, info) in batch.info.iter().enumerate() {
+    for (i, info) in batch.info[..batch.len()].iter().enumerate() {
         let (px, w) = (info.pixel as usize, info.weight);
         let tri = sc.hits.tri[i];
         if record {
@@ -476,12 +485,12 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     let sh = &mut sc.shadow;
     let count = sf.len();
     sh.rays.reset(count, L::N);
-    sh.contribution.clear();
-    sh.contribution.resize(count, Vec3::ZERO);
-    sh.surface.clear();
-    sh.surface.resize(count, 0);
-    let lp = [0, 1, 2].map(|k| L::splat(light.position[k]));
-    let intensity = [0, 1, 2].map(|k| L::splat(light.color[k]));
+    if sh.surface.len() < count {
+        sh.contribution.resize(count, Vec3::ZERO);
+        sh.surface.resize(count, 0);
+    }
+    let lp = arr3(|k| L::splat(light.position[k]));
+    let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
     let zero = L::splat(0.0);
     let offset_scale = L::splat(OFFSET_ULPS as f32 * f32::EPSILON);
@@ -490,11 +499,12 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     {
         let mut rays = sh.rays.slices();
         for start in (0..count).step_by(L::N) {
-            let p = [0, 1, 2].map(|k| L::load(&sf.p[k][start..]));
-            let n = [0, 1, 2].map(|k| L::load(&sf.n[k][start..]));
+            let p = arr3(|k| L::load(&sf.p[k][start..]));
+            let n = arr3(|k| L::load(&sf.n[k][start..]));
             let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
-            let inv_len = L::splat(1.0) / (to_l[0] * to_l[0] + to_l[1] * to_l[1] + to_l[2] * to_l[2]).sqrt();
-            let l = to_l.map(|c| c * inv_len);
+            let inv_len =
+                L::splat(1.0) / (to_l[0] * to_l[0] + to_l[1] * to_l[1] + to_l[2] * to_l[2]).sqrt();
+            let l = arr3(|k| to_l[k] * inv_len);
             let n_dot_l = n[0] * l[0] + n[1] * l[1] + n[2] * l[2];
             let facing = n_dot_l.gt(zero);
             let bits = facing.bitmask();
@@ -503,16 +513,21 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             }
             // Shadow ray: from the offset origin to the light, stopping the same offset short.
             let off = L::load(&sf.offset[start..]);
-            let so = [0, 1, 2].map(|k| p[k] + n[k] * off);
+            let so = arr3(|k| p[k] + n[k] * off);
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
             let dist = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
             let inv_dist = L::splat(1.0) / dist;
-            let magnitude = so[0].abs().max(so[1].abs()).max(so[2].abs()).max(lp_magnitude);
-            let t_max = dist - magnitude.max(L::splat(f32::MIN_POSITIVE)).exponent_power() * offset_scale;
+            let magnitude = so[0]
+                .abs()
+                .max(so[1].abs())
+                .max(so[2].abs())
+                .max(lp_magnitude);
+            let t_max =
+                dist - magnitude.max(L::splat(f32::MIN_POSITIVE)).exponent_power() * offset_scale;
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
-            let d = [0, 1, 2].map(|k| L::load(&sf.d[k][start..]));
+            let d = arr3(|k| L::load(&sf.d[k][start..]));
             let two_ndl = n_dot_l + n_dot_l;
-            let r = [0, 1, 2].map(|k| two_ndl * n[k] - l[k]);
+            let r = arr3(|k| two_ndl * n[k] - l[k]);
             let r_dot_v = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
             let positive = r_dot_v.gt(zero);
             let base = positive.select(r_dot_v, L::splat(0.5));
@@ -596,20 +611,22 @@ fn spawn_children(
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let ni = m.ni as f64;
-                let (n1, n2) = if si.entering { (1.0, ni) } else { (ni, 1.0) };
-                let (d64, n64) = (d.as_dvec3(), n.as_dvec3());
-                let r = refract(d64, n64, n1, n2);
-                let rw = si.weight * r.reflectance as f32;
-                if r.reflectance > 0.0 && keep(rw) {
-                    let dir = reflect(d64, n64).as_vec3();
-                    emit(p + n * off, dir, si.pixel, rw);
+                let (n1, n2) = if si.entering {
+                    (1.0, m.ni)
+                } else {
+                    (m.ni, 1.0)
+                };
+                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
+                let rw = si.weight * reflectance;
+                if reflectance > 0.0 && keep(rw) {
+                    let r = d - n * (2.0 * d.dot(n));
+                    emit(p + n * off, r, si.pixel, rw);
                     counts.reflection += 1;
                 }
-                if let (MaterialKind::Glass, Some(t)) = (m.kind, r.transmitted) {
-                    let tw = si.weight * m.tf * (1.0 - r.reflectance) as f32;
+                if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
+                    let tw = si.weight * m.tf * (1.0 - reflectance);
                     if keep(tw) {
-                        emit(p - n * off, t.as_vec3(), si.pixel, tw);
+                        emit(p - n * off, t, si.pixel, tw);
                         counts.refraction += 1;
                     }
                 }
@@ -631,11 +648,13 @@ pub fn primary_hits(prep: &Prepared) -> Vec<(u32, f32)> {
             let mut rays = RaySoa::default();
             let mut hits = HitSoa::default();
             let mut stack = Vec::new();
+            rays.reset(s.width as usize, 8);
+            let mut slices = rays.slices();
             for x in 0..s.width {
                 let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, s.width, s.height);
-                rays.push(cam.eye.as_vec3(), d.as_vec3(), f32::INFINITY);
+                slices.set(x as usize, cam.eye.as_vec3(), d.as_vec3(), f32::INFINITY);
             }
-            rays.pad(8);
+            rays.finish(s.width as usize, 8);
             trace_closest::<wide::f32x8>(&prep.accel, &rays, &mut hits, &mut stack);
             (0..s.width as usize)
                 .map(|i| match hits.tri[i] {
