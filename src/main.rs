@@ -64,8 +64,9 @@ struct RenderArgs {
     /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
     #[arg(long, value_enum, default_value_t = Engine::Packet)]
     engine: Engine,
-    /// Packet engine: rays per packet (SIMD lanes).
-    #[arg(long, value_enum, default_value_t = PacketWidth::Eight)]
+    /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX-512,
+    /// else 8.
+    #[arg(long, value_enum, default_value_t = PacketWidth::default())]
     lanes: PacketWidth,
     /// Packet engine: tile side in pixels (1 to 1024).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
@@ -99,6 +100,8 @@ struct Stats {
     write_ms: f64,
     total_ms: f64,
     rays: lancer::RayCounts,
+    /// Packet width of the packet engine.
+    lanes: Option<usize>,
     rays_total: u64,
     mrays_per_s: f64,
     background_pixels: u64,
@@ -197,6 +200,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         write_ms,
         total_ms,
         rays: output.rays,
+        lanes: (args.engine == Engine::Packet).then_some(args.lanes.lanes()),
         rays_total,
         mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
         background_pixels: output.background_pixels,

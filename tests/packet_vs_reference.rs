@@ -14,7 +14,7 @@ use common::repo;
 use lancer::accel::NO_HIT;
 use lancer::film::encode_srgb8;
 use lancer::render::reference::Reference;
-use lancer::render::wavefront::{PacketOptions, Prepared, primary_hits};
+use lancer::render::wavefront::{PacketOptions, PacketWidth, Prepared, primary_hits};
 use lancer::scene::Scene;
 use lancer::{Engine, Image};
 
@@ -95,9 +95,13 @@ fn compare_primary_hits(scene: &Scene) -> (usize, usize) {
 }
 
 fn check_scene(name: &str, scene: &Scene) {
+    check_scene_with(name, scene, PacketOptions::default());
+}
+
+fn check_scene_with(name: &str, scene: &Scene, options: PacketOptions) {
     let options = PacketOptions {
         record_paths: true,
-        ..PacketOptions::default()
+        ..options
     };
     let reference = lancer::render_with(scene, Engine::Reference, options, &|_| {}).unwrap();
     let packet = lancer::render_with(scene, Engine::Packet, options, &|_| {}).unwrap();
@@ -144,6 +148,24 @@ fn check_scene(name: &str, scene: &Scene) {
 fn seed_room_full_size_agrees() {
     let scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
     check_scene("seed-room 1080x1080 depth 15", &scene);
+}
+
+#[test]
+fn every_packet_width_agrees() {
+    let mut scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    scene.settings.width = 400;
+    scene.settings.height = 300;
+    for width in [PacketWidth::Four, PacketWidth::Eight, PacketWidth::Sixteen] {
+        let options = PacketOptions {
+            width,
+            ..PacketOptions::default()
+        };
+        check_scene_with(
+            &format!("seed-room 400x300, {} lanes", width.lanes()),
+            &scene,
+            options,
+        );
+    }
 }
 
 #[test]

@@ -8,7 +8,7 @@
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-use wide::{f32x4, f32x8, u32x4, u32x8};
+use wide::{f32x4, f32x8, f32x16, u32x4, u32x8, u32x16};
 
 /// `[f(0), f(1), f(2)]`, always inlined (`<[T; 3]>::map` is not, in the kernels).
 #[inline(always)]
@@ -182,6 +182,12 @@ impl PowLanes for f32x8 {
         self.powf_simd(n)
     }
 }
+impl PowLanes for f32x16 {
+    #[inline(always)]
+    fn pow_f32x(self, n: Self) -> Self {
+        self.powf_simd(n)
+    }
+}
 impl PowLanes for f32x4 {
     #[inline(always)]
     fn pow_f32x(self, n: Self) -> Self {
@@ -191,6 +197,7 @@ impl PowLanes for f32x4 {
 
 impl_lanes!(f32x4, u32x4, 4);
 impl_lanes!(f32x8, u32x8, 8);
+impl_lanes!(f32x16, u32x16, 16);
 
 #[cfg(test)]
 mod tests {
@@ -238,5 +245,6 @@ mod tests {
     fn lanes_behave_at_both_widths() {
         check::<f32x4>();
         check::<f32x8>();
+        check::<f32x16>();
     }
 }

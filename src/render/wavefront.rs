@@ -31,13 +31,36 @@ use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
 
-/// Lanes per packet.
+/// Lanes per packet. The default is the widest the build's CPU features run natively:
+/// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PacketWidth {
     #[value(name = "4")]
     Four,
     #[value(name = "8")]
     Eight,
+    #[value(name = "16")]
+    Sixteen,
+}
+
+impl Default for PacketWidth {
+    fn default() -> Self {
+        if cfg!(target_feature = "avx512f") {
+            PacketWidth::Sixteen
+        } else {
+            PacketWidth::Eight
+        }
+    }
+}
+
+impl PacketWidth {
+    pub fn lanes(self) -> usize {
+        match self {
+            PacketWidth::Four => 4,
+            PacketWidth::Eight => 8,
+            PacketWidth::Sixteen => 16,
+        }
+    }
 }
 
 /// How the packet engine runs.
@@ -58,7 +81,7 @@ impl Default for PacketOptions {
     fn default() -> Self {
         PacketOptions {
             tile: 16,
-            width: PacketWidth::Eight,
+            width: PacketWidth::default(),
             accel: AccelOptions::default(),
             min_weight: 0.0,
             record_paths: false,
@@ -228,13 +251,17 @@ impl SurfaceSoa {
     }
 }
 
-/// Shadow rays towards one light, one per surface with N·L > 0, with the light's Phong term
-/// for that surface (added if the ray is not blocked).
+/// Shadow rays towards one light, in the surfaces' order: ray `j` belongs to surface `j`.
+/// Surfaces with N·L <= 0 cast none: their lanes are inactive (`facing` clear) and the
+/// kernels skip them. (Compacting the active rays into dense packets was measured: on the seed
+/// room 92 % of lanes are active, and the compaction cost more than the idle lanes; PERF.md.)
 #[derive(Default)]
 struct ShadowBatch {
     rays: RaySoa,
-    contribution: Vec<Vec3>,
-    surface: Vec<u32>,
+    /// The light's Phong term for each surface, added if its ray is not blocked.
+    contribution: [Vec<f32>; 3],
+    /// Per packet, the lanes facing the light.
+    facing: Vec<u32>,
 }
 
 /// Everything a thread needs to render tiles, reused from tile to tile.
@@ -264,6 +291,7 @@ pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> Rend
     let (image, rays, background_pixels, path) = match options.width {
         PacketWidth::Four => render_prepared::<wide::f32x4>(&prepared, progress),
         PacketWidth::Eight => render_prepared::<wide::f32x8>(&prepared, progress),
+        PacketWidth::Sixteen => render_prepared::<wide::f32x16>(&prepared, progress),
     };
     RenderOutput {
         image,
@@ -355,10 +383,16 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         let mut k = 0;
         {
             let mut rays = sc.current.rays.slices();
-            for by in (0..th).step_by(2) {
-                for bx in (0..tw).step_by(4) {
-                    for yy in by..(by + 2).min(th) {
-                        for xx in bx..(bx + 4).min(tw) {
+            // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels.
+            let (bw, bh) = match L::N {
+                4 => (2, 2),
+                8 => (4, 2),
+                _ => (4, 4),
+            };
+            for by in (0..th).step_by(bh) {
+                for bx in (0..tw).step_by(bw) {
+                    for yy in by..(by + bh as u32).min(th) {
+                        for xx in bx..(bx + bw as u32).min(tw) {
                             let fx = (x0 + xx) as f64 + dx;
                             let fy = (y0 + yy) as f64 + dy;
                             let d = scene.camera.direction(fx, fy, s.width, s.height);
@@ -475,47 +509,51 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
 }
 
 /// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
-/// shadow ray and the Phong term (`I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`); lanes facing the
-/// light are compacted into the shadow batch, which is traced for occlusion; unblocked ones
-/// add their term to their pixel.
+/// shadow ray and the Phong term (`I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`); the shadow rays of
+/// the lanes facing the light are traced for occlusion, and unblocked ones add their term.
 #[inline(never)]
 fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: usize) {
     let light = prep.scene.lights[li];
     let sf = &sc.surfaces;
     let sh = &mut sc.shadow;
     let count = sf.len();
+    let padded = count.next_multiple_of(L::N);
     sh.rays.reset(count, L::N);
-    if sh.surface.len() < count {
-        sh.contribution.resize(count, Vec3::ZERO);
-        sh.surface.resize(count, 0);
+    for c in &mut sh.contribution {
+        if c.len() < padded {
+            c.resize(padded, 0.0);
+        }
     }
+    sh.facing.clear();
     let lp = arr3(|k| L::splat(light.position[k]));
     let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
     let zero = L::splat(0.0);
     let offset_scale = L::splat(OFFSET_ULPS as f32 * f32::EPSILON);
-    let mut lanes = [[0.0f32; 16]; 10];
-    let mut written = 0;
+    let mut cast = 0;
     {
-        let mut rays = sh.rays.slices();
+        let rays = sh.rays.slices();
         for start in (0..count).step_by(L::N) {
             let p = arr3(|k| L::load(&sf.p[k][start..]));
             let n = arr3(|k| L::load(&sf.n[k][start..]));
             let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
-            let inv_len =
-                L::splat(1.0) / (to_l[0] * to_l[0] + to_l[1] * to_l[1] + to_l[2] * to_l[2]).sqrt();
+            let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
+            let inv_len = L::splat(1.0) / len2.sqrt();
             let l = arr3(|k| to_l[k] * inv_len);
-            let n_dot_l = n[0] * l[0] + n[1] * l[1] + n[2] * l[2];
+            let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
             let facing = n_dot_l.gt(zero);
             let bits = facing.bitmask();
+            sh.facing.push(bits);
             if bits == 0 {
+                rays.t_max[start..start + L::N].fill(0.0);
                 continue;
             }
+            cast += bits.count_ones();
             // Shadow ray: from the offset origin to the light, stopping the same offset short.
             let off = L::load(&sf.offset[start..]);
-            let so = arr3(|k| p[k] + n[k] * off);
+            let so = arr3(|k| n[k].mul_add(off, p[k]));
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
-            let dist = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+            let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
             let inv_dist = L::splat(1.0) / dist;
             let magnitude = so[0]
                 .abs()
@@ -527,51 +565,43 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
             let d = arr3(|k| L::load(&sf.d[k][start..]));
             let two_ndl = n_dot_l + n_dot_l;
-            let r = arr3(|k| two_ndl * n[k] - l[k]);
-            let r_dot_v = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
+            let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
+            let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
             let positive = r_dot_v.gt(zero);
             let base = positive.select(r_dot_v, L::splat(0.5));
             let spec = positive.select(base.powf(L::load(&sf.ns[start..])), zero);
             for k in 0..3 {
                 let w_kd = L::load(&sf.w_kd[k][start..]);
                 let w_ks = L::load(&sf.w_ks[k][start..]);
-                (intensity[k] * (w_kd * n_dot_l + w_ks * spec)).store(&mut lanes[k]);
-                so[k].store(&mut lanes[3 + k]);
-                (t[k] * inv_dist).store(&mut lanes[6 + k]);
+                let term = intensity[k] * w_kd.mul_add(n_dot_l, w_ks * spec);
+                term.store(&mut sh.contribution[k][start..]);
+                so[k].store(&mut rays.o[k][start..]);
+                (t[k] * inv_dist).store(&mut rays.d[k][start..]);
             }
-            t_max.store(&mut lanes[9]);
-            let mut b = bits;
-            while b != 0 {
-                let lane = b.trailing_zeros() as usize;
-                b &= b - 1;
-                let at = |r: usize| lanes[r][lane];
-                rays.set(
-                    written,
-                    Vec3::new(at(3), at(4), at(5)),
-                    Vec3::new(at(6), at(7), at(8)),
-                    at(9),
-                );
-                sh.contribution[written] = Vec3::new(at(0), at(1), at(2));
-                sh.surface[written] = (start + lane) as u32;
-                written += 1;
-            }
+            facing.select(t_max, zero).store(&mut rays.t_max[start..]);
         }
     }
-    sh.rays.finish(written, L::N);
-    if written == 0 {
+    sh.rays.finish(count, L::N);
+    if cast == 0 {
         return;
     }
-    sc.rays.shadow += written as u64;
+    sc.rays.shadow += cast as u64;
     trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked, &mut sc.stack);
-    for e in 0..written {
-        let info = &sf.info[sh.surface[e] as usize];
-        if prep.options.record_paths {
-            let event = path::shadow(level, li, sc.blocked[e] != 0);
-            let px = info.pixel as usize;
-            sc.path[px] = sc.path[px].wrapping_add(event);
-        }
-        if sc.blocked[e] == 0 {
-            sc.accum[info.pixel as usize] += sh.contribution[e];
+    let record = prep.options.record_paths;
+    for (packet, &bits) in sh.facing.iter().enumerate() {
+        let mut b = bits;
+        while b != 0 {
+            let e = packet * L::N + b.trailing_zeros() as usize;
+            b &= b - 1;
+            let px = sf.info[e].pixel as usize;
+            let blocked = sc.blocked[e] != 0;
+            if record {
+                sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, blocked));
+            }
+            if !blocked {
+                let c = &sh.contribution;
+                sc.accum[px] += Vec3::new(c[0][e], c[1][e], c[2][e]);
+            }
         }
     }
 }
