@@ -1,7 +1,7 @@
 //! Packet kernels: `L::N` rays at once against boxes and triangles.
 //!
 //! A [`Packet`] holds one ray per lane. Traversal is depth-first over the flattened BVH with an
-//! explicit stack (reused between packets, so no allocation per ray): a popped node's box is
+//! explicit fixed-size stack (one per batch, so no allocation per ray): a popped node's box is
 //! tested against every active lane whose current nearest hit lies beyond the box's entry, and
 //! the node is skipped when no lane is left. In a leaf each triangle is broadcast to all lanes
 //! and Möller–Trumbore runs on all of them at once. Shadow packets retire a lane at its first
@@ -61,20 +61,6 @@ impl<L: Lanes> Packet<L> {
     }
 }
 
-/// Lanes of `active` whose ray enters `node`'s box before `t_far`.
-#[inline(always)]
-fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
-    let mut t_min = L::splat(0.0);
-    let mut t_max = t_far;
-    for k in 0..3 {
-        let t0 = (L::splat(node.min[k]) - p.o[k]) * p.inv_d[k];
-        let t1 = (L::splat(node.max[k]) - p.o[k]) * p.inv_d[k];
-        t_min = t_min.max(t0.min(t1));
-        t_max = t_max.min(t0.max(t1));
-    }
-    active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
-}
-
 /// Möller–Trumbore of triangle `i` against the lanes of `mask`: the mask of lanes that hit it
 /// at 0 < t < `t_limit`, and those distances.
 ///
@@ -130,15 +116,100 @@ pub fn intersect<L: Lanes>(
     (hit, t)
 }
 
+/// A traversal stack. Fixed-size arrays serve trees up to [`ARRAY_STACK_DEPTH`] deep without
+/// capacity checks; deeper trees (only from pathological input) use a `Vec`.
+pub trait NodeStack {
+    fn clear(&mut self);
+    fn push(&mut self, node: u32);
+    fn pop(&mut self) -> Option<u32>;
+}
+
+/// Deepest tree the fixed-size stack serves: traversal holds at most one entry per level.
+pub const ARRAY_STACK_DEPTH: usize = 126;
+
+/// A fixed-size stack on the call stack.
+pub struct ArrayStack {
+    items: [u32; ARRAY_STACK_DEPTH + 2],
+    len: usize,
+}
+
+impl ArrayStack {
+    #[inline(always)]
+    pub fn new() -> Self {
+        ArrayStack {
+            items: [0; ARRAY_STACK_DEPTH + 2],
+            len: 0,
+        }
+    }
+}
+
+impl Default for ArrayStack {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl NodeStack for ArrayStack {
+    #[inline(always)]
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+    #[inline(always)]
+    fn push(&mut self, node: u32) {
+        self.items[self.len] = node;
+        self.len += 1;
+    }
+    #[inline(always)]
+    fn pop(&mut self) -> Option<u32> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.items[self.len])
+    }
+}
+
+impl NodeStack for Vec<u32> {
+    #[inline(always)]
+    fn clear(&mut self) {
+        Vec::clear(self);
+    }
+    #[inline(always)]
+    fn push(&mut self, node: u32) {
+        Vec::push(self, node);
+    }
+    #[inline(always)]
+    fn pop(&mut self) -> Option<u32> {
+        Vec::pop(self)
+    }
+}
+
+/// Entry distance of `node`'s box per lane (`+∞` where it is missed or the lane is inactive).
+#[inline(always)]
+fn box_entry<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
+    let mut t_min = L::splat(0.0);
+    let mut t_max = t_far;
+    for k in 0..3 {
+        let t0 = (L::splat(node.min[k]) - p.o[k]) * p.inv_d[k];
+        let t1 = (L::splat(node.max[k]) - p.o[k]) * p.inv_d[k];
+        t_min = t_min.max(t0.min(t1));
+        t_max = t_max.min(t0.max(t1));
+    }
+    (active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))).select(t_min, L::splat(f32::INFINITY))
+}
+
 /// Nearest hits of one packet: updates `t_best` and `id_best` (leaf-order triangle ids as
 /// lane bits) where a lane finds a closer triangle.
+///
+/// Depth first; an inner node's children are visited in the order the first active lane's
+/// direction gives along the axis that separates them.
 #[inline(always)]
-pub fn closest_packet<L: Lanes>(
+pub fn closest_packet<L: Lanes, S: NodeStack>(
     accel: &Accel,
     p: &Packet<L>,
     t_best: &mut L,
     id_best: &mut L,
-    stack: &mut Vec<u32>,
+    stack: &mut S,
 ) {
     let tris = &accel.tris;
     let leaf = |first: usize, count: usize, mask: L, t_best: &mut L, id_best: &mut L| {
@@ -154,11 +225,12 @@ pub fn closest_packet<L: Lanes>(
         leaf(0, tris.len(), p.active, t_best, id_best);
         return;
     }
+    let inf = L::splat(f32::INFINITY);
     stack.clear();
     stack.push(0);
     while let Some(ni) = stack.pop() {
         let node = &accel.nodes[ni as usize];
-        let mask = box_hit(p, node, *t_best, p.active);
+        let mask = box_entry(p, node, *t_best, p.active).lt(inf);
         if mask.none() {
             continue;
         }
@@ -182,11 +254,11 @@ pub fn closest_packet<L: Lanes>(
 
 /// Which lanes of `p` are blocked strictly between 0 and `t_max`.
 #[inline(always)]
-pub fn occluded_packet<L: Lanes>(
+pub fn occluded_packet<L: Lanes, S: NodeStack>(
     accel: &Accel,
     p: &Packet<L>,
     t_max: L,
-    stack: &mut Vec<u32>,
+    stack: &mut S,
 ) -> L {
     let tris = &accel.tris;
     let mut remaining = p.active;
@@ -209,11 +281,12 @@ pub fn occluded_packet<L: Lanes>(
         leaf(0, tris.len(), remaining, &mut remaining, &mut blocked);
         return blocked;
     }
+    let inf = L::splat(f32::INFINITY);
     stack.clear();
     stack.push(0);
     while let Some(ni) = stack.pop() {
         let node = &accel.nodes[ni as usize];
-        let mask = box_hit(p, node, t_max, remaining);
+        let mask = box_entry(p, node, t_max, remaining).lt(inf);
         if mask.none() {
             continue;
         }
@@ -241,18 +314,48 @@ pub fn occluded_packet<L: Lanes>(
 
 /// Nearest hit of every ray of `rays` (padded to a multiple of `L::N`) into `hits`.
 #[inline(never)]
-pub fn trace_closest<L: Lanes>(
-    accel: &Accel,
-    rays: &RaySoa,
-    hits: &mut HitSoa,
-    stack: &mut Vec<u32>,
-) {
+pub fn trace_closest<L: Lanes>(accel: &Accel, rays: &RaySoa, hits: &mut HitSoa) {
     let n = rays.padded_len();
     assert!(
         n.is_multiple_of(L::N),
         "ray batch not padded to the packet width"
     );
     hits.ensure(n);
+    if accel.depth > ARRAY_STACK_DEPTH {
+        let mut stack = Vec::with_capacity(accel.depth + 2);
+        closest_batch::<L, _>(accel, rays, hits, &mut stack);
+    } else {
+        closest_batch::<L, _>(accel, rays, hits, &mut ArrayStack::new());
+    }
+}
+
+/// For every ray of `rays` (padded to a multiple of `L::N`), whether something blocks it
+/// before its `t_max`: written to `blocked` as 0 or 1.
+#[inline(never)]
+pub fn trace_occluded<L: Lanes>(accel: &Accel, rays: &RaySoa, blocked: &mut Vec<u8>) {
+    let n = rays.padded_len();
+    assert!(
+        n.is_multiple_of(L::N),
+        "ray batch not padded to the packet width"
+    );
+    if blocked.len() < n {
+        blocked.resize(n, 0);
+    }
+    if accel.depth > ARRAY_STACK_DEPTH {
+        let mut stack = Vec::with_capacity(accel.depth + 2);
+        occluded_batch::<L, _>(accel, rays, blocked, &mut stack);
+    } else {
+        occluded_batch::<L, _>(accel, rays, blocked, &mut ArrayStack::new());
+    }
+}
+
+#[inline(always)]
+fn closest_batch<L: Lanes, S: NodeStack>(
+    accel: &Accel,
+    rays: &RaySoa,
+    hits: &mut HitSoa,
+    stack: &mut S,
+) {
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let mut t = L::load(&rays.t_max[start..]);
@@ -263,23 +366,13 @@ pub fn trace_closest<L: Lanes>(
     }
 }
 
-/// For every ray of `rays` (padded to a multiple of `L::N`), whether something blocks it
-/// before its `t_max`: written to `blocked` as 0 or 1.
-#[inline(never)]
-pub fn trace_occluded<L: Lanes>(
+#[inline(always)]
+fn occluded_batch<L: Lanes, S: NodeStack>(
     accel: &Accel,
     rays: &RaySoa,
-    blocked: &mut Vec<u8>,
-    stack: &mut Vec<u32>,
+    blocked: &mut [u8],
+    stack: &mut S,
 ) {
-    let n = rays.padded_len();
-    assert!(
-        n.is_multiple_of(L::N),
-        "ray batch not padded to the packet width"
-    );
-    if blocked.len() < n {
-        blocked.resize(n, 0);
-    }
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let t_max = L::load(&rays.t_max[start..]);

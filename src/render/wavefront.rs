@@ -273,7 +273,6 @@ pub struct Scratch {
     surfaces: SurfaceSoa,
     shadow: ShadowBatch,
     blocked: Vec<u8>,
-    stack: Vec<u32>,
     accum: Vec<Vec3>,
     any_hit: Vec<bool>,
     /// Path signatures of the tile's pixels, when recorded.
@@ -411,7 +410,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         sc.rays.primary += sc.current.len() as u64;
         let mut level = 0;
         loop {
-            trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits, &mut sc.stack);
+            trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
             if level == 0 {
                 let n = sc.current.len();
                 for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
@@ -586,7 +585,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
         return;
     }
     sc.rays.shadow += cast as u64;
-    trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked, &mut sc.stack);
+    trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked);
     let record = prep.options.record_paths;
     for (packet, &bits) in sh.facing.iter().enumerate() {
         let mut b = bits;
@@ -677,7 +676,6 @@ pub fn primary_hits(prep: &Prepared) -> Vec<(u32, f32)> {
         .flat_map_iter(|y| {
             let mut rays = RaySoa::default();
             let mut hits = HitSoa::default();
-            let mut stack = Vec::new();
             rays.reset(s.width as usize, 8);
             let mut slices = rays.slices();
             for x in 0..s.width {
@@ -685,7 +683,7 @@ pub fn primary_hits(prep: &Prepared) -> Vec<(u32, f32)> {
                 slices.set(x as usize, cam.eye.as_vec3(), d.as_vec3(), f32::INFINITY);
             }
             rays.finish(s.width as usize, 8);
-            trace_closest::<wide::f32x8>(&prep.accel, &rays, &mut hits, &mut stack);
+            trace_closest::<wide::f32x8>(&prep.accel, &rays, &mut hits);
             (0..s.width as usize)
                 .map(|i| match hits.tri[i] {
                     NO_HIT => (NO_HIT, f32::INFINITY),
