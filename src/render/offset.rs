@@ -8,7 +8,9 @@
 //! in f32 can represent at that magnitude. A shadow ray also stops the same distance short of
 //! its light, so a light lying on a surface is not shadowed by that surface.
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
+
+use crate::accel::Lanes;
 
 /// How many f32 ULPs of the working magnitude a spawned origin is moved off its surface.
 pub const OFFSET_ULPS: f64 = 64.0;
@@ -62,18 +64,14 @@ mod tests {
     }
 }
 
-/// [`spawn_origin`] in f32 for the packet engine.
+/// [`offset_distance_f32`] for `L` lanes at once.
 #[inline(always)]
-pub fn spawn_origin_f32(p: Vec3, from: Vec3, n: Vec3) -> Vec3 {
-    let magnitude = p.abs().max_element().max(from.abs().max_element());
-    p + n * offset_distance_f32(magnitude)
-}
-
-/// [`shadow_t_max`] in f32 for the packet engine.
-#[inline(always)]
-pub fn shadow_t_max_f32(origin: Vec3, light: Vec3, dist: f32) -> f32 {
-    let magnitude = origin.abs().max_element().max(light.abs().max_element());
-    dist - offset_distance_f32(magnitude)
+pub fn offset_distance_lanes<L: Lanes>(magnitude: L) -> L {
+    magnitude
+        .abs()
+        .max(L::splat(f32::MIN_POSITIVE))
+        .exponent_power()
+        * L::splat(OFFSET_ULPS as f32 * f32::EPSILON)
 }
 
 /// [`offset_distance`] in f32 arithmetic, for the packet engine: 64 ULPs of `magnitude` is

@@ -22,7 +22,7 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::offset::{OFFSET_ULPS, offset_distance_f32};
+use super::offset::offset_distance_lanes;
 use super::shading::refract_f32;
 use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
 use crate::accel::lanes::arr3;
@@ -178,8 +178,9 @@ impl RayBatch {
     }
 }
 
-/// Hits that need lighting, as arrays the SIMD light pass loads directly, padded to whole
-/// packets with zeros (a zero normal makes N·L = 0, so padding lanes light nothing).
+/// The current level's hits, in the rays' order (surface `j` is ray `j`), as arrays the SIMD
+/// passes load directly. Rays that missed or hit a constant material are inactive: a zero
+/// normal (so N·L = 0 and no light or shadow ray) and no material (so no child ray).
 #[derive(Default)]
 struct SurfaceSoa {
     p: [Vec<f32>; 3],
@@ -194,7 +195,11 @@ struct SurfaceSoa {
     ns: Vec<f32>,
     /// What the scalar passes need: pixel, weight, material, side.
     info: Vec<SurfaceInfo>,
+    len: usize,
 }
+
+/// Marks an inactive surface in [`SurfaceInfo::material`].
+const NO_MATERIAL: u32 = u32::MAX;
 
 #[derive(Clone, Copy, Debug, Default)]
 struct SurfaceInfo {
@@ -205,37 +210,30 @@ struct SurfaceInfo {
 }
 
 impl SurfaceSoa {
-    fn arrays(&mut self) -> impl Iterator<Item = &mut Vec<f32>> {
-        self.p
+    /// Room for `n` surfaces padded to whole packets; the arrays only grow.
+    fn reset(&mut self, n: usize, lanes: usize) {
+        let cap = n.next_multiple_of(lanes);
+        let arrays = self
+            .p
             .iter_mut()
             .chain(self.n.iter_mut())
             .chain(self.d.iter_mut())
             .chain(self.w_kd.iter_mut())
             .chain(self.w_ks.iter_mut())
-            .chain([&mut self.offset, &mut self.ns])
-    }
-
-    /// Room for `n` surfaces; the arrays only grow, nothing is cleared.
-    fn reset(&mut self, n: usize, lanes: usize) {
-        let cap = n.next_multiple_of(lanes);
-        for a in self.arrays() {
+            .chain([&mut self.offset, &mut self.ns]);
+        for a in arrays {
             if a.len() < cap {
                 a.resize(cap, 0.0);
             }
         }
-        self.info.clear();
-    }
-
-    /// Zeroes the padding lanes after the last surface.
-    fn finish(&mut self, lanes: usize) {
-        let (len, cap) = (self.info.len(), self.info.len().next_multiple_of(lanes));
-        for a in self.arrays() {
-            a[len..cap].fill(0.0);
+        if self.info.len() < cap {
+            self.info.resize(cap, SurfaceInfo::default());
         }
+        self.len = n;
     }
 
     fn len(&self) -> usize {
-        self.info.len()
+        self.len
     }
 
     fn p(&self, j: usize) -> Vec3 {
@@ -447,64 +445,101 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
 }
 
 /// Adds the background, constant colours and ambient terms of the current batch's rays, and
-/// collects the hits that need lighting into `sc.surfaces`.
+/// fills `sc.surfaces` (one per ray), `L` rays at a time: a scalar gather of each lane's
+/// triangle and material, then the geometry in SIMD.
 #[inline(never)]
 fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
     let batch = &sc.current;
+    let count = batch.len();
     let sf = &mut sc.surfaces;
     let accum = &mut sc.accum[..];
-    sf.reset(batch.len(), L::N);
-    let mut j = 0;
-    for (i, info) in batch.info[..batch.len()].iter().enumerate() {
-        let (px, w) = (info.pixel as usize, info.weight);
-        let tri = sc.hits.tri[i];
-        if record {
-            let id = if tri == NO_HIT {
-                path::MISS
+    sf.reset(count, L::N);
+    let zero = L::splat(0.0);
+    // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
+    let mut g = [[0.0f32; 16]; 13];
+    for start in (0..count).step_by(L::N) {
+        let lanes = (count - start).min(L::N);
+        for row in g.iter_mut() {
+            row[..L::N].fill(0.0);
+        }
+        for lane in 0..lanes {
+            let i = start + lane;
+            let info = batch.info[i];
+            let (px, w) = (info.pixel as usize, info.weight);
+            let tri = sc.hits.tri[i];
+            if record {
+                let id = if tri == NO_HIT {
+                    path::MISS
+                } else {
+                    tris.source[tri as usize] as u64
+                };
+                sc.path[px] = sc.path[px].wrapping_add(path::hit(level, id));
+            }
+            let mut material = NO_MATERIAL;
+            if tri == NO_HIT {
+                accum[px] += w * background;
             } else {
-                tris.source[tri as usize] as u64
+                let t = tri as usize;
+                let m = &prep.materials[tris.material[t] as usize];
+                if m.kind == MaterialKind::Constant {
+                    accum[px] += w * m.kd;
+                } else {
+                    accum[px] += w * m.ambient;
+                    material = tris.material[t];
+                    for k in 0..3 {
+                        g[k][lane] = tris.normal[k][t];
+                        g[3 + k][lane] = m.kd[k];
+                        g[6 + k][lane] = m.ks_highlight[k];
+                        g[10 + k][lane] = w[k];
+                    }
+                    g[9][lane] = m.ns;
+                }
+            }
+            sf.info[i] = SurfaceInfo {
+                pixel: info.pixel,
+                material,
+                entering: false,
+                weight: w,
             };
-            sc.path[px] = sc.path[px].wrapping_add(path::hit(level, id));
         }
-        if tri == NO_HIT {
-            accum[px] += w * background;
-            continue;
-        }
-        let material = tris.material[tri as usize];
-        let m = &prep.materials[material as usize];
-        if m.kind == MaterialKind::Constant {
-            accum[px] += w * m.kd;
-            continue;
-        }
-        let (o, d) = (batch.rays.origin(i), batch.rays.dir(i));
-        let p = o + d * sc.hits.t[i];
-        let normal = tris.normal(tri as usize);
-        let entering = normal.dot(d) < 0.0;
-        let n = if entering { normal } else { -normal };
-        accum[px] += w * m.ambient;
-        let magnitude = p.abs().max_element().max(o.abs().max_element());
-        let (w_kd, w_ks) = (w * m.kd, w * m.ks_highlight);
+        let o = arr3(|k| L::load(&batch.rays.o[k][start..]));
+        let d = arr3(|k| L::load(&batch.rays.d[k][start..]));
+        let t = L::load(&sc.hits.t[start..]);
+        // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
+        let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
+        let p = arr3(|k| d[k].mul_add(t, o[k]));
+        let n = arr3(|k| L::load(&g[k]));
+        let n_dot_d = n[0].mul_add(d[0], n[1].mul_add(d[1], n[2] * d[2]));
+        let entering = n_dot_d.lt(zero);
+        let nf = arr3(|k| entering.select(n[k], -n[k]));
+        let magnitude = p[0]
+            .abs()
+            .max(p[1].abs())
+            .max(p[2].abs())
+            .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
+        let offset = offset_distance_lanes(magnitude);
         for k in 0..3 {
-            sf.p[k][j] = p[k];
-            sf.n[k][j] = n[k];
-            sf.d[k][j] = d[k];
-            sf.w_kd[k][j] = w_kd[k];
-            sf.w_ks[k][j] = w_ks[k];
+            let w = L::load(&g[10 + k]);
+            p[k].store(&mut sf.p[k][start..]);
+            nf[k].store(&mut sf.n[k][start..]);
+            d[k].store(&mut sf.d[k][start..]);
+            (w * L::load(&g[3 + k])).store(&mut sf.w_kd[k][start..]);
+            (w * L::load(&g[6 + k])).store(&mut sf.w_ks[k][start..]);
         }
-        sf.offset[j] = offset_distance_f32(magnitude);
-        sf.ns[j] = m.ns;
-        sf.info.push(SurfaceInfo {
-            pixel: px as u32,
-            material,
-            entering,
-            weight: w,
-        });
-        j += 1;
+        offset.store(&mut sf.offset[start..]);
+        L::load(&g[9]).store(&mut sf.ns[start..]);
+        let mut bits = entering.bitmask();
+        while bits != 0 {
+            let lane = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            if lane < lanes {
+                sf.info[start + lane].entering = true;
+            }
+        }
     }
-    sf.finish(L::N);
 }
 
 /// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
@@ -528,7 +563,6 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
     let zero = L::splat(0.0);
-    let offset_scale = L::splat(OFFSET_ULPS as f32 * f32::EPSILON);
     let mut cast = 0;
     {
         let rays = sh.rays.slices();
@@ -559,8 +593,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 .max(so[1].abs())
                 .max(so[2].abs())
                 .max(lp_magnitude);
-            let t_max =
-                dist - magnitude.max(L::splat(f32::MIN_POSITIVE)).exponent_power() * offset_scale;
+            let t_max = dist - offset_distance_lanes(magnitude);
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
             let d = arr3(|k| L::load(&sf.d[k][start..]));
             let two_ndl = n_dot_l + n_dot_l;
@@ -624,7 +657,10 @@ fn spawn_children(
         info[k] = RayInfo { pixel, weight };
         k += 1;
     };
-    for (j, si) in sf.info.iter().enumerate() {
+    for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+        if si.material == NO_MATERIAL {
+            continue;
+        }
         let m = &prep.materials[si.material as usize];
         if !m.kind.reflects() {
             continue;
