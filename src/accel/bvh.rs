@@ -18,7 +18,11 @@ pub struct Node {
     pub first: u32,
     pub max: [f32; 3],
     pub count: u16,
-    pub axis: u16,
+    pub axis: u8,
+    /// The box equals the parent's: testing it cannot reject a lane the parent's test let
+    /// through (the room's walls, peeled off one by one at the top of the seed room's tree,
+    /// leave a chain of such nodes), so traversal skips the test.
+    pub same_box_as_parent: bool,
 }
 
 /// Build quality presets of obvhs, chosen by measurement (PERF.md).
@@ -67,13 +71,14 @@ pub fn build(
     let mut nodes: Vec<Node> = Vec::with_capacity(bvh.nodes.len());
     let mut order: Vec<u32> = Vec::with_capacity(triangles.len());
     let mut max_depth = 0;
-    // Iterative depth-first copy: (source node, destination slot, depth).
+    // Iterative depth-first copy: (source node, destination slot, depth, parent box).
     nodes.push(placeholder());
-    let mut work = vec![(0usize, 0usize, 1usize)];
-    while let Some((src, dst, depth)) = work.pop() {
+    let mut work = vec![(0usize, 0usize, 1usize, None)];
+    while let Some((src, dst, depth, parent)) = work.pop() {
         max_depth = max_depth.max(depth);
         let n = &bvh.nodes[src];
         let (min, max) = (n.aabb.min, n.aabb.max);
+        let same_box_as_parent = parent == Some((min, max));
         if n.is_leaf() {
             let first = order.len() as u32;
             for k in n.first_index..n.first_index + n.prim_count {
@@ -85,6 +90,7 @@ pub fn build(
                 max: max.into(),
                 count: n.prim_count as u16,
                 axis: 0,
+                same_box_as_parent,
             };
         } else {
             let (l, r) = (n.first_index as usize, n.first_index as usize + 1);
@@ -100,10 +106,11 @@ pub fn build(
                 first: first as u32,
                 max: max.into(),
                 count: 0,
-                axis: axis as u16,
+                axis: axis as u8,
+                same_box_as_parent,
             };
-            work.push((b, first + 1, depth + 1));
-            work.push((a, first, depth + 1));
+            work.push((b, first + 1, depth + 1, Some((min, max))));
+            work.push((a, first, depth + 1, Some((min, max))));
         }
     }
     (nodes, order, max_depth)
@@ -120,5 +127,6 @@ fn placeholder() -> Node {
         max: [0.0; 3],
         count: 0,
         axis: 0,
+        same_box_as_parent: false,
     }
 }

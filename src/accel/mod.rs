@@ -7,6 +7,7 @@
 //! SoA arrays, which measures faster than descending a tree that size (PERF.md).
 
 pub mod bvh;
+pub mod from_point;
 pub mod lanes;
 pub mod packet;
 pub mod soa;

@@ -230,7 +230,11 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
     stack.push(0);
     while let Some(ni) = stack.pop() {
         let node = &accel.nodes[ni as usize];
-        let mask = box_entry(p, node, *t_best, p.active).lt(inf);
+        let mask = if node.same_box_as_parent {
+            p.active
+        } else {
+            box_entry(p, node, *t_best, p.active).lt(inf)
+        };
         if mask.none() {
             continue;
         }
@@ -286,7 +290,11 @@ pub fn occluded_packet<L: Lanes, S: NodeStack>(
     stack.push(0);
     while let Some(ni) = stack.pop() {
         let node = &accel.nodes[ni as usize];
-        let mask = box_entry(p, node, t_max, remaining).lt(inf);
+        let mask = if node.same_box_as_parent {
+            remaining
+        } else {
+            box_entry(p, node, t_max, remaining).lt(inf)
+        };
         if mask.none() {
             continue;
         }

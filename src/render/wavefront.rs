@@ -25,8 +25,9 @@ use rayon::prelude::*;
 use super::offset::offset_distance_lanes;
 use super::shading::refract_f32;
 use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
+use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
-use crate::accel::packet::{trace_closest, trace_occluded};
+use crate::accel::packet::trace_closest;
 use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
@@ -249,13 +250,17 @@ impl SurfaceSoa {
     }
 }
 
-/// Shadow rays towards one light, in the surfaces' order: ray `j` belongs to surface `j`.
+/// Shadow rays of one light, in the surfaces' order: ray `j` belongs to surface `j`. They are
+/// traced from the light towards the surface (the same segment, so the same answer; a common
+/// origin makes the kernel cheaper: `accel::from_point`), over t in (`t_min`, `t_max`).
 /// Surfaces with N·L <= 0 cast none: their lanes are inactive (`facing` clear) and the
 /// kernels skip them. (Compacting the active rays into dense packets was measured: on the seed
 /// room 92 % of lanes are active, and the compaction cost more than the idle lanes; PERF.md.)
 #[derive(Default)]
 struct ShadowBatch {
     rays: RaySoa,
+    /// Where each ray's segment starts: the light's end moved in by the offset rule.
+    t_min: Vec<f32>,
     /// The light's Phong term for each surface, added if its ray is not blocked.
     contribution: [Vec<f32>; 3],
     /// Per packet, the lanes facing the light.
@@ -448,6 +453,8 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
 /// fills `sc.surfaces` (one per ray), `L` rays at a time: a scalar gather of each lane's
 /// triangle and material, then the geometry in SIMD.
 #[inline(never)]
+// The lane index addresses a dozen per-lane arrays at once; an iterator would hide that.
+#[allow(clippy::needless_range_loop)]
 fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
@@ -553,7 +560,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     let count = sf.len();
     let padded = count.next_multiple_of(L::N);
     sh.rays.reset(count, L::N);
-    for c in &mut sh.contribution {
+    for c in sh.contribution.iter_mut().chain([&mut sh.t_min]) {
         if c.len() < padded {
             c.resize(padded, 0.0);
         }
@@ -582,7 +589,8 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 continue;
             }
             cast += bits.count_ones();
-            // Shadow ray: from the offset origin to the light, stopping the same offset short.
+            // Shadow segment: from the light to the offset origin, less the same offset at the
+            // light's end (as the reference's ray from the surface, reversed).
             let off = L::load(&sf.offset[start..]);
             let so = arr3(|k| n[k].mul_add(off, p[k]));
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
@@ -593,7 +601,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 .max(so[1].abs())
                 .max(so[2].abs())
                 .max(lp_magnitude);
-            let t_max = dist - offset_distance_lanes(magnitude);
+            offset_distance_lanes(magnitude).store(&mut sh.t_min[start..]);
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
             let d = arr3(|k| L::load(&sf.d[k][start..]));
             let two_ndl = n_dot_l + n_dot_l;
@@ -607,10 +615,9 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 let w_ks = L::load(&sf.w_ks[k][start..]);
                 let term = intensity[k] * w_kd.mul_add(n_dot_l, w_ks * spec);
                 term.store(&mut sh.contribution[k][start..]);
-                so[k].store(&mut rays.o[k][start..]);
-                (t[k] * inv_dist).store(&mut rays.d[k][start..]);
+                (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
             }
-            facing.select(t_max, zero).store(&mut rays.t_max[start..]);
+            facing.select(dist, zero).store(&mut rays.t_max[start..]);
         }
     }
     sh.rays.finish(count, L::N);
@@ -618,7 +625,13 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
         return;
     }
     sc.rays.shadow += cast as u64;
-    trace_occluded::<L>(&prep.accel, &sh.rays, &mut sc.blocked);
+    trace_occluded_from::<L>(
+        &prep.accel,
+        light.position,
+        &sh.rays,
+        &sh.t_min,
+        &mut sc.blocked,
+    );
     let record = prep.options.record_paths;
     for (packet, &bits) in sh.facing.iter().enumerate() {
         let mut b = bits;

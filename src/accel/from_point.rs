@@ -1,0 +1,204 @@
+//! Occlusion packets that share one origin: shadow rays traced from the light.
+//!
+//! A shadow ray is a segment between a surface point and a point light; which end it starts
+//! from does not change whether something blocks it. Starting every ray of a packet at the
+//! light makes the origin a scalar, so in the box test `plane − origin` is one scalar per
+//! plane, and in Möller–Trumbore `s = o − v0`, `q = s × e1` and `e2 · q` are per-triangle
+//! scalars: about 40 % fewer vector operations than [`super::packet::intersect`], with the same
+//! inclusive, rounding-tolerant edge tests. Each lane tests t in (`t_min`, `t_max`): the
+//! renderer passes the segment from the light, shortened at the light end by the offset rule.
+
+use glam::Vec3;
+
+use super::lanes::{Lanes, arr3};
+use super::packet::{ARRAY_STACK_DEPTH, ArrayStack, NodeStack};
+use super::{Accel, Node, RaySoa};
+
+/// 1 + 2γ₃, as in `packet` (pbrt's bound on the slab test's rounding).
+const BOX_EXIT_SCALE: f32 = 1.000_000_4;
+
+/// Rays from one point: per-lane direction and inverse, the active lanes.
+struct FromPoint<L: Lanes> {
+    o: Vec3,
+    d: [L; 3],
+    inv_d: [L; 3],
+    active: L,
+}
+
+#[inline(always)]
+fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active: L) -> L {
+    let mut t_min = t_min0;
+    let mut t_max = t_far;
+    for k in 0..3 {
+        let t0 = L::splat(node.min[k] - p.o[k]) * p.inv_d[k];
+        let t1 = L::splat(node.max[k] - p.o[k]) * p.inv_d[k];
+        t_min = t_min.max(t0.min(t1));
+        t_max = t_max.min(t0.max(t1));
+    }
+    active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
+}
+
+/// Möller–Trumbore of triangle `i` for rays from the common origin: lanes of `mask` hitting
+/// it at `t_min` < t < `t_max`. The same formulas as `packet::intersect` (the scalar parts are
+/// computed once instead of in every lane).
+#[inline(always)]
+fn intersect<L: Lanes>(
+    p: &FromPoint<L>,
+    accel: &Accel,
+    i: usize,
+    mask: L,
+    t_min: L,
+    t_max: L,
+) -> L {
+    let tris = &accel.tris;
+    let e1 = Vec3::new(tris.e1[0][i], tris.e1[1][i], tris.e1[2][i]);
+    let e2 = Vec3::new(tris.e2[0][i], tris.e2[1][i], tris.e2[2][i]);
+    let v0 = Vec3::new(tris.v0[0][i], tris.v0[1][i], tris.v0[2][i]);
+    let s = p.o - v0;
+    let q = s.cross(e1);
+    let e2_dot_q = e2.dot(q);
+    let s_max = s.abs().max_element();
+    let [dx, dy, dz] = p.d;
+    let sp = |x: f32| L::splat(x);
+    // pvec = d × e2
+    let px = dy.mul_sub(sp(e2.z), dz * sp(e2.y));
+    let py = dz.mul_sub(sp(e2.x), dx * sp(e2.z));
+    let pz = dx.mul_sub(sp(e2.y), dy * sp(e2.x));
+    let det = sp(e1.x).mul_add(px, sp(e1.y).mul_add(py, sp(e1.z) * pz));
+    let inv = L::splat(1.0) / det;
+    let u = sp(s.x).mul_add(px, sp(s.y).mul_add(py, sp(s.z) * pz)) * inv;
+    let v = dx.mul_add(sp(q.x), dy.mul_add(sp(q.y), dz * sp(q.z))) * inv;
+    let t = sp(e2_dot_q) * inv;
+    let tol = sp(tris.edge_tol[i] * s_max) * inv.abs();
+    mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(L::splat(1.0) + tol) & t.gt(t_min) & t.lt(t_max)
+}
+
+fn occluded_packet<L: Lanes, S: NodeStack>(
+    accel: &Accel,
+    p: &FromPoint<L>,
+    t_min: L,
+    t_max: L,
+    stack: &mut S,
+) -> L {
+    let mut remaining = p.active;
+    let mut blocked = L::splat(0.0).gt(L::splat(1.0)); // all false
+    let mut leaf = |first: usize, count: usize, mask: L, remaining: &mut L| {
+        let mut mask = mask;
+        for i in first..first + count {
+            let hit = intersect(p, accel, i, mask, t_min, t_max);
+            if hit.any() {
+                blocked = blocked | hit;
+                *remaining = *remaining & !hit;
+                mask = mask & !hit;
+                if mask.none() {
+                    break;
+                }
+            }
+        }
+    };
+    if accel.nodes.is_empty() {
+        leaf(0, accel.tris.len(), remaining, &mut remaining);
+        return blocked;
+    }
+    stack.clear();
+    stack.push(0);
+    while let Some(ni) = stack.pop() {
+        let node = &accel.nodes[ni as usize];
+        let mask = if node.same_box_as_parent {
+            remaining
+        } else {
+            box_hit(p, node, t_min, t_max, remaining)
+        };
+        if mask.none() {
+            continue;
+        }
+        if node.count > 0 {
+            leaf(
+                node.first as usize,
+                node.count as usize,
+                mask,
+                &mut remaining,
+            );
+            if remaining.none() {
+                break;
+            }
+        } else {
+            stack.push(node.first + 1);
+            stack.push(node.first);
+        }
+    }
+    blocked
+}
+
+/// For every ray of `rays` (directions and `t_max`; the origins are ignored: every ray starts
+/// at `from`), whether something lies along it at `t_min[i]` < t < `t_max[i]`: written to
+/// `blocked` as 0 or 1. Rays with `t_max <= 0` are inactive.
+#[inline(never)]
+pub fn trace_occluded_from<L: Lanes>(
+    accel: &Accel,
+    from: Vec3,
+    rays: &RaySoa,
+    t_min: &[f32],
+    blocked: &mut Vec<u8>,
+) {
+    let n = rays.padded_len();
+    assert!(
+        n.is_multiple_of(L::N),
+        "ray batch not padded to the packet width"
+    );
+    assert!(t_min.len() >= n);
+    if blocked.len() < n {
+        blocked.resize(n, 0);
+    }
+    if accel.depth > ARRAY_STACK_DEPTH {
+        batch::<L, _>(
+            accel,
+            from,
+            rays,
+            t_min,
+            blocked,
+            &mut Vec::with_capacity(accel.depth + 2),
+        );
+    } else {
+        batch::<L, _>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
+    }
+}
+
+#[inline(always)]
+fn batch<L: Lanes, S: NodeStack>(
+    accel: &Accel,
+    from: Vec3,
+    rays: &RaySoa,
+    t_min: &[f32],
+    blocked: &mut [u8],
+    stack: &mut S,
+) {
+    for start in (0..rays.len()).step_by(L::N) {
+        let d = arr3(|k| L::load(&rays.d[k][start..]));
+        let tiny = L::splat(1e-30);
+        let inv_d = arr3(|k| {
+            let c = d[k];
+            let safe = c
+                .abs()
+                .lt(tiny)
+                .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
+            L::splat(1.0) / safe
+        });
+        let t_max = L::load(&rays.t_max[start..]);
+        let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
+        let p = FromPoint {
+            o: from,
+            d,
+            inv_d,
+            active: live & t_max.gt(L::splat(0.0)),
+        };
+        let bits = if p.active.none() {
+            0
+        } else {
+            occluded_packet(accel, &p, L::load(&t_min[start..]), t_max, stack).bitmask()
+        };
+        for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
+            *b = ((bits >> lane) & 1) as u8;
+        }
+    }
+}
