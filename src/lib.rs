@@ -6,15 +6,21 @@
 //! scene file (TOML) + OBJ/MTL ── scene::Scene::load ──> Scene { triangles, materials, lights, camera, settings }
 //!                                                          │
 //!                                  render::render(scene, engine)
-//!                                                          │  reference: f64, one ray at a time (the oracle)
+//!      packet (default): accel::Accel::build ──> TriangleSoa (leaf order) + flattened BVH nodes
+//!                        render::wavefront: per 16x16 tile, per recursion level:
+//!                          RaySoa ─ trace_closest ─> HitSoa ─ gather ─> SurfaceSoa
+//!                          per light: shadow rays (N·L > 0) ─ trace_occluded_from ─> Phong in bulk
+//!                          mirrors/glass ─> next level's RaySoa (compacted, buffers reused)
+//!      reference:        f64, one ray at a time, plain recursion (the oracle)
 //!                                                          ▼
-//!                                  RenderOutput { film::Image (linear RGB), ray counts }
+//!                                  RenderOutput { film::Image (linear RGB), ray counts, times }
 //!                                                          │
 //!                                  film::write_image ──> PNG (8-bit sRGB) or EXR (linear float)
 //! ```
 //!
-//! Modules by responsibility: [`scene`] (files, camera, lights, materials), [`render`]
-//! (engines, shading, the self-intersection rule), [`film`] (pixels, colour, image I/O).
+//! Modules by responsibility: [`scene`] (files, camera, lights, materials), [`accel`] (SoA
+//! triangles, BVH, packet kernels), [`render`] (engines, shading, the self-intersection rule),
+//! [`film`] (pixels, colour, image I/O).
 
 pub mod accel;
 pub mod error;

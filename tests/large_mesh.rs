@@ -65,3 +65,91 @@ fn million_triangle_sphere_matches_the_analytic_silhouette() {
     assert_eq!(wrong, 0);
     assert!(out.image.pixels.iter().all(|p| p.is_finite()));
 }
+
+/// The packet engine on the same million-triangle sphere at 640 x 640: no crack pixel (every
+/// pixel the inscribed sphere covers hits, none outside the sphere does), and on a sample of
+/// pixels the reference sees the same triangle and the same 8-bit colour (within 2 levels: f32
+/// against f64), apart from rays that pass within rounding of an edge between two triangles.
+#[test]
+fn million_triangle_sphere_packet_engine_has_no_cracks_and_matches_the_reference() {
+    use lancer::film::encode_srgb8;
+    use lancer::render::reference::Reference;
+    use lancer::render::wavefront::{PacketOptions, Prepared, primary_hits};
+
+    let (rings, segments, radius) = (500u32, 1000u32, 1.0f32);
+    let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
+    let sc = scene(
+        vec![(uv_sphere(Vec3::ZERO, radius, rings, segments), 0)],
+        vec![material(
+            "grey",
+            MaterialKind::Phong,
+            Vec3::splat(0.6),
+            Vec3::splat(0.3),
+            30.0,
+        )],
+        vec![lancer::scene::PointLight {
+            position: Vec3::new(2.0, 3.0, 4.0),
+            color: Vec3::ONE,
+        }],
+        cam,
+        settings(640, 640, 0),
+    );
+    let out = lancer::render(&sc, lancer::Engine::Packet, &|_| {}).unwrap();
+    println!(
+        "packet engine, {} triangles, 640x640: build {:.0} ms, render {:.0} ms",
+        sc.triangles.len(),
+        out.build_ms,
+        out.render_ms
+    );
+    let inner = uv_sphere_inner_radius(radius, rings, segments);
+    let background = sc.settings.background;
+    let mut wrong = 0;
+    for y in 0..640 {
+        for x in 0..640 {
+            let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, 640, 640);
+            let closest = (cam.eye - d * cam.eye.dot(d)).length();
+            let hit = out.image.get(x, y) != background;
+            if (closest < inner * (1.0 - 1e-6) && !hit)
+                || (closest > radius as f64 * (1.0 + 1e-6) && hit)
+            {
+                wrong += 1;
+            }
+        }
+    }
+    assert_eq!(wrong, 0, "crack or halo pixels");
+
+    let prep = Prepared::new(&sc, PacketOptions::default());
+    let hits = primary_hits(&prep);
+    let oracle = Reference::new(&sc);
+    let (mut sampled, mut same_triangle, mut worst) = (0, 0, 0u8);
+    for k in 0..2500u32 {
+        // A scattered sample of pixels: a multiplicative hash of k.
+        let i = (k.wrapping_mul(2_654_435_761) % (640 * 640)) as usize;
+        let (x, y) = (i as u32 % 640, i as u32 / 640);
+        let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, 640, 640);
+        let Some((_, tri)) = oracle.closest(cam.eye, d) else {
+            continue;
+        };
+        sampled += 1;
+        if hits[i].0 as usize != tri {
+            continue;
+        }
+        same_triangle += 1;
+        let want = oracle
+            .trace(cam.eye, d, 0, &mut lancer::RayCounts::default())
+            .as_vec3();
+        let got = out.image.get(x, y);
+        for c in 0..3 {
+            worst = worst.max(encode_srgb8(want[c]).abs_diff(encode_srgb8(got[c])));
+        }
+    }
+    println!(
+        "{sampled} sampled pixels on the sphere, {same_triangle} on the same triangle, worst difference {worst} levels"
+    );
+    assert!(sampled > 500);
+    assert!(
+        same_triangle * 1000 >= sampled * 995,
+        "{same_triangle} of {sampled}"
+    );
+    assert!(worst <= 2);
+}

@@ -390,3 +390,105 @@ fn occluded_batch<L: Lanes, S: NodeStack>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::TriangleSoa;
+    use glam::Vec3;
+    use wide::f32x8;
+
+    /// A degenerate tree deeper than the fixed-size stack: a chain in which every inner node
+    /// has one leaf child. Traversal must then take the `Vec` stack, and agree with a flat sweep.
+    #[test]
+    fn deep_tree_uses_the_vec_stack_and_agrees_with_a_flat_sweep() {
+        let depth = ARRAY_STACK_DEPTH + 40;
+        // Triangle k: a small triangle at z = -k, offset so rays see several of them.
+        let triangles: Vec<[Vec3; 3]> = (0..depth)
+            .map(|k| {
+                let z = -(k as f32) - 1.0;
+                let x = (k % 7) as f32 * 0.1;
+                [
+                    Vec3::new(x - 3.0, -1.0, z),
+                    Vec3::new(x + 3.0, -1.0, z),
+                    Vec3::new(x, 3.0, z),
+                ]
+            })
+            .collect();
+        let order: Vec<u32> = (0..depth as u32).collect();
+        let tris = TriangleSoa::gather(&triangles, &vec![0; depth], &order);
+        let whole = Node {
+            min: [-4.0, -2.0, -(depth as f32) - 2.0],
+            first: 0,
+            max: [4.0, 4.0, 0.0],
+            count: 0,
+            axis: 2,
+            same_box_as_parent: false,
+        };
+        let mut nodes = vec![whole];
+        // Inner node i sits at index 2i - 1 (i >= 1) or 0; its children follow at the end.
+        let mut inner = 0usize;
+        for k in 0..depth {
+            let first = nodes.len() as u32;
+            nodes[inner].first = first;
+            nodes.push(Node {
+                min: [-4.0, -2.0, -(k as f32) - 1.5],
+                first: k as u32,
+                max: [4.0, 4.0, -(k as f32) - 0.5],
+                count: 1,
+                axis: 0,
+                same_box_as_parent: false,
+            });
+            nodes.push(Node { count: 0, ..whole });
+            inner = first as usize + 1;
+        }
+        // The last inner node holds one more copy of the last triangle's leaf.
+        nodes[inner] = Node {
+            count: 1,
+            first: depth as u32 - 1,
+            ..whole
+        };
+        let deep = Accel {
+            tris: tris.clone(),
+            nodes,
+            depth: depth + 1,
+        };
+        let flat = Accel {
+            tris,
+            nodes: Vec::new(),
+            depth: 0,
+        };
+        assert!(deep.depth > ARRAY_STACK_DEPTH);
+        let mut rays = RaySoa::default();
+        rays.reset(64, 8);
+        {
+            let mut s = rays.slices();
+            for i in 0..64 {
+                let x = (i as f32 / 64.0) * 1.6 - 0.8;
+                s.set(
+                    i,
+                    Vec3::new(x, 0.0, 1.0),
+                    Vec3::new(0.001 * i as f32, 0.0, -1.0).normalize(),
+                    f32::INFINITY,
+                );
+            }
+        }
+        rays.finish(64, 8);
+        let (mut a, mut b) = (HitSoa::default(), HitSoa::default());
+        trace_closest::<f32x8>(&deep, &rays, &mut a);
+        trace_closest::<f32x8>(&flat, &rays, &mut b);
+        assert_eq!(&a.tri[..64], &b.tri[..64]);
+        assert!(a.tri[..64].iter().all(|&t| t != NO_HIT));
+        let (mut oa, mut ob) = (Vec::new(), Vec::new());
+        trace_occluded::<f32x8>(&deep, &rays, &mut oa);
+        trace_occluded::<f32x8>(&flat, &rays, &mut ob);
+        assert_eq!(&oa[..64], &ob[..64]);
+        let from = Vec3::new(0.0, 0.0, 1.0);
+        let t_min = vec![0.0; rays.padded_len()];
+        let (mut fa, mut fb) = (Vec::new(), Vec::new());
+        crate::accel::from_point::trace_occluded_from::<f32x8>(&deep, from, &rays, &t_min, &mut fa);
+        crate::accel::from_point::trace_occluded_from::<f32x8>(&flat, from, &rays, &t_min, &mut fb);
+        assert_eq!(&fa[..64], &fb[..64]);
+        assert!(fa[..64].iter().all(|&b| b == 1));
+    }
+}
