@@ -181,6 +181,38 @@ fn bench_traversal(c: &mut Criterion) {
     g.finish();
 }
 
+/// Where the tree starts to pay: every packet sweeping all triangles (`flat_max` above the
+/// count) against the BVH, on the small scenes shipped in `scenes/`.
+fn bench_flat_vs_bvh(c: &mut Criterion) {
+    let mut g = c.benchmark_group("flat_vs_bvh");
+    g.sample_size(20);
+    for name in ["shapes/quad.obj", "shapes/cube.obj", "cornell-box.toml", "seed-room.toml", "materials.toml"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}"));
+        let name = name.trim_start_matches("shapes/").split('.').next().unwrap();
+        let scene = Scene::load(&path).expect("scene loads");
+        let light = scene.lights[0].position;
+        for (kind, flat_max) in [("flat", usize::MAX), ("bvh", 0)] {
+            let options = AccelOptions {
+                flat_max,
+                ..AccelOptions::default()
+            };
+            let accel = Accel::build(&scene.triangles, &scene.triangle_material, options);
+            let rays = camera_rays(&scene.camera, 256, 256, 16);
+            let mut hits = HitSoa::default();
+            let n = scene.triangles.len();
+            g.bench_function(format!("{name}_{n}_primary_256x256_{kind}"), |b| {
+                b.iter(|| trace_closest::<f32x16>(&accel, &rays, &mut hits))
+            });
+            let (shadow, t_min) = shadow_rays(&rays, &hits, light, 16);
+            let mut blocked = Vec::new();
+            g.bench_function(format!("{name}_{n}_shadow_256x256_{kind}"), |b| {
+                b.iter(|| trace_occluded_from::<f32x16>(&accel, light, &shadow, &t_min, &mut blocked))
+            });
+        }
+    }
+    g.finish();
+}
+
 fn bench_render(c: &mut Criterion) {
     let mut g = c.benchmark_group("render");
     g.sample_size(10);
@@ -202,5 +234,5 @@ fn bench_render(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_kernel, bench_traversal, bench_render);
+criterion_group!(benches, bench_kernel, bench_traversal, bench_flat_vs_bvh, bench_render);
 criterion_main!(benches);
