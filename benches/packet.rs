@@ -186,9 +186,19 @@ fn bench_traversal(c: &mut Criterion) {
 fn bench_flat_vs_bvh(c: &mut Criterion) {
     let mut g = c.benchmark_group("flat_vs_bvh");
     g.sample_size(20);
-    for name in ["shapes/quad.obj", "shapes/cube.obj", "cornell-box.toml", "seed-room.toml", "materials.toml"] {
+    for name in [
+        "shapes/quad.obj",
+        "shapes/cube.obj",
+        "cornell-box.toml",
+        "seed-room.toml",
+        "materials.toml",
+    ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}"));
-        let name = name.trim_start_matches("shapes/").split('.').next().unwrap();
+        let name = name
+            .trim_start_matches("shapes/")
+            .split('.')
+            .next()
+            .unwrap();
         let scene = Scene::load(&path).expect("scene loads");
         let light = scene.lights[0].position;
         for (kind, flat_max) in [("flat", usize::MAX), ("bvh", 0)] {
@@ -206,7 +216,9 @@ fn bench_flat_vs_bvh(c: &mut Criterion) {
             let (shadow, t_min) = shadow_rays(&rays, &hits, light, 16);
             let mut blocked = Vec::new();
             g.bench_function(format!("{name}_{n}_shadow_256x256_{kind}"), |b| {
-                b.iter(|| trace_occluded_from::<f32x16>(&accel, light, &shadow, &t_min, &mut blocked))
+                b.iter(|| {
+                    trace_occluded_from::<f32x16>(&accel, light, &shadow, &t_min, &mut blocked)
+                })
             });
         }
     }
@@ -234,5 +246,11 @@ fn bench_render(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_kernel, bench_traversal, bench_flat_vs_bvh, bench_render);
+criterion_group!(
+    benches,
+    bench_kernel,
+    bench_traversal,
+    bench_flat_vs_bvh,
+    bench_render
+);
 criterion_main!(benches);

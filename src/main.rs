@@ -35,6 +35,24 @@ at the eye, ambient is 0.1, the background black, and the image 640x480 at max d
 flags say otherwise. Settings given as flags override the scene file's [render] table."
     )]
     Render(RenderArgs),
+    /// Compare two images (PNG or EXR, same size): RMSE and PSNR on linear values, largest and
+    /// mean absolute error, and how many pixels differ by more than 0, 1 and 2 8-bit levels.
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// First image (PNG is decoded from sRGB to linear; EXR is linear).
+    a: PathBuf,
+    /// Second image, of the same size.
+    b: PathBuf,
+    /// Write a false-colour picture of the 8-bit difference (black equal, dark blue 1 level,
+    /// cyan 2, yellow 3 to 15, red 16 or more).
+    #[arg(long, value_name = "OUT.png")]
+    diff: Option<PathBuf>,
+    /// Print the figures as JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -112,6 +130,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => run_render(args),
+        Command::Compare(args) => run_compare(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -232,6 +251,49 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&stats).expect("stats serialise");
         write_atomically(path, json.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn run_compare(args: CompareArgs) -> Result<(), Error> {
+    if let Some(diff) = &args.diff {
+        film::check_output_path(diff)?;
+    }
+    let a = film::read_image(&args.a)?;
+    let b = film::read_image(&args.b)?;
+    let c = film::compare::compare(&a, &b).map_err(|e| match e {
+        Error::Setting { message, .. } => Error::input(
+            &args.b,
+            None,
+            format!("cannot compare with {}: {message}", args.a.display()),
+        ),
+        other => other,
+    })?;
+    if let Some(diff) = &args.diff {
+        film::write_image(&film::compare::difference_image(&a, &b)?, diff)?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&c).expect("figures serialise")
+        );
+    } else {
+        println!(
+            "{}x{}: RMSE {:.3e}, PSNR {:.2} dB, max abs {:.3e}, mean abs {:.3e}; pixels differing by > 0 levels: {} ({:.4} %), > 1: {} ({:.4} %), > 2: {} ({:.4} %); largest difference {} levels",
+            c.width,
+            c.height,
+            c.rmse,
+            c.psnr_db,
+            c.max_abs,
+            c.mean_abs,
+            c.pixels_over_0,
+            c.percent_over_0,
+            c.pixels_over_1,
+            c.percent_over_1,
+            c.pixels_over_2,
+            c.percent_over_2,
+            c.max_levels
+        );
     }
     Ok(())
 }

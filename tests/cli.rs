@@ -427,3 +427,67 @@ fn mesh_material_override_must_exist() {
         &["s.toml", "mesh[0].material", "nothing"],
     );
 }
+
+#[test]
+fn compare_reports_differences_and_rejects_size_mismatch() {
+    let d = Dir::new();
+    let scene = repo("scenes/materials.toml");
+    let render = |out: &Path, width: &str, depth: &str| {
+        let o = lancer(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            width,
+            "--height",
+            "36",
+            "--max-depth",
+            depth,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (a, b, c) = (d.path("a.png"), d.path("b.png"), d.path("c.exr"));
+    render(&a, "64", "8");
+    render(&b, "64", "0");
+    render(&c, "32", "8");
+    let same = lancer(&[
+        "compare",
+        a.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(same.status.success());
+    let j: serde_json::Value = serde_json::from_slice(&same.stdout).unwrap();
+    assert_eq!(j["pixels_over_0"], 0);
+    assert_eq!(j["rmse"], 0.0);
+    let diff = d.path("diff.png");
+    let o = lancer(&[
+        "compare",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--json",
+        "--diff",
+        diff.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // Without reflections the mirror, Fresnel and glass cubes change.
+    assert!(j["pixels_over_2"].as_u64().unwrap() > 50, "{j}");
+    assert!(j["rmse"].as_f64().unwrap() > 0.0);
+    assert_eq!(image::open(&diff).unwrap().width(), 64);
+    let o = lancer(&["compare", a.to_str().unwrap(), c.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("sizes differ") && stderr(&o).contains("c.exr"),
+        "{}",
+        stderr(&o)
+    );
+    let o = lancer(&[
+        "compare",
+        a.to_str().unwrap(),
+        d.path("none.png").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("none.png"));
+}

@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+pub mod compare;
+
 use crate::error::{Error, Result};
 
 /// A linear RGB image, row-major from the top-left pixel.
