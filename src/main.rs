@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lancer::accel::{AccelOptions, BuildQuality};
 use lancer::render::wavefront::{PacketOptions, PacketWidth};
 use lancer::{Engine, Error, Scene, film, render_with};
 use serde::Serialize;
@@ -86,6 +87,9 @@ struct RenderArgs {
     /// else 8.
     #[arg(long, value_enum, default_value_t = PacketWidth::default())]
     lanes: PacketWidth,
+    /// Packet engine: BVH build preset of obvhs (faster builds give slower traversal).
+    #[arg(long, value_enum, default_value_t = BuildQuality::default())]
+    bvh_quality: BuildQuality,
     /// Packet engine: tile side in pixels (1 to 1024).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     tile: u32,
@@ -122,6 +126,7 @@ struct Stats {
     lanes: Option<usize>,
     rays_total: u64,
     mrays_per_s: f64,
+    accel_bytes: usize,
     background_pixels: u64,
     simd: Vec<&'static str>,
 }
@@ -193,6 +198,10 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         tile: args.tile,
         width: args.lanes,
         min_weight: args.min_weight,
+        accel: AccelOptions {
+            quality: args.bvh_quality,
+            ..AccelOptions::default()
+        },
         ..PacketOptions::default()
     };
     let output = pool.install(|| render_with(&scene, args.engine, options, &|n| bar.inc(n)))?;
@@ -222,6 +231,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         lanes: (args.engine == Engine::Packet).then_some(args.lanes.lanes()),
         rays_total,
         mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
+        accel_bytes: output.accel_bytes,
         background_pixels: output.background_pixels,
         simd: lancer::simd_features(),
     };

@@ -26,7 +26,7 @@ pub struct Node {
 }
 
 /// Build quality presets of obvhs, chosen by measurement (PERF.md).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum BuildQuality {
     Fastest,
     VeryFast,

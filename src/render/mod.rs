@@ -71,6 +71,8 @@ pub struct RenderOutput {
     pub build_ms: f64,
     /// Time spent tracing and shading, in milliseconds.
     pub render_ms: f64,
+    /// Bytes of the acceleration structure (triangles and nodes; 0 for the reference).
+    pub accel_bytes: usize,
     /// Per pixel, a signature of every ray event (see [`path`]), when asked for: two engines
     /// whose signatures agree at a pixel traced the same triangles and occlusions there.
     pub path: Option<Vec<u64>>,

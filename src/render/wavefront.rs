@@ -301,6 +301,7 @@ pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> Rend
         background_pixels,
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
+        accel_bytes: prepared.accel.bytes(),
         path,
     }
 }
