@@ -386,26 +386,52 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         let mut k = 0;
         {
             let mut rays = sc.current.rays.slices();
-            // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels.
+            // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels, directions
+            // computed a block at a time in f32 lanes (the reference computes the same
+            // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
             let (bw, bh) = match L::N {
                 4 => (2, 2),
                 8 => (4, 2),
                 _ => (4, 4),
             };
+            let (right, up, forward) = scene.camera.frame();
+            let tan = scene.camera.tan_half_fov();
+            let aspect = s.width as f64 / s.height as f64;
+            let (kx, ky) = (2.0 * tan * aspect / s.width as f64, 2.0 * tan / s.height as f64);
+            // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
+            let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
+            let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
+            let mut fxs = [0.0f32; 16];
+            let mut fys = [0.0f32; 16];
             for by in (0..th).step_by(bh) {
                 for bx in (0..tw).step_by(bw) {
+                    let start = k;
+                    let mut c = 0;
                     for yy in by..(by + bh as u32).min(th) {
                         for xx in bx..(bx + bw as u32).min(tw) {
-                            let fx = (x0 + xx) as f64 + dx;
-                            let fy = (y0 + yy) as f64 + dy;
-                            let d = scene.camera.direction(fx, fy, s.width, s.height);
-                            rays.set(k, eye, d.as_vec3(), f32::INFINITY);
+                            fxs[c] = ((x0 + xx) as f64 + dx) as f32;
+                            fys[c] = ((y0 + yy) as f64 + dy) as f32;
                             sc.current.info[k] = RayInfo {
                                 pixel: yy * tw + xx,
                                 weight: sample_weight,
                             };
+                            c += 1;
                             k += 1;
                         }
+                    }
+                    let (fx, fy) = (L::load(&fxs), L::load(&fys));
+                    let d = arr3(|a| {
+                        fx.mul_add(L::splat(rx[a]), fy.mul_add(L::splat(uy[a]), L::splat(base[a])))
+                    });
+                    let inv = L::splat(1.0)
+                        / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                    let mut lanes = [[0.0f32; 16]; 3];
+                    for a in 0..3 {
+                        (d[a] * inv).store(&mut lanes[a]);
+                    }
+                    for i in 0..c {
+                        let dir = Vec3::new(lanes[0][i], lanes[1][i], lanes[2][i]);
+                        rays.set(start + i, eye, dir, f32::INFINITY);
                     }
                 }
             }
