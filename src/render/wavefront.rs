@@ -629,18 +629,24 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 .max(so[2].abs())
                 .max(lp_magnitude);
             offset_distance_lanes(magnitude).store(&mut sh.t_min[start..]);
-            // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D).
-            let d = arr3(|k| L::load(&sf.d[k][start..]));
-            let two_ndl = n_dot_l + n_dot_l;
-            let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
-            let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
-            let positive = r_dot_v.gt(zero);
-            let base = positive.select(r_dot_v, L::splat(0.5));
-            let spec = positive.select(base.powf(L::load(&sf.ns[start..])), zero);
+            // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
+            // costly power) only where some lane has one: walls of Ks = 0 skip it.
+            let w_ks = arr3(|k| L::load(&sf.w_ks[k][start..]));
+            let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
+            let spec = if has_highlight.any() {
+                let d = arr3(|k| L::load(&sf.d[k][start..]));
+                let two_ndl = n_dot_l + n_dot_l;
+                let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
+                let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
+                let positive = r_dot_v.gt(zero);
+                let base = positive.select(r_dot_v, L::splat(0.5));
+                positive.select(base.powf(L::load(&sf.ns[start..])), zero)
+            } else {
+                zero
+            };
             for k in 0..3 {
                 let w_kd = L::load(&sf.w_kd[k][start..]);
-                let w_ks = L::load(&sf.w_ks[k][start..]);
-                let term = intensity[k] * w_kd.mul_add(n_dot_l, w_ks * spec);
+                let term = intensity[k] * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
                 term.store(&mut sh.contribution[k][start..]);
                 (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
             }
