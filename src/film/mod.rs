@@ -35,12 +35,21 @@ impl Image {
         self.pixels[y as usize * self.width as usize + x as usize]
     }
 
-    /// The 8-bit sRGB encoding of every pixel, RGB interleaved.
+    /// The 8-bit sRGB encoding of every pixel, RGB interleaved (rows in parallel: the power
+    /// function is most of the cost of writing a PNG).
     pub fn to_srgb8(&self) -> Vec<u8> {
-        self.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(encode_srgb8))
-            .collect()
+        use rayon::prelude::*;
+        let mut out = vec![0u8; self.pixels.len() * 3];
+        out.par_chunks_mut(3 * 4096)
+            .zip(self.pixels.par_chunks(4096))
+            .for_each(|(o, px)| {
+                for (o, p) in o.chunks_exact_mut(3).zip(px) {
+                    o[0] = encode_srgb8(p.x);
+                    o[1] = encode_srgb8(p.y);
+                    o[2] = encode_srgb8(p.z);
+                }
+            });
+        out
     }
 }
 

@@ -397,7 +397,10 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
             let (right, up, forward) = scene.camera.frame();
             let tan = scene.camera.tan_half_fov();
             let aspect = s.width as f64 / s.height as f64;
-            let (kx, ky) = (2.0 * tan * aspect / s.width as f64, 2.0 * tan / s.height as f64);
+            let (kx, ky) = (
+                2.0 * tan * aspect / s.width as f64,
+                2.0 * tan / s.height as f64,
+            );
             // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
             let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
             let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
@@ -421,10 +424,13 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
                     }
                     let (fx, fy) = (L::load(&fxs), L::load(&fys));
                     let d = arr3(|a| {
-                        fx.mul_add(L::splat(rx[a]), fy.mul_add(L::splat(uy[a]), L::splat(base[a])))
+                        fx.mul_add(
+                            L::splat(rx[a]),
+                            fy.mul_add(L::splat(uy[a]), L::splat(base[a])),
+                        )
                     });
-                    let inv = L::splat(1.0)
-                        / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                    let inv =
+                        L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
                     let mut lanes = [[0.0f32; 16]; 3];
                     for a in 0..3 {
                         (d[a] * inv).store(&mut lanes[a]);
