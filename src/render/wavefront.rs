@@ -435,9 +435,9 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
                     for a in 0..3 {
                         (d[a] * inv).store(&mut lanes[a]);
                     }
-                    for i in 0..c {
-                        let dir = Vec3::new(lanes[0][i], lanes[1][i], lanes[2][i]);
-                        rays.set(start + i, eye, dir, f32::INFINITY);
+                    let [lx, ly, lz] = &lanes;
+                    for (i, ((x, y), z)) in lx.iter().zip(ly).zip(lz).take(c).enumerate() {
+                        rays.set(start + i, eye, Vec3::new(*x, *y, *z), f32::INFINITY);
                     }
                 }
             }
