@@ -11,11 +11,8 @@
 use glam::Vec3;
 
 use super::lanes::{Lanes, arr3};
-use super::packet::{ARRAY_STACK_DEPTH, ArrayStack, NodeStack};
+use super::packet::{ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, safe_inverse};
 use super::{Accel, Node, RaySoa};
-
-/// 1 + 2γ₃, as in `packet` (pbrt's bound on the slab test's rounding).
-const BOX_EXIT_SCALE: f32 = 1.000_000_4;
 
 /// Rays from one point: per-lane direction and inverse, the active lanes.
 struct FromPoint<L: Lanes> {
@@ -175,15 +172,7 @@ fn batch<L: Lanes, S: NodeStack>(
 ) {
     for start in (0..rays.len()).step_by(L::N) {
         let d = arr3(|k| L::load(&rays.d[k][start..]));
-        let tiny = L::splat(1e-30);
-        let inv_d = arr3(|k| {
-            let c = d[k];
-            let safe = c
-                .abs()
-                .lt(tiny)
-                .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
-            L::splat(1.0) / safe
-        });
+        let inv_d = safe_inverse(d);
         let t_max = L::load(&rays.t_max[start..]);
         let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
         let p = FromPoint {

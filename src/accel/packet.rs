@@ -16,8 +16,24 @@
 use super::lanes::{Lanes, arr3};
 use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
 
-/// 1 + 2γ₃ with γₙ = nε/(1 − nε), ε = 2⁻²⁴, rounded up.
-const BOX_EXIT_SCALE: f32 = 1.000_000_4;
+/// 1 + 2γ₃ with γₙ = nε/(1 − nε), ε = 2⁻²⁴, rounded up: pbrt's bound on the slab test's
+/// rounding, by which box exit distances are scaled.
+pub(crate) const BOX_EXIT_SCALE: f32 = 1.000_000_4;
+
+/// 1/d per lane, with zero (and tiny) components replaced by ±1e-30 first, so that slab tests
+/// never compute 0 × ∞; the sign follows `d >= 0`, so −0 counts as positive.
+#[inline(always)]
+pub(crate) fn safe_inverse<L: Lanes>(d: [L; 3]) -> [L; 3] {
+    let tiny = L::splat(1e-30);
+    arr3(|k| {
+        let c = d[k];
+        let safe = c
+            .abs()
+            .lt(tiny)
+            .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
+        L::splat(1.0) / safe
+    })
+}
 
 /// Rays in lanes: origin, direction, inverse direction, which lanes are real rays.
 #[derive(Clone, Copy)]
@@ -38,15 +54,7 @@ impl<L: Lanes> Packet<L> {
     pub fn load(rays: &RaySoa, start: usize) -> Self {
         let o = arr3(|k| L::load(&rays.o[k][start..]));
         let d = arr3(|k| L::load(&rays.d[k][start..]));
-        let tiny = L::splat(1e-30);
-        let inv_d = arr3(|k| {
-            let c = d[k];
-            let safe = c
-                .abs()
-                .lt(tiny)
-                .select(c.ge(L::splat(0.0)).select(tiny, -tiny), c);
-            L::splat(1.0) / safe
-        });
+        let inv_d = safe_inverse(d);
         let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
         let active = live & L::load(&rays.t_max[start..]).gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
