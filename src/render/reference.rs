@@ -1,6 +1,7 @@
 //! The reference renderer: the oracle every fast path is checked against.
 //!
-//! One ray at a time, plain recursion, f64 arithmetic, no SIMD and no tricks; it implements the
+//! One ray at a time, plain recursion, f64 arithmetic, no SIMD and no tricks (the triangle
+//! test is the watertight one of Woop et al., see [`Triangle::intersect`]); it implements the
 //! shading of `../shared/docs/seed-room.md` line by line. Scenes of up to
 //! [`BRUTE_FORCE_MAX_TRIANGLES`] triangles are intersected by testing every triangle; larger ones
 //! use obvhs's own BVH2 and single-ray traversal (so the oracle shares no traversal code with the
@@ -31,35 +32,49 @@ pub const BRUTE_FORCE_MAX_TRIANGLES: usize = 64;
 /// far above the f32 rounding of ray origins and directions (about 1e-7 relative).
 const BOX_PADDING: f32 = 1e-5;
 
-/// A triangle in f64: first vertex, two edges, unit geometric normal (by winding).
+/// A triangle in f64: its vertices and unit geometric normal (by winding).
 #[derive(Clone, Copy, Debug)]
 struct Triangle {
-    v0: DVec3,
-    e1: DVec3,
-    e2: DVec3,
+    v: [DVec3; 3],
     normal: DVec3,
 }
 
 impl Triangle {
-    /// Möller–Trumbore: distance along `d` to the hit in (0, t_max), edges inclusive.
+    /// The watertight ray/triangle test of Woop, Benthin and Wald (JCGT 2013): distance along
+    /// `d` to the hit in (0, t_max), edges and vertices inclusive.
+    ///
+    /// The vertices are translated to the ray origin and sheared so the ray runs along +z;
+    /// the hit is then a 2D point-in-triangle test at the origin with three edge functions.
+    /// An edge shared by two triangles gets the same function, up to an exact sign flip, from
+    /// both (it depends only on the edge's two sheared vertices), so no ray passes between
+    /// them; Möller–Trumbore in f64 does not have that property, and let rays aimed exactly at
+    /// the vertices of a closed mesh escape (`tests/watertight.rs`).
     fn intersect(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
-        let p = d.cross(self.e2);
-        let det = self.e1.dot(p);
+        // The axis where |d| is largest becomes z; swapping x and y when d.z < 0 keeps the
+        // winding, so the edge functions keep their signs.
+        let kz = d.abs().max_position();
+        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        if d[kz] == 0.0 || !d.is_finite() {
+            return None;
+        }
+        let (sx, sy, sz) = (d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
+        let [a, b, c] = self.v.map(|v| v - o);
+        let shear = |p: DVec3| (p[kx] - sx * p[kz], p[ky] - sy * p[kz]);
+        let ((ax, ay), (bx, by), (cx, cy)) = (shear(a), shear(b), shear(c));
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let inv = 1.0 / det;
-        let s = o - self.v0;
-        let u = s.dot(p) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            return None;
-        }
-        let q = s.cross(self.e1);
-        let v = d.dot(q) * inv;
-        if !(v >= 0.0 && u + v <= 1.0) {
-            return None;
-        }
-        let t = self.e2.dot(q) * inv;
+        let t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
         (t > 0.0 && t < t_max).then_some(t)
     }
 }
@@ -86,13 +101,10 @@ impl<'s> Reference<'s> {
             .triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|v| v.as_dvec3());
-                let (e1, e2) = (b - a, c - a);
+                let v = t.map(|v| v.as_dvec3());
                 Triangle {
-                    v0: a,
-                    e1,
-                    e2,
-                    normal: e1.cross(e2).normalize_or_zero(),
+                    v,
+                    normal: (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero(),
                 }
             })
             .collect();
