@@ -39,17 +39,18 @@ struct Triangle {
     normal: DVec3,
 }
 
-impl Triangle {
-    /// The watertight ray/triangle test of Woop, Benthin and Wald (JCGT 2013): distance along
-    /// `d` to the hit in (0, t_max), edges and vertices inclusive.
-    ///
-    /// The vertices are translated to the ray origin and sheared so the ray runs along +z;
-    /// the hit is then a 2D point-in-triangle test at the origin with three edge functions.
-    /// An edge shared by two triangles gets the same function, up to an exact sign flip, from
-    /// both (it depends only on the edge's two sheared vertices), so no ray passes between
-    /// them; Möller–Trumbore in f64 does not have that property, and let rays aimed exactly at
-    /// the vertices of a closed mesh escape (`tests/watertight.rs`).
-    fn intersect(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
+/// A ray set up for the watertight test: origin, the axis permutation that makes the largest
+/// direction component z, and the shear that makes the ray run along +z.
+#[derive(Clone, Copy, Debug)]
+struct ShearedRay {
+    o: DVec3,
+    k: [usize; 3],
+    s: [f64; 3],
+}
+
+impl ShearedRay {
+    /// `None` for a zero or non-finite direction.
+    fn new(o: DVec3, d: DVec3) -> Option<Self> {
         // The axis where |d| is largest becomes z; swapping x and y when d.z < 0 keeps the
         // winding, so the edge functions keep their signs.
         let kz = d.abs().max_position();
@@ -60,8 +61,27 @@ impl Triangle {
         if d[kz] == 0.0 || !d.is_finite() {
             return None;
         }
-        let (sx, sy, sz) = (d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
-        let [a, b, c] = self.v.map(|v| v - o);
+        Some(ShearedRay {
+            o,
+            k: [kx, ky, kz],
+            s: [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]],
+        })
+    }
+}
+
+impl Triangle {
+    /// The watertight ray/triangle test of Woop, Benthin and Wald (JCGT 2013): distance along
+    /// the ray to the hit in (0, t_max), edges and vertices inclusive.
+    ///
+    /// The vertices are translated to the ray origin and sheared so the ray runs along +z;
+    /// the hit is then a 2D point-in-triangle test at the origin with three edge functions.
+    /// An edge shared by two triangles gets the same function, up to an exact sign flip, from
+    /// both (it depends only on the edge's two sheared vertices), so no ray passes between
+    /// them; Möller–Trumbore in f64 does not have that property, and let rays aimed exactly at
+    /// the vertices of a closed mesh escape (`tests/watertight.rs`).
+    fn intersect(&self, r: &ShearedRay, t_max: f64) -> Option<f64> {
+        let ([kx, ky, kz], [sx, sy, sz]) = (r.k, r.s);
+        let [a, b, c] = self.v.map(|v| v - r.o);
         let shear = |p: DVec3| (p[kx] - sx * p[kz], p[ky] - sy * p[kz]);
         let ((ax, ay), (bx, by), (cx, cy)) = (shear(a), shear(b), shear(c));
         let u = cx * by - cy * bx;
@@ -140,12 +160,13 @@ impl<'s> Reference<'s> {
 
     /// The nearest hit along the ray (distance, triangle index), if any.
     pub fn closest(&self, o: DVec3, d: DVec3) -> Option<(f64, usize)> {
+        let r = ShearedRay::new(o, d)?;
         let mut best: Option<(f64, usize)> = None;
         match &self.bvh {
             None => {
                 for (i, tri) in self.triangles.iter().enumerate() {
                     let t_max = best.map_or(f64::INFINITY, |b| b.0);
-                    if let Some(t) = tri.intersect(o, d, t_max) {
+                    if let Some(t) = tri.intersect(&r, t_max) {
                         best = Some((t, i));
                     }
                 }
@@ -156,7 +177,7 @@ impl<'s> Reference<'s> {
                 bvh.ray_traverse(ray, &mut hit, |_, id| {
                     let i = bvh.primitive_indices[id] as usize;
                     let t_max = best.map_or(f64::INFINITY, |b| b.0);
-                    match self.triangles[i].intersect(o, d, t_max) {
+                    match self.triangles[i].intersect(&r, t_max) {
                         Some(t) => {
                             best = Some((t, i));
                             // Round up so the traversal never prunes a box the f64 hit needs.
@@ -172,16 +193,19 @@ impl<'s> Reference<'s> {
 
     /// Whether anything lies along the ray strictly between 0 and `t_max`.
     pub fn occluded(&self, o: DVec3, d: DVec3, t_max: f64) -> bool {
+        let Some(r) = ShearedRay::new(o, d) else {
+            return false;
+        };
         match &self.bvh {
             None => self
                 .triangles
                 .iter()
-                .any(|tri| tri.intersect(o, d, t_max).is_some()),
+                .any(|tri| tri.intersect(&r, t_max).is_some()),
             Some(bvh) => {
                 let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, t_max as f32 * 1.0001);
                 !bvh.ray_traverse_miss(ray, |_, id| {
                     let i = bvh.primitive_indices[id] as usize;
-                    match self.triangles[i].intersect(o, d, t_max) {
+                    match self.triangles[i].intersect(&r, t_max) {
                         Some(_) => 0.0,
                         None => f32::INFINITY,
                     }
