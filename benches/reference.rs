@@ -35,6 +35,7 @@ fn sphere_scene() -> Scene {
             ..RenderSettings::default()
         },
         warnings: vec![],
+        world_offset: DVec3::ZERO,
     }
 }
 

@@ -123,7 +123,9 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let dir = path.parent().unwrap_or(Path::new(""));
 
     let c = &parsed.camera;
-    let camera = Camera::new(c.eye.into(), c.look_at.into(), c.up.into(), c.vfov)
+    // Checked here so that camera errors are reported before meshes are loaded; rebuilt below
+    // once the scene's placement is known.
+    Camera::new(c.eye.into(), c.look_at.into(), c.up.into(), c.vfov)
         .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
 
     let r = &parsed.render;
@@ -140,7 +142,6 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         .validate()
         .map_err(|(key, msg)| invalid_setting(path, key, msg))?;
 
-    let mut lights = Vec::new();
     for (i, l) in parsed.light.iter().enumerate() {
         let (position, color) = (Vec3::from(l.position), Vec3::from(l.color));
         if !position.is_finite() || !color.is_finite() || color.min_element() < 0.0 {
@@ -150,7 +151,6 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
                 "position must be finite and color finite and non-negative",
             ));
         }
-        lights.push(PointLight { position, color });
     }
 
     let mut table = obj::MaterialTable::default();
@@ -212,6 +212,27 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         })?;
         triangle_material[range].fill(id);
     }
+
+    let offset = super::place(&triangles);
+    let (triangles, triangle_material, dropped) =
+        super::round_triangles(&triangles, &triangle_material, offset);
+    if dropped > 0 {
+        warnings.push(format!(
+            "{}: skipped {dropped} triangle(s) that became zero-area in single precision",
+            path.display()
+        ));
+    }
+    let shift = |p: [f64; 3]| DVec3::from(p) - offset;
+    let camera = Camera::new(shift(c.eye), shift(c.look_at), c.up.into(), c.vfov)
+        .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
+    let lights = parsed
+        .light
+        .iter()
+        .map(|l| PointLight {
+            position: (DVec3::from(l.position.map(f64::from)) - offset).as_vec3(),
+            color: Vec3::from(l.color),
+        })
+        .collect();
     Ok(Scene {
         triangles,
         triangle_material,
@@ -220,6 +241,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         camera,
         settings,
         warnings,
+        world_offset: offset,
     })
 }
 
@@ -296,9 +318,19 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
     let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;
+    let offset = super::place(&mesh.triangles);
+    let (triangles, triangle_material, dropped) =
+        super::round_triangles(&mesh.triangles, &mesh.materials, offset);
+    if dropped > 0 {
+        warnings.push(format!(
+            "{}: skipped {dropped} triangle(s) that became zero-area in single precision",
+            path.display()
+        ));
+    }
     let probe = Scene {
-        triangles: mesh.triangles,
-        triangle_material: mesh.materials,
+        triangles,
+        triangle_material,
+        world_offset: offset,
         materials: Vec::new(),
         lights: Vec::new(),
         camera: frame_bounds(Vec3::ZERO, Vec3::ONE),

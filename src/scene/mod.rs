@@ -113,6 +113,9 @@ pub struct Scene {
     pub settings: RenderSettings,
     /// Things the loader worked around (missing MTL, skipped triangles...), one line each.
     pub warnings: Vec<String>,
+    /// Where the scene file's origin went: every position here (triangles, camera, lights) is
+    /// the file's position minus this offset (see [`place`]). Zero for most scenes.
+    pub world_offset: DVec3,
 }
 
 impl Scene {
@@ -139,6 +142,49 @@ impl Scene {
     pub fn has_secondary_rays(&self) -> bool {
         self.materials.iter().any(|m| m.kind.reflects())
     }
+}
+
+/// The offset subtracted from every position of a scene before it is rounded to f32, so that
+/// f32 precision follows the scene's size, not its distance from the file's origin: a scene
+/// translated far away (say by 1e4) renders like the original. Positions are translated in f64
+/// (exact for f32 inputs and moderate offsets), so the offset is zero unless the scene's centre
+/// lies farther from the origin than twice its half extent: then it is the bounds' centre.
+pub fn place(triangles: &[[DVec3; 3]]) -> DVec3 {
+    let mut it = triangles.iter().flatten();
+    let Some(&first) = it.next() else {
+        return DVec3::ZERO;
+    };
+    let (lo, hi) = it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let centre = (lo + hi) * 0.5;
+    let half = ((hi - lo) * 0.5).max_element();
+    if centre.abs().max_element() > 2.0 * half {
+        centre
+    } else {
+        DVec3::ZERO
+    }
+}
+
+/// Triangles moved by `-offset` and rounded to f32; triangles that rounding makes zero-area
+/// are dropped (with their material), and counted.
+pub fn round_triangles(
+    triangles: &[[DVec3; 3]],
+    materials: &[u32],
+    offset: DVec3,
+) -> (Vec<[Vec3; 3]>, Vec<u32>, usize) {
+    let mut out = Vec::with_capacity(triangles.len());
+    let mut mats = Vec::with_capacity(triangles.len());
+    let mut dropped = 0;
+    for (t, &m) in triangles.iter().zip(materials) {
+        let r = t.map(|v| (v - offset).as_vec3());
+        let [a, b, c] = r.map(|v| v.as_dvec3());
+        if (b - a).cross(c - a) == DVec3::ZERO {
+            dropped += 1;
+            continue;
+        }
+        out.push(r);
+        mats.push(m);
+    }
+    (out, mats, dropped)
 }
 
 /// A camera framing `bounds` from the front (+z side), slightly above, with a 40 degree field of

@@ -86,10 +86,11 @@ impl MeshTransform {
     }
 }
 
-/// Triangles appended by [`load_obj`], with what was skipped.
+/// Triangles of one OBJ after its transform, still in f64: the scene is placed (and rounded
+/// to f32) only once every mesh is known (see `scene::place`).
 #[derive(Debug, Default)]
 pub struct LoadedMesh {
-    pub triangles: Vec<[Vec3; 3]>,
+    pub triangles: Vec<[DVec3; 3]>,
     pub materials: Vec<u32>,
 }
 
@@ -200,14 +201,18 @@ pub fn load_obj(
                     mesh.positions[i + 1] as f64,
                     mesh.positions[i + 2] as f64,
                 );
-                (m * v + transform.translate).as_vec3()
+                m * v + transform.translate
             };
             let t = [p(0), p(1), p(2)];
-            if !t.iter().all(|v| v.is_finite()) {
+            // Beyond f32's range a coordinate cannot be rendered either.
+            if !t
+                .iter()
+                .all(|v| v.is_finite() && v.abs().max_element() <= f32::MAX as f64)
+            {
                 non_finite += 1;
                 continue;
             }
-            let (a, b, c) = (t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3());
+            let [a, b, c] = t;
             if (b - a).cross(c - a) == DVec3::ZERO {
                 zero_area += 1;
                 continue;

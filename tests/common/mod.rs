@@ -71,6 +71,7 @@ pub fn scene(
         camera,
         settings,
         warnings: Vec::new(),
+        world_offset: glam::DVec3::ZERO,
     }
 }
 
