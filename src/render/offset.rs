@@ -5,8 +5,13 @@
 //! magnitude involved in computing the hit point: the ray's origin and the hit point itself.
 //! The error of a computed hit point `o + t·d` is a few ULPs of exactly that magnitude, so the
 //! offset scales with the scene (no global epsilon) and is far below any feature size a scene
-//! in f32 can represent at that magnitude. A shadow ray also stops the same distance short of
-//! its light, so a light lying on a surface is not shadowed by that surface.
+//! in f32 can represent at that magnitude. A shadow ray tests the segment from that origin to
+//! the light trimmed at both ends by the offset of the larger of the two magnitudes: at the
+//! light's end so that a light lying on a surface is not shadowed by that surface, at the
+//! surface's end so that an engine may trace the segment from the light (the packet engine
+//! does) without its larger rounding there (about the light distance's ULPs) reaching back to
+//! the surface: with a light 1000 units away at 80 degrees from the normal, tracing from the
+//! light without that trim shadowed 25 of 9216 lit floor pixels (`tests/stress.rs`).
 
 use glam::DVec3;
 
@@ -35,11 +40,13 @@ pub fn spawn_origin(p: DVec3, from: DVec3, n: DVec3) -> DVec3 {
     p + n * offset_distance(magnitude)
 }
 
-/// The `t_max` of a shadow ray from `origin` with unit direction towards `light` at distance
-/// `dist`: the light's distance less the same offset, so the light's own surface cannot block.
-pub fn shadow_t_max(origin: DVec3, light: DVec3, dist: f64) -> f64 {
+/// The part of a shadow ray from `origin` towards `light` (at distance `dist`) that is tested
+/// for occluders: (trim, dist − trim), trimmed at both ends by the offset of the larger
+/// magnitude.
+pub fn shadow_segment(origin: DVec3, light: DVec3, dist: f64) -> (f64, f64) {
     let magnitude = origin.abs().max_element().max(light.abs().max_element());
-    dist - offset_distance(magnitude)
+    let trim = offset_distance(magnitude);
+    (trim, dist - trim)
 }
 
 #[cfg(test)]

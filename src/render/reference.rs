@@ -19,7 +19,7 @@ use obvhs::{
 };
 use rayon::prelude::*;
 
-use super::offset::{shadow_t_max, spawn_origin};
+use super::offset::{shadow_segment, spawn_origin};
 use super::shading::{reflect, refract};
 use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
 use crate::film::Image;
@@ -191,8 +191,8 @@ impl<'s> Reference<'s> {
         best
     }
 
-    /// Whether anything lies along the ray strictly between 0 and `t_max`.
-    pub fn occluded(&self, o: DVec3, d: DVec3, t_max: f64) -> bool {
+    /// Whether anything lies along the ray strictly between `t_min` and `t_max`.
+    pub fn occluded(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> bool {
         let Some(r) = ShearedRay::new(o, d) else {
             return false;
         };
@@ -200,14 +200,14 @@ impl<'s> Reference<'s> {
             None => self
                 .triangles
                 .iter()
-                .any(|tri| tri.intersect(&r, t_max).is_some()),
+                .any(|tri| tri.intersect(&r, t_max).is_some_and(|t| t > t_min)),
             Some(bvh) => {
                 let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, t_max as f32 * 1.0001);
                 !bvh.ray_traverse_miss(ray, |_, id| {
                     let i = bvh.primitive_indices[id] as usize;
                     match self.triangles[i].intersect(&r, t_max) {
-                        Some(_) => 0.0,
-                        None => f32::INFINITY,
+                        Some(t) if t > t_min => 0.0,
+                        _ => f32::INFINITY,
                     }
                 })
             }
@@ -257,7 +257,8 @@ impl<'s> Reference<'s> {
             let so = spawn_origin(p, o, n);
             let to_light = lp - so;
             let dist = to_light.length();
-            let blocked = self.occluded(so, to_light / dist, shadow_t_max(so, lp, dist));
+            let (t_min, t_max) = shadow_segment(so, lp, dist);
+            let blocked = self.occluded(so, to_light / dist, t_min, t_max);
             *sig = sig.wrapping_add(path::shadow(level, li, blocked));
             if blocked {
                 continue;

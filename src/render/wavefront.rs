@@ -622,8 +622,8 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 continue;
             }
             cast += bits.count_ones();
-            // Shadow segment: from the light to the offset origin, less the same offset at the
-            // light's end (as the reference's ray from the surface, reversed).
+            // Shadow segment: from the light to the offset origin, trimmed at both ends by the
+            // offset rule (`offset::shadow_segment`, as the reference's, reversed).
             let off = L::load(&sf.offset[start..]);
             let so = arr3(|k| n[k].mul_add(off, p[k]));
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
@@ -634,7 +634,8 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 .max(so[1].abs())
                 .max(so[2].abs())
                 .max(lp_magnitude);
-            offset_distance_lanes(magnitude).store(&mut sh.t_min[start..]);
+            let trim = offset_distance_lanes(magnitude);
+            trim.store(&mut sh.t_min[start..]);
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
             // costly power) only where some lane has one: walls of Ks = 0 skip it.
             let w_ks = arr3(|k| L::load(&sf.w_ks[k][start..]));
@@ -656,7 +657,9 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 term.store(&mut sh.contribution[k][start..]);
                 (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
             }
-            facing.select(dist, zero).store(&mut rays.t_max[start..]);
+            facing
+                .select(dist - trim, zero)
+                .store(&mut rays.t_max[start..]);
         }
     }
     sh.rays.finish(count, L::N);

@@ -1,0 +1,258 @@
+//! Numerical stress tests for both engines: grazing light (shadow acne, terminator), touching
+//! faces, and degenerate input. Each asserts a number and prints it.
+
+mod common;
+
+use common::*;
+use glam::{DVec3, Vec3};
+use lancer::Engine;
+use lancer::scene::{Camera, MaterialKind, PointLight};
+
+const ENGINES: [Engine; 2] = [Engine::Packet, Engine::Reference];
+
+/// A floor quad lit by a light at `deg` from its normal, seen from above: with nothing to
+/// cast a shadow, every pixel must equal the closed form Kd·I·cos(θ at that point).
+#[test]
+fn grazing_light_casts_no_false_shadow() {
+    for deg in [80.0f64, 85.0, 89.0, 89.9] {
+        let t = deg.to_radians();
+        // The light is far along the direction at `deg` from +y, so the angle barely varies.
+        let light = DVec3::new(t.sin(), t.cos(), 0.0) * 1000.0;
+        let kd = Vec3::splat(0.8);
+        let floor = quad(Vec3::new(-2.0, 0.0, -2.0), Vec3::Z * 4.0, Vec3::X * 4.0).to_vec();
+        let cam = camera([0.0, 3.0, 0.01], [0.0, 0.0, 0.0], 40.0);
+        let mut sc = scene(
+            vec![(floor, 0)],
+            vec![material(
+                "floor",
+                MaterialKind::Diffuse,
+                kd,
+                Vec3::ZERO,
+                1.0,
+            )],
+            vec![PointLight {
+                position: light.as_vec3(),
+                color: Vec3::ONE,
+            }],
+            cam,
+            settings(96, 96, 0),
+        );
+        sc.settings.background = Vec3::ZERO;
+        for engine in ENGINES {
+            let out = lancer::render(&sc, engine, &|_| {}).unwrap();
+            let mut shadowed = 0;
+            let mut worst = 0.0f64;
+            for y in 0..96 {
+                for x in 0..96 {
+                    let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, 96, 96);
+                    let p = cam.eye + d * (-cam.eye.y / d.y);
+                    let l = (light - p).normalize();
+                    let want = 0.8 * l.y;
+                    let got = out.image.get(x, y).x as f64;
+                    worst = worst.max((got - want).abs() / want);
+                    shadowed += (got < 0.5 * want) as u32;
+                }
+            }
+            println!(
+                "{engine:?}, light at {deg} degrees: {shadowed} falsely shadowed pixels, worst relative error {worst:.2e}"
+            );
+            assert_eq!(shadowed, 0);
+            assert!(worst < 1e-4, "{worst}");
+        }
+    }
+}
+
+/// A cube resting on the floor (its bottom face coplanar with the floor) and a cube touching a
+/// wall: no speckle, i.e. the floor around them is lit exactly as without them wherever they
+/// cannot shadow it, and no pixel shows the background.
+#[test]
+fn touching_and_coplanar_faces_show_no_speckle() {
+    let floor = quad(Vec3::new(-4.0, 0.0, -4.0), Vec3::Z * 8.0, Vec3::X * 8.0).to_vec();
+    let wall = quad(Vec3::new(-4.0, 0.0, -2.0), Vec3::X * 8.0, Vec3::Y * 4.0).to_vec();
+    let cube = cuboid(Vec3::new(-0.5, 0.0, -2.0), Vec3::new(0.5, 1.0, -1.0));
+    let cam = camera([0.0, 2.5, 3.0], [0.0, 0.3, -1.5], 50.0);
+    let light = PointLight {
+        position: Vec3::new(0.0, 3.0, 2.0),
+        color: Vec3::ONE,
+    };
+    let mats = vec![
+        material(
+            "floor",
+            MaterialKind::Diffuse,
+            Vec3::splat(0.7),
+            Vec3::ZERO,
+            1.0,
+        ),
+        material(
+            "cube",
+            MaterialKind::Phong,
+            Vec3::new(0.8, 0.3, 0.1),
+            Vec3::splat(0.3),
+            30.0,
+        ),
+    ];
+    let with = scene(
+        vec![(floor.clone(), 0), (wall.clone(), 0), (cube.clone(), 1)],
+        mats.clone(),
+        vec![light],
+        cam,
+        settings(160, 120, 2),
+    );
+    let oracle = lancer::render::reference::Reference::new(&with);
+    for engine in ENGINES {
+        let out = lancer::render(&with, engine, &|_| {}).unwrap();
+        assert_eq!(out.background_pixels, 0);
+        // Pixels whose floor or wall point sees the light past the cube's box must be lit.
+        let mut speckle = 0;
+        for y in 0..120 {
+            for x in 0..160 {
+                let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, 160, 120);
+                let (t, tri) = oracle.closest(cam.eye, d).unwrap();
+                if tri >= 4 {
+                    continue; // the cube itself
+                }
+                let p = cam.eye + d * t;
+                let l = light.position.as_dvec3();
+                // Does the segment p -> light pass through the cube's box, grown by 1 cm?
+                let (lo, hi) = (
+                    DVec3::new(-0.51, -0.01, -2.01),
+                    DVec3::new(0.51, 1.01, -0.99),
+                );
+                let dir = l - p;
+                let (mut t0, mut t1) = (0.0f64, 1.0f64);
+                for k in 0..3 {
+                    let (a, b) = ((lo[k] - p[k]) / dir[k], (hi[k] - p[k]) / dir[k]);
+                    t0 = t0.max(a.min(b));
+                    t1 = t1.min(a.max(b));
+                }
+                if t0 <= t1 {
+                    continue; // may be in the cube's shadow
+                }
+                let n = if tri < 2 { DVec3::Y } else { DVec3::Z };
+                let want = 0.7 * n.dot(dir.normalize()).max(0.0);
+                let got = out.image.get(x, y).x as f64;
+                speckle += ((got - want).abs() > 1e-4) as u32;
+            }
+        }
+        println!("{engine:?}: {speckle} speckled pixels around touching faces");
+        assert_eq!(speckle, 0);
+    }
+}
+
+/// Degenerate and extreme input: no NaN or infinity in any pixel, no panic.
+#[test]
+fn degenerate_input_gives_finite_pixels() {
+    let base_tris = vec![
+        [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ],
+        // Zero-area and collinear triangles (a scene built in code bypasses the loader's filter).
+        [Vec3::ZERO, Vec3::ZERO, Vec3::ZERO],
+        [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(2.0, 0.0, 1.0),
+        ],
+        // Huge coordinates.
+        [
+            Vec3::new(-1e30, -1e30, -5.0),
+            Vec3::new(1e30, -1e30, -5.0),
+            Vec3::new(0.0, 1e30, -5.0),
+        ],
+        // Seen exactly edge-on by the centre ray: the plane x = 0 through the camera axis.
+        [
+            Vec3::new(0.0, -0.5, 0.5),
+            Vec3::new(0.0, 0.5, 0.5),
+            Vec3::new(0.0, 0.0, 1.5),
+        ],
+    ];
+    let cases: Vec<(&str, Camera, Vec<PointLight>, f32, u32)> = vec![
+        (
+            "axis-aligned view, light on the surface",
+            camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], 60.0),
+            vec![PointLight {
+                position: Vec3::new(0.2, 0.0, 0.0),
+                color: Vec3::ONE,
+            }],
+            1.0,
+            0,
+        ),
+        (
+            "Ns = 0, depth 8",
+            camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], 60.0),
+            vec![PointLight {
+                position: Vec3::new(0.0, 0.0, 2.0),
+                color: Vec3::ONE,
+            }],
+            0.0,
+            8,
+        ),
+        (
+            "Ns = 1e6, depth 8",
+            camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], 60.0),
+            vec![PointLight {
+                position: Vec3::new(0.0, 0.0, 2.0),
+                color: Vec3::ONE,
+            }],
+            1e6,
+            8,
+        ),
+        (
+            "camera inside a mirror cube",
+            camera([0.0, 0.0, 0.3], [0.0, 0.0, 0.0], 90.0),
+            vec![PointLight {
+                position: Vec3::new(0.1, 0.1, 0.3),
+                color: Vec3::ONE,
+            }],
+            50.0,
+            64,
+        ),
+    ];
+    for (i, (name, cam, lights, ns, depth)) in cases.into_iter().enumerate() {
+        let mut objects = vec![(base_tris.clone(), 0)];
+        // The cube is glass, except around the camera in the last case: inside mirrors the
+        // ray tree is a chain 64 levels deep; inside glass every hit would split it in two
+        // (2^64 rays at depth 64), which is why the glass cases stop at depth 8.
+        objects.push((
+            cuboid(Vec3::new(-0.6, -0.6, 0.1), Vec3::new(0.6, 0.6, 0.7)),
+            if i == 3 { 0 } else { 1 },
+        ));
+        let mut glass = material(
+            "glass",
+            MaterialKind::Glass,
+            Vec3::ZERO,
+            Vec3::splat(0.2),
+            ns,
+        );
+        glass.ni = 1.5;
+        let mut s = settings(48, 48, depth);
+        s.ambient = Vec3::splat(0.1);
+        let sc = scene(
+            objects,
+            vec![
+                material(
+                    "mirror",
+                    MaterialKind::Mirror,
+                    Vec3::splat(0.2),
+                    Vec3::splat(0.9),
+                    ns,
+                ),
+                glass,
+            ],
+            lights,
+            cam,
+            s,
+        );
+        for engine in ENGINES {
+            let out = lancer::render(&sc, engine, &|_| {}).unwrap();
+            let bad = out.image.pixels.iter().filter(|p| !p.is_finite()).count();
+            println!(
+                "{name}, {engine:?}: {bad} non-finite pixels, rays {:?}",
+                out.rays
+            );
+            assert_eq!(bad, 0, "{name}");
+        }
+    }
+}
