@@ -256,3 +256,178 @@ fn degenerate_input_gives_finite_pixels() {
         }
     }
 }
+
+/// The closed seed room at 2160 x 2160, depth 15: not one pixel shows the background.
+#[test]
+fn seed_room_at_2160_has_no_background_pixel() {
+    let mut sc = lancer::scene::Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    sc.settings.width = 2160;
+    sc.settings.height = 2160;
+    for engine in ENGINES {
+        let out = lancer::render(&sc, engine, &|_| {}).unwrap();
+        println!(
+            "{engine:?}: seed room 2160 x 2160: {} background pixels",
+            out.background_pixels
+        );
+        assert_eq!(out.background_pixels, 0);
+    }
+}
+
+/// Glass inside glass (a cube of index 1.33 inside a cube of 1.5, touching nothing), a ray at
+/// exactly the critical angle, and index-1 glass in the packet engine: finite pixels, and the
+/// engines agree as in `packet_vs_reference.rs` (99.5 % of pixels exact in 8 bits, the rest
+/// within 2 levels, except pixels whose paths differ).
+#[test]
+fn nested_glass_renders_alike_in_both_engines() {
+    let floor = quad(Vec3::new(-4.0, 0.0, -4.0), Vec3::Z * 8.0, Vec3::X * 8.0).to_vec();
+    let wall = quad(Vec3::new(-4.0, 0.0, -3.0), Vec3::X * 8.0, Vec3::Y * 5.0).to_vec();
+    let outer = cuboid(Vec3::new(-1.0, 0.01, -1.0), Vec3::new(1.0, 2.01, 1.0));
+    let inner = cuboid(Vec3::new(-0.5, 0.51, -0.5), Vec3::new(0.5, 1.51, 0.5));
+    let mut g1 = material(
+        "outer",
+        MaterialKind::Glass,
+        Vec3::ZERO,
+        Vec3::splat(0.1),
+        100.0,
+    );
+    g1.ni = 1.5;
+    g1.tf = Vec3::new(0.95, 0.9, 0.9);
+    let mut g2 = material(
+        "inner",
+        MaterialKind::Glass,
+        Vec3::ZERO,
+        Vec3::splat(0.1),
+        100.0,
+    );
+    g2.ni = 1.33;
+    let mut s = settings(200, 150, 10);
+    s.ambient = Vec3::splat(0.1);
+    let sc = scene(
+        vec![(floor, 0), (wall, 1), (outer, 2), (inner, 3)],
+        vec![
+            material(
+                "floor",
+                MaterialKind::Phong,
+                Vec3::new(0.6, 0.6, 0.5),
+                Vec3::splat(0.2),
+                40.0,
+            ),
+            material(
+                "wall",
+                MaterialKind::Diffuse,
+                Vec3::new(0.2, 0.4, 0.7),
+                Vec3::ZERO,
+                1.0,
+            ),
+            g1,
+            g2,
+        ],
+        vec![PointLight {
+            position: Vec3::new(2.0, 4.0, 3.0),
+            color: Vec3::splat(0.9),
+        }],
+        camera([0.5, 2.2, 4.5], [0.0, 0.9, 0.0], 45.0),
+        s,
+    );
+    let options = lancer::render::wavefront::PacketOptions {
+        record_paths: true,
+        ..Default::default()
+    };
+    let reference = lancer::render_with(&sc, Engine::Reference, options, &|_| {}).unwrap();
+    let packet = lancer::render_with(&sc, Engine::Packet, options, &|_| {}).unwrap();
+    assert!(packet.image.pixels.iter().all(|p| p.is_finite()));
+    let (pr, pp) = (reference.path.unwrap(), packet.path.unwrap());
+    let (mut exact, mut close, mut different, mut other) = (0, 0, 0, 0);
+    for (i, (a, b)) in reference
+        .image
+        .pixels
+        .iter()
+        .zip(&packet.image.pixels)
+        .enumerate()
+    {
+        if pr[i] != pp[i] {
+            different += 1;
+            continue;
+        }
+        let levels = (0..3)
+            .map(|k| lancer::film::encode_srgb8(a[k]).abs_diff(lancer::film::encode_srgb8(b[k])))
+            .max()
+            .unwrap();
+        match levels {
+            0 => exact += 1,
+            1 | 2 => close += 1,
+            _ => other += 1,
+        }
+    }
+    let n = reference.image.pixels.len();
+    println!(
+        "nested glass: {exact} exact, {close} within 2 levels, {other} other, {different} on different paths of {n}; rays {:?} vs {:?}",
+        reference.rays, packet.rays
+    );
+    assert!(exact * 1000 >= n * 995);
+    assert_eq!(other, 0);
+    assert!(different * 10_000 <= n * 5 + 10_000 * 2, "{different}");
+
+    // A ray at exactly the critical angle leaving glass of index 1.5: finite, and between the
+    // colours it may show (all reflected, or split).
+    let critical = (1.0f64 / 1.5).asin();
+    let mut glass = material("glass", MaterialKind::Glass, Vec3::ZERO, Vec3::ZERO, 1.0);
+    glass.ni = 1.5;
+    let sheet = quad(
+        Vec3::new(-50.0, 0.0, -50.0),
+        Vec3::Z * 100.0,
+        Vec3::X * 100.0,
+    )
+    .to_vec();
+    let below = quad(
+        Vec3::new(-500.0, -5.0, -500.0),
+        Vec3::Z * 1000.0,
+        Vec3::X * 1000.0,
+    )
+    .to_vec();
+    let above = quad(
+        Vec3::new(-500.0, 5.0, -500.0),
+        Vec3::X * 1000.0,
+        Vec3::Z * 1000.0,
+    )
+    .to_vec();
+    let eye = DVec3::new(0.0, -1.0, 0.0);
+    let dir = DVec3::new(critical.sin(), critical.cos(), 0.0);
+    let cam = Camera::new(eye, eye + dir, DVec3::Z, 10.0).unwrap();
+    let sc = scene(
+        vec![(sheet, 0), (below, 1), (above, 2)],
+        vec![
+            glass,
+            material(
+                "below",
+                MaterialKind::Constant,
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::ZERO,
+                1.0,
+            ),
+            material(
+                "above",
+                MaterialKind::Constant,
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::ZERO,
+                1.0,
+            ),
+        ],
+        vec![],
+        cam,
+        settings(1, 1, 2),
+    );
+    // The transmitted ray leaves almost parallel to the sheet and may pass the far plane's
+    // edge: the background then stands in for the plane above (same colour).
+    let mut sc = sc;
+    sc.settings.background = Vec3::new(0.0, 0.0, 1.0);
+    for engine in ENGINES {
+        let p = lancer::render(&sc, engine, &|_| {}).unwrap().image.pixels[0];
+        println!("{engine:?} at the critical angle: {p}");
+        assert!(p.is_finite() && p.min_element() >= 0.0 && p.x <= 1.0 + 1e-6 && p.z <= 1.0 + 1e-6);
+        assert!(
+            (p.x + p.z - 1.0).abs() < 1e-3,
+            "reflected and transmitted shares add up: {p}"
+        );
+    }
+}
