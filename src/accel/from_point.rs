@@ -62,12 +62,17 @@ fn intersect<L: Lanes>(
     let py = dz.mul_sub(sp(e2.x), dx * sp(e2.z));
     let pz = dx.mul_sub(sp(e2.y), dy * sp(e2.x));
     let det = sp(e1.x).mul_add(px, sp(e1.y).mul_add(py, sp(e1.z) * pz));
-    let inv = L::splat(1.0) / det;
-    let u = sp(s.x).mul_add(px, sp(s.y).mul_add(py, sp(s.z) * pz)) * inv;
-    let v = dx.mul_add(sp(q.x), dy.mul_add(sp(q.y), dz * sp(q.z))) * inv;
-    let t = sp(e2_dot_q) * inv;
-    let tol = sp(tris.edge_tol[i] * s_max) * inv.abs();
-    mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(L::splat(1.0) + tol) & t.gt(t_min) & t.lt(t_max)
+    // Division-free, as in `packet::intersect`: everything scaled by |det|.
+    let a = det.abs();
+    let u = sp(s.x)
+        .mul_add(px, sp(s.y).mul_add(py, sp(s.z) * pz))
+        .flip_signs(det);
+    let v = dx
+        .mul_add(sp(q.x), dy.mul_add(sp(q.y), dz * sp(q.z)))
+        .flip_signs(det);
+    let t = sp(e2_dot_q).flip_signs(det);
+    let tol = sp(tris.edge_tol[i] * s_max);
+    mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(a + tol) & t.gt(t_min * a) & t.lt(t_max * a)
 }
 
 fn occluded_packet<L: Lanes, S: NodeStack>(

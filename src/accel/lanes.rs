@@ -55,6 +55,8 @@ pub trait Lanes:
     fn mul_sub(self, a: Self, b: Self) -> Self;
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
+    /// `self` with its sign flipped where `sign` is negative (an exact bit operation).
+    fn flip_signs(self, sign: Self) -> Self;
     /// `self^n` lane by lane (self >= 0).
     fn powf(self, n: Self) -> Self;
     /// Bit i set when lane i of the mask is true.
@@ -138,6 +140,10 @@ macro_rules! impl_lanes {
             #[inline(always)]
             fn abs(self) -> Self {
                 <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn flip_signs(self, sign: Self) -> Self {
+                <$t>::flip_signs(self, sign)
             }
             #[inline(always)]
             fn powf(self, n: Self) -> Self {

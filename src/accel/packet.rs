@@ -101,26 +101,29 @@ pub fn intersect<L: Lanes>(
     let py = dz.mul_sub(e2[0], dx * e2[2]);
     let pz = dx.mul_sub(e2[1], dy * e2[0]);
     let det = dot(e1, [px, py, pz]);
-    let inv = L::splat(1.0) / det;
     let s = [p.o[0] - v0[0], p.o[1] - v0[1], p.o[2] - v0[2]];
-    let u = dot(s, [px, py, pz]) * inv;
     // qvec = s × e1
     let qx = s[1].mul_sub(e1[2], s[2] * e1[1]);
     let qy = s[2].mul_sub(e1[0], s[0] * e1[2]);
     let qz = s[0].mul_sub(e1[1], s[1] * e1[0]);
-    let v = dot(p.d, [qx, qy, qz]) * inv;
-    let t = dot(e2, [qx, qy, qz]) * inv;
+    // Division-free tests: u, v and t scaled by |det| (their signs flipped with det's), so the
+    // division is paid only by lanes that hit; the tolerance scales alike, τ·|det| needing no
+    // division either.
+    let a = det.abs();
+    let u = dot(s, [px, py, pz]).flip_signs(det);
+    let v = dot(p.d, [qx, qy, qz]).flip_signs(det);
+    let t_scaled = dot(e2, [qx, qy, qz]).flip_signs(det);
     let s_max = s[0].abs().max(s[1].abs()).max(s[2].abs());
-    let tol = L::splat(tris.edge_tol[i]) * s_max * inv.abs();
+    let tol = L::splat(tris.edge_tol[i]) * s_max;
     let zero = L::splat(0.0);
-    // det = 0 gives inv = ±∞ and u, v, tol = ±∞ or NaN: `t` is then ±∞ or NaN and fails
-    // `t < t_limit` or `t > 0`.
+    // det = 0 makes `a` zero and `t_limit · a` zero or NaN: `t_scaled < t_limit · a` then fails.
     let hit = mask
         & u.ge(-tol)
         & v.ge(-tol)
-        & (u + v).le(L::splat(1.0) + tol)
-        & t.gt(zero)
-        & t.lt(t_limit);
+        & (u + v).le(a + tol)
+        & t_scaled.gt(zero)
+        & t_scaled.lt(t_limit * a);
+    let t = if hit.any() { t_scaled / a } else { zero };
     (hit, t)
 }
 
