@@ -142,46 +142,11 @@ fn glass_at_normal_incidence_reflects_four_percent() {
     assert_eq!((out.rays.reflection, out.rays.refraction), (1, 1));
 }
 
-/// A glass sheet in y = 0 with its normal up, seen from below (so the ray leaves glass of index
-/// 1.5 into air) at `theta` from the normal; constant walls below (colour A) and above (B).
+/// The glass sheet of `common::glass_sheet_from_inside` at `theta_deg`, rendered by the
+/// reference, with its two plane colours.
 fn sheet_from_inside(theta_deg: f64) -> (Vec3, Vec3, lancer::RenderOutput) {
     let (below, above) = (Vec3::new(1.0, 0.5, 0.0), Vec3::new(0.0, 0.25, 1.0));
-    let mut glass = material("glass", MaterialKind::Glass, Vec3::ZERO, Vec3::ZERO, 1.0);
-    glass.ni = 1.5;
-    let sheet = quad(
-        Vec3::new(-50.0, 0.0, -50.0),
-        Vec3::Z * 100.0,
-        Vec3::X * 100.0,
-    )
-    .to_vec();
-    let floor = quad(
-        Vec3::new(-500.0, -5.0, -500.0),
-        Vec3::Z * 1000.0,
-        Vec3::X * 1000.0,
-    )
-    .to_vec();
-    let ceiling = quad(
-        Vec3::new(-500.0, 5.0, -500.0),
-        Vec3::X * 1000.0,
-        Vec3::Z * 1000.0,
-    )
-    .to_vec();
-    let t = theta_deg.to_radians();
-    let sc = scene(
-        vec![(sheet, 0), (floor, 1), (ceiling, 2)],
-        vec![
-            glass,
-            material("below", MaterialKind::Constant, below, Vec3::ZERO, 1.0),
-            material("above", MaterialKind::Constant, above, Vec3::ZERO, 1.0),
-        ],
-        vec![],
-        single_ray_camera(
-            DVec3::new(0.0, -1.0, 0.0),
-            DVec3::new(t.sin(), t.cos(), 0.0),
-            DVec3::Z,
-        ),
-        settings(1, 1, 1),
-    );
+    let sc = glass_sheet_from_inside(theta_deg.to_radians(), below, above, 1);
     (below, above, render_reference(&sc))
 }
 

@@ -371,52 +371,8 @@ fn nested_glass_renders_alike_in_both_engines() {
     // A ray at exactly the critical angle leaving glass of index 1.5: finite, and between the
     // colours it may show (all reflected, or split).
     let critical = (1.0f64 / 1.5).asin();
-    let mut glass = material("glass", MaterialKind::Glass, Vec3::ZERO, Vec3::ZERO, 1.0);
-    glass.ni = 1.5;
-    let sheet = quad(
-        Vec3::new(-50.0, 0.0, -50.0),
-        Vec3::Z * 100.0,
-        Vec3::X * 100.0,
-    )
-    .to_vec();
-    let below = quad(
-        Vec3::new(-500.0, -5.0, -500.0),
-        Vec3::Z * 1000.0,
-        Vec3::X * 1000.0,
-    )
-    .to_vec();
-    let above = quad(
-        Vec3::new(-500.0, 5.0, -500.0),
-        Vec3::X * 1000.0,
-        Vec3::Z * 1000.0,
-    )
-    .to_vec();
-    let eye = DVec3::new(0.0, -1.0, 0.0);
-    let dir = DVec3::new(critical.sin(), critical.cos(), 0.0);
-    let cam = Camera::new(eye, eye + dir, DVec3::Z, 10.0).unwrap();
-    let sc = scene(
-        vec![(sheet, 0), (below, 1), (above, 2)],
-        vec![
-            glass,
-            material(
-                "below",
-                MaterialKind::Constant,
-                Vec3::new(1.0, 0.0, 0.0),
-                Vec3::ZERO,
-                1.0,
-            ),
-            material(
-                "above",
-                MaterialKind::Constant,
-                Vec3::new(0.0, 0.0, 1.0),
-                Vec3::ZERO,
-                1.0,
-            ),
-        ],
-        vec![],
-        cam,
-        settings(1, 1, 2),
-    );
+    let (red, blue) = (Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0));
+    let sc = glass_sheet_from_inside(critical, red, blue, 2);
     // The transmitted ray leaves almost parallel to the sheet and may pass the far plane's
     // edge: the background then stands in for the plane above (same colour).
     let mut sc = sc;

@@ -98,3 +98,42 @@ pub fn render_reference(scene: &Scene) -> lancer::RenderOutput {
 pub fn repo(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
+
+/// A glass sheet of index 1.5 in y = 0 (normal up), seen from below (so the one camera ray
+/// leaves glass into air) at `theta` radians from the normal, with constant-colour planes
+/// below (`below`) and above (`above`); 1 x 1 pixel, depth `depth`.
+pub fn glass_sheet_from_inside(theta: f64, below: Vec3, above: Vec3, depth: u32) -> Scene {
+    let mut glass = material("glass", MaterialKind::Glass, Vec3::ZERO, Vec3::ZERO, 1.0);
+    glass.ni = 1.5;
+    let sheet = quad(
+        Vec3::new(-50.0, 0.0, -50.0),
+        Vec3::Z * 100.0,
+        Vec3::X * 100.0,
+    )
+    .to_vec();
+    let floor = quad(
+        Vec3::new(-500.0, -5.0, -500.0),
+        Vec3::Z * 1000.0,
+        Vec3::X * 1000.0,
+    )
+    .to_vec();
+    let ceiling = quad(
+        Vec3::new(-500.0, 5.0, -500.0),
+        Vec3::X * 1000.0,
+        Vec3::Z * 1000.0,
+    )
+    .to_vec();
+    let eye = DVec3::new(0.0, -1.0, 0.0);
+    let dir = DVec3::new(theta.sin(), theta.cos(), 0.0);
+    scene(
+        vec![(sheet, 0), (floor, 1), (ceiling, 2)],
+        vec![
+            glass,
+            material("below", MaterialKind::Constant, below, Vec3::ZERO, 1.0),
+            material("above", MaterialKind::Constant, above, Vec3::ZERO, 1.0),
+        ],
+        vec![],
+        Camera::new(eye, eye + dir, DVec3::Z, 10.0).unwrap(),
+        settings(1, 1, depth),
+    )
+}
