@@ -23,6 +23,7 @@
 //! [`film`] (pixels, colour, image I/O).
 
 pub mod accel;
+pub mod accuracy;
 pub mod error;
 pub mod film;
 pub mod render;

@@ -39,6 +39,31 @@ flags say otherwise. Settings given as flags override the scene file's [render] 
     /// Compare two images (PNG or EXR, same size): RMSE and PSNR on linear values, largest and
     /// mean absolute error, and how many pixels differ by more than 0, 1 and 2 8-bit levels.
     Compare(CompareArgs),
+    /// Run time against error for one scene: the packet engine against the reference, the
+    /// child-weight cut-offs against the exact render, and lower maximum depths against the
+    /// scene's own; a Markdown table on stdout and, with --plot, an SVG of time against RMSE.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Scene file (.toml) or bare mesh (.obj), rendered at its own settings unless overridden.
+    scene: PathBuf,
+    /// Renders per packet-engine variant (the median time is reported); the reference runs once.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    runs: u32,
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: Option<u32>,
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: Option<u32>,
+    /// Write an SVG plot of render time against RMSE.
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+    /// Print the rows as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -136,6 +161,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => run_render(args),
         Command::Compare(args) => run_compare(args),
+        Command::Bench(args) => run_bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -261,6 +287,35 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&stats).expect("stats serialise");
         write_atomically(path, json.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn run_bench(args: BenchArgs) -> Result<(), Error> {
+    if let Some(plot) = &args.plot {
+        check_stats_path(plot)?;
+    }
+    let mut scene = Scene::load(&args.scene)?;
+    scene.settings.width = args.width.unwrap_or(scene.settings.width);
+    scene.settings.height = args.height.unwrap_or(scene.settings.height);
+    let rows = lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("rows serialise")
+        );
+    } else {
+        print!("{}", lancer::accuracy::markdown_table(&rows));
+    }
+    if let Some(plot) = &args.plot {
+        let title = format!(
+            "{}: {}x{}, max depth {}",
+            args.scene.display(),
+            scene.settings.width,
+            scene.settings.height,
+            scene.settings.max_depth
+        );
+        write_atomically(plot, lancer::accuracy::svg_plot(&rows, &title).as_bytes())?;
     }
     Ok(())
 }

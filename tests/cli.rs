@@ -491,3 +491,45 @@ fn compare_reports_differences_and_rejects_size_mismatch() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("none.png"));
 }
+
+#[test]
+fn bench_reports_time_against_error() {
+    let d = Dir::new();
+    let plot = d.path("plot.svg");
+    let o = lancer(&[
+        "bench",
+        repo("scenes/materials.toml").to_str().unwrap(),
+        "--runs",
+        "1",
+        "--width",
+        "64",
+        "--height",
+        "36",
+        "--json",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    let find = |label: &str| {
+        rows.iter()
+            .find(|r| r["label"].as_str().unwrap().starts_with(label))
+            .unwrap_or_else(|| panic!("no row {label}"))
+    };
+    // The reference against itself is exact; the packet engine is close to it.
+    assert_eq!(find("reference")["error"]["rmse"], 0.0);
+    assert!(find("packet")["error"]["percent_over_2"].as_f64().unwrap() < 1.0);
+    // Depth 0 drops every reflection of the scene's mirror, Fresnel and glass cubes.
+    assert!(
+        find("max depth 0")["error"]["pixels_over_2"]
+            .as_u64()
+            .unwrap()
+            > 10
+    );
+    assert!(find("max depth 0")["rays"].as_u64() < find("packet")["rays"].as_u64());
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("max depth 0") && svg.contains("min weight 1/256")
+    );
+}
