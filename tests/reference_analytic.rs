@@ -245,48 +245,55 @@ fn slab_scene(with_slab: bool, lit: bool) -> lancer::Scene {
 
 #[test]
 fn glass_of_index_one_is_invisible_apart_from_its_highlight() {
-    let bare = render_reference(&slab_scene(false, false));
-    // Without lights there is no highlight: the slab must vanish. Rays through it are moved by
-    // the spawn offset only (micrometres), so they hit the same constant walls.
-    let dark = render_reference(&slab_scene(true, false));
-    assert!(
-        dark.rays.refraction > 500,
-        "the slab is in view: {:?}",
-        dark.rays
-    );
-    assert_eq!(
-        dark.rays.reflection, 0,
-        "F = 0 at index 1: no reflected ray"
-    );
-    for (a, b) in bare.image.pixels.iter().zip(&dark.image.pixels) {
-        assert!((*a - *b).abs().max_element() < 1e-6, "{a} vs {b}");
-    }
-    // With a light, the slab may only add its highlight: nothing gets darker, and only pixels
-    // that see the slab (the highlight lies on its faces) change.
-    let lit_scene = slab_scene(true, true);
-    let lit = render_reference(&lit_scene);
-    let oracle = lancer::render::reference::Reference::new(&lit_scene);
-    let cam = lit_scene.camera;
-    let (w, h) = (lit_scene.settings.width, lit_scene.settings.height);
-    let mut changed = 0;
-    for y in 0..h {
-        for x in 0..w {
-            let (a, b) = (bare.image.get(x, y), lit.image.get(x, y));
+    // Both engines: the packet engine's f32 path must keep the slab invisible too.
+    for engine in [lancer::Engine::Reference, lancer::Engine::Packet] {
+        let render = |sc: &lancer::Scene| lancer::render(sc, engine, &|_| {}).unwrap();
+        let bare = render(&slab_scene(false, false));
+        // Without lights there is no highlight: the slab must vanish. Rays through it are moved
+        // by the spawn offset only (micrometres), so they hit the same constant walls.
+        let dark = render(&slab_scene(true, false));
+        assert!(
+            dark.rays.refraction > 500,
+            "the slab is in view: {:?}",
+            dark.rays
+        );
+        assert_eq!(
+            dark.rays.reflection, 0,
+            "F = 0 at index 1: no reflected ray"
+        );
+        for (a, b) in bare.image.pixels.iter().zip(&dark.image.pixels) {
             assert!(
-                (b - a).min_element() > -1e-6,
-                "{a} -> {b}: the slab darkened a pixel"
+                (*a - *b).abs().max_element() < 1e-6,
+                "{engine:?}: {a} vs {b}"
             );
-            if (b - a).max_element() > 1e-6 {
-                changed += 1;
-                let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, w, h);
-                let (_, tri) = oracle.closest(cam.eye, d).unwrap();
+        }
+        // With a light, the slab may only add its highlight: nothing gets darker, and only
+        // pixels that see the slab (the highlight lies on its faces) change.
+        let lit_scene = slab_scene(true, true);
+        let lit = render(&lit_scene);
+        let oracle = lancer::render::reference::Reference::new(&lit_scene);
+        let cam = lit_scene.camera;
+        let (w, h) = (lit_scene.settings.width, lit_scene.settings.height);
+        let mut changed = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = (bare.image.get(x, y), lit.image.get(x, y));
                 assert!(
-                    tri >= 6,
-                    "pixel ({x}, {y}) changed but does not see the slab"
+                    (b - a).min_element() > -1e-6,
+                    "{engine:?}: {a} -> {b}: the slab darkened a pixel"
                 );
+                if (b - a).max_element() > 1e-6 {
+                    changed += 1;
+                    let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, w, h);
+                    let (_, tri) = oracle.closest(cam.eye, d).unwrap();
+                    assert!(
+                        tri >= 6,
+                        "{engine:?}: pixel ({x}, {y}) changed but does not see the slab"
+                    );
+                }
             }
         }
+        println!("{engine:?}: pixels brightened by the slab's highlight: {changed}");
+        assert!(changed > 0, "the highlight is in view");
     }
-    println!("pixels brightened by the slab's highlight: {changed}");
-    assert!(changed > 0, "the highlight is in view");
 }
