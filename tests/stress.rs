@@ -387,3 +387,37 @@ fn nested_glass_renders_alike_in_both_engines() {
         );
     }
 }
+
+/// Energy: a closed box whose walls reflect half the light as a mirror and have Kd = Ks = 0.5,
+/// lit by one light of intensity I inside: a hit adds at most (Kd + Ks)·I = I locally and passes
+/// half of what it sees on, so no pixel can exceed I / (1 − 0.5) = 2I, at any depth.
+#[test]
+fn closed_mirror_box_gives_no_more_than_its_light() {
+    let i = Vec3::new(0.8, 0.6, 0.4);
+    let walls = cuboid(Vec3::splat(-2.0), Vec3::splat(2.0));
+    let sc = scene(
+        vec![(walls, 0)],
+        vec![material(
+            "half",
+            MaterialKind::Mirror,
+            Vec3::splat(0.5),
+            Vec3::splat(0.5),
+            20.0,
+        )],
+        vec![PointLight {
+            position: Vec3::new(0.5, 1.0, 0.3),
+            color: i,
+        }],
+        camera([0.3, -0.4, 1.5], [0.0, 0.0, -2.0], 70.0),
+        settings(64, 64, 30),
+    );
+    for engine in ENGINES {
+        let out = lancer::render(&sc, engine, &|_| {}).unwrap();
+        assert_eq!(out.background_pixels, 0);
+        let max = out.image.pixels.iter().fold(Vec3::ZERO, |m, p| m.max(*p));
+        let ratio = (max / i).max_element();
+        println!("{engine:?}: brightest pixel {max} = {ratio:.3} x I (bound 2)");
+        assert!(ratio <= 2.0 * (1.0 + 1e-5), "{ratio}");
+        assert!(ratio > 0.5, "the test must see real light: {ratio}");
+    }
+}
