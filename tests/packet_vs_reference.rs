@@ -229,3 +229,13 @@ fn seed_room_is_thread_count_invariant_and_closed_for_any_tile() {
         assert_eq!(out.rays.primary, 360 * 360, "tile {tile}");
     }
 }
+
+/// Several samples per pixel: both engines place them on the same lattice and average them.
+#[test]
+fn supersampled_render_agrees() {
+    let mut scene = Scene::load(&repo("scenes/materials.toml")).unwrap();
+    scene.settings.width = 160;
+    scene.settings.height = 90;
+    scene.settings.spp = 5;
+    check_scene("materials 160x90, 5 samples per pixel", &scene);
+}
