@@ -102,6 +102,10 @@ struct RenderArgs {
     /// Samples per pixel (1 to 65536); 1 is the pixel centre.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
     spp: Option<u32>,
+    /// Seed of the sampling random numbers (spp > 1): the same seed gives the same image on any
+    /// number of threads.
+    #[arg(long)]
+    seed: Option<u64>,
     /// Worker threads; 0 means one per core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -201,6 +205,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     s.height = args.height.unwrap_or(s.height);
     s.max_depth = args.max_depth.unwrap_or(s.max_depth);
     s.spp = args.spp.unwrap_or(s.spp);
+    s.seed = args.seed.unwrap_or(s.seed);
     let settings = *s;
     let load_ms = ms(start);
 

@@ -239,3 +239,37 @@ fn supersampled_render_agrees() {
     scene.settings.spp = 5;
     check_scene("materials 160x90, 5 samples per pixel", &scene);
 }
+
+/// Jittered samples depend only on (seed, pixel, sample): the same image on 1 and 2 threads,
+/// another image with another seed, and at one sample per pixel the seed does not matter.
+#[test]
+fn sampling_is_deterministic_and_seeded() {
+    let mut scene = Scene::load(&repo("scenes/materials.toml")).unwrap();
+    scene.settings.width = 96;
+    scene.settings.height = 54;
+    scene.settings.spp = 4;
+    let render = |scene: &Scene, threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            lancer::render(scene, Engine::Packet, &|_| {})
+                .unwrap()
+                .image
+        })
+    };
+    let a = render(&scene, 1);
+    assert!(a == render(&scene, 2), "thread count changed the image");
+    let mut other = scene.clone();
+    other.settings.seed = 12345;
+    assert!(a != render(&other, 2), "the seed changed nothing");
+    let (mut one, mut one_seeded) = (scene.clone(), scene.clone());
+    one.settings.spp = 1;
+    one_seeded.settings.spp = 1;
+    one_seeded.settings.seed = 99;
+    assert!(
+        render(&one, 2) == render(&one_seeded, 2),
+        "one sample is the pixel centre"
+    );
+}

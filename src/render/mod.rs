@@ -6,6 +6,7 @@
 
 pub mod offset;
 pub mod reference;
+pub mod sampling;
 pub mod shading;
 pub mod wavefront;
 
@@ -126,13 +127,4 @@ pub fn render_with(
         Engine::Packet => wavefront::render(scene, options, progress),
         Engine::Reference => reference::render(scene, options.record_paths, progress),
     })
-}
-
-/// Film positions of the `spp` samples in a pixel, as offsets in [0, 1)²: sample 0 is the centre;
-/// the others follow a golden-ratio lattice (deterministic, so renders repeat exactly).
-pub fn sample_offset(i: u32, spp: u32) -> (f64, f64) {
-    const GOLDEN: f64 = 0.618_033_988_749_894_8;
-    let x = (i as f64 + 0.5) / spp as f64;
-    let y = (0.5 + i as f64 * GOLDEN).fract();
-    (x, y)
 }

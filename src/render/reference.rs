@@ -20,8 +20,9 @@ use obvhs::{
 use rayon::prelude::*;
 
 use super::offset::{shadow_segment, spawn_origin};
+use super::sampling::pixel_sample;
 use super::shading::{reflect, refract};
-use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
+use super::{Progress, RayCounts, RenderOutput, path};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
 
@@ -333,7 +334,7 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
                     let mut sum = DVec3::ZERO;
                     let mut all_missed = true;
                     for i in 0..s.spp {
-                        let (dx, dy) = sample_offset(i, s.spp);
+                        let (dx, dy) = pixel_sample(s.seed, x, y, i, s.spp);
                         let d = scene.camera.direction(x as f64 + dx, y as f64 + dy, w, h);
                         rays.primary += 1;
                         let (colour, hit) = reference.trace_hit(eye, d, 0, &mut rays, &mut sig);

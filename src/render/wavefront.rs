@@ -23,8 +23,9 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::offset::offset_distance_lanes;
+use super::sampling::pixel_sample;
 use super::shading::refract_f32;
-use super::{Progress, RayCounts, RenderOutput, path, sample_offset};
+use super::{Progress, RayCounts, RenderOutput, path};
 use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
 use crate::accel::packet::trace_closest;
@@ -381,7 +382,6 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     let sample_weight = Vec3::splat(1.0 / s.spp as f32);
     let max_level = if prep.secondary { s.max_depth } else { 0 };
     for sample in 0..s.spp {
-        let (dx, dy) = sample_offset(sample, s.spp);
         sc.current.reset(n, L::N);
         let mut k = 0;
         {
@@ -412,6 +412,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
                     let mut c = 0;
                     for yy in by..(by + bh as u32).min(th) {
                         for xx in bx..(bx + bw as u32).min(tw) {
+                            let (dx, dy) = pixel_sample(s.seed, x0 + xx, y0 + yy, sample, s.spp);
                             fxs[c] = ((x0 + xx) as f64 + dx) as f32;
                             fys[c] = ((y0 + yy) as f64 + dy) as f32;
                             sc.current.info[k] = RayInfo {

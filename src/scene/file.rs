@@ -50,6 +50,7 @@ struct RenderTable {
     height: Option<u32>,
     max_depth: Option<u32>,
     spp: Option<u32>,
+    seed: Option<u64>,
     background: Option<[f32; 3]>,
     ambient: Option<[f32; 3]>,
 }
@@ -135,6 +136,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         height: r.height.unwrap_or(d.height),
         max_depth: r.max_depth.unwrap_or(d.max_depth),
         spp: r.spp.unwrap_or(d.spp),
+        seed: r.seed.unwrap_or(d.seed),
         background: r.background.map(Vec3::from).unwrap_or(d.background),
         ambient: r.ambient.map(Vec3::from).unwrap_or(d.ambient),
     };

@@ -43,8 +43,11 @@ pub struct RenderSettings {
     /// The primary ray is level 0; reflected and refracted rays are spawned while
     /// level < max_depth.
     pub max_depth: u32,
-    /// Samples per pixel; 1 is the pixel centre.
+    /// Samples per pixel; 1 is the pixel centre, more are stratified and jittered.
     pub spp: u32,
+    /// Seed of the sampling random numbers (`render::sampling`): another seed, another set of
+    /// sample positions; the same seed, the same image.
+    pub seed: u64,
     /// Colour of a ray that hits nothing.
     pub background: Vec3,
     /// Ambient light: each hit adds `Ka * ambient`.
@@ -58,6 +61,7 @@ impl Default for RenderSettings {
             height: 480,
             max_depth: 5,
             spp: 1,
+            seed: 0,
             background: Vec3::ZERO,
             ambient: Vec3::splat(0.1),
         }

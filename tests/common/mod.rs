@@ -85,6 +85,7 @@ pub fn settings(width: u32, height: u32, max_depth: u32) -> RenderSettings {
         height,
         max_depth,
         spp: 1,
+        seed: 0,
         background: Vec3::new(1.0, 0.0, 1.0),
         ambient: Vec3::ZERO,
     }
