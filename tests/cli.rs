@@ -533,3 +533,36 @@ fn bench_reports_time_against_error() {
         svg.starts_with("<svg") && svg.contains("max depth 0") && svg.contains("min weight 1/256")
     );
 }
+
+#[test]
+fn unsupported_material_features_warn() {
+    let d = Dir::new();
+    d.file(
+        "t.mtl",
+        "newmtl tex\nKd 1 1 1\nmap_Kd wood.png\nnewmtl lamp\nKd 1 1 1\nKe 5 5 5\n",
+    );
+    d.file(
+        "t.obj",
+        &format!("mtllib t.mtl\nusemtl tex\n{TRIANGLE_OBJ}usemtl lamp\nf 1 3 2\n"),
+    );
+    let scene = d.file("s.toml", &scene_text("t.obj", ""));
+    let out = d.path("out.png");
+    let o = lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("t.obj: material tex: texture maps not supported"),
+        "{err}"
+    );
+    assert!(
+        err.contains("t.obj: material lamp: emission (Ke) not supported"),
+        "{err}"
+    );
+    std::fs::remove_file(&out).unwrap();
+    expect_failure(&d, &scene, &["--strict"], 1, &["texture maps"]);
+}

@@ -150,7 +150,7 @@ pub fn load_obj(
     let materials = materials.unwrap_or_default();
     let mut ids = Vec::with_capacity(materials.len());
     for m in &materials {
-        let converted = convert_mtl(m, warnings);
+        let converted = convert_mtl(path, m, warnings);
         if table
             .find(&m.name)
             .is_some_and(|id| table.list[id as usize] != converted)
@@ -238,8 +238,31 @@ pub fn load_obj(
 
 /// The lancer material for an MTL entry. Missing values: Kd 0.6 grey, Ka = Kd, Ks 0, Ns 1,
 /// Ni 1, Tf 1, d 1 (or 1 − Tr), illum 2 when Ks > 0 else 1.
-fn convert_mtl(m: &tobj::Material, warnings: &mut Vec<String>) -> Material {
+fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> Material {
     let v3 = |c: Option<[f32; 3]>| c.map(Vec3::from);
+    let textured = [
+        &m.ambient_texture,
+        &m.diffuse_texture,
+        &m.specular_texture,
+        &m.normal_texture,
+        &m.shininess_texture,
+        &m.dissolve_texture,
+    ]
+    .iter()
+    .any(|t| t.is_some());
+    let emissive = v3(m.emissive).is_some_and(|e| e.max_element() > 0.0);
+    if textured || emissive {
+        let what = match (textured, emissive) {
+            (true, true) => "texture maps and emission (Ke)",
+            (true, false) => "texture maps",
+            _ => "emission (Ke)",
+        };
+        warnings.push(format!(
+            "{}: material {}: {what} not supported, ignored (constant colours are used)",
+            path.display(),
+            m.name
+        ));
+    }
     let kd = v3(m.diffuse).unwrap_or(Vec3::splat(0.6));
     let ks = v3(m.specular).unwrap_or(Vec3::ZERO);
     let param = |key: &str| m.unknown_param.get(key).map(|s| s.trim().to_string());
@@ -258,7 +281,8 @@ fn convert_mtl(m: &tobj::Material, warnings: &mut Vec<String>) -> Material {
     let mut illum = m.illumination_model.unwrap_or(default_illum);
     let kind = MaterialKind::from_illum(illum).unwrap_or_else(|| {
         warnings.push(format!(
-            "material {}: illum {illum} is not a Wavefront value (0-10); shaded as illum 2",
+            "{}: material {}: illum {illum} is not a Wavefront value (0-10); shaded as illum 2",
+            path.display(),
             m.name
         ));
         illum = 2;
