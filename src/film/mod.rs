@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 pub mod compare;
+pub mod srgb_table;
 
 use crate::error::{Error, Result};
 
@@ -35,8 +36,8 @@ impl Image {
         self.pixels[y as usize * self.width as usize + x as usize]
     }
 
-    /// The 8-bit sRGB encoding of every pixel, RGB interleaved (rows in parallel: the power
-    /// function is most of the cost of writing a PNG).
+    /// The 8-bit sRGB encoding of every pixel, RGB interleaved (by table, exactly
+    /// [`encode_srgb8`]: `srgb_table`; rows in parallel).
     pub fn to_srgb8(&self) -> Vec<u8> {
         use rayon::prelude::*;
         let mut out = vec![0u8; self.pixels.len() * 3];
@@ -44,9 +45,9 @@ impl Image {
             .zip(self.pixels.par_chunks(4096))
             .for_each(|(o, px)| {
                 for (o, p) in o.chunks_exact_mut(3).zip(px) {
-                    o[0] = encode_srgb8(p.x);
-                    o[1] = encode_srgb8(p.y);
-                    o[2] = encode_srgb8(p.z);
+                    o[0] = srgb_table::encode_srgb8_fast(p.x);
+                    o[1] = srgb_table::encode_srgb8_fast(p.y);
+                    o[2] = srgb_table::encode_srgb8_fast(p.z);
                 }
             });
         out
