@@ -10,6 +10,21 @@ use lancer::scene::{Camera, MaterialKind, PointLight};
 
 const ENGINES: [Engine; 2] = [Engine::Packet, Engine::Reference];
 
+/// The packet and reference images of a stress scene agree as `packet_vs_reference.rs`
+/// requires (these scenes have no edge ties in view, so no pixel is exempted): at least
+/// 99.5 % identical in 8 bits, none more than 2 levels apart.
+fn assert_engines_agree(name: &str, images: &[lancer::Image]) {
+    let c = lancer::film::compare::compare(&images[0], &images[1]).unwrap();
+    println!(
+        "{name}: engines differ on {:.3} % of pixels, {:.3} % by more than 2 levels",
+        c.percent_over_0, c.percent_over_2
+    );
+    assert!(
+        c.percent_over_0 <= 0.5 && c.pixels_over_2 == 0,
+        "{name}: {c:?}"
+    );
+}
+
 /// A floor quad lit by a light at `deg` from its normal, seen from above: with nothing to
 /// cast a shadow, every pixel must equal the closed form Kd·I·cos(θ at that point).
 #[test]
@@ -38,6 +53,7 @@ fn grazing_light_casts_no_false_shadow() {
             settings(96, 96, 0),
         );
         sc.settings.background = Vec3::ZERO;
+        let mut images = Vec::new();
         for engine in ENGINES {
             let out = lancer::render(&sc, engine, &|_| {}).unwrap();
             let mut shadowed = 0;
@@ -58,7 +74,9 @@ fn grazing_light_casts_no_false_shadow() {
             );
             assert_eq!(shadowed, 0);
             assert!(worst < 1e-4, "{worst}");
+            images.push(out.image);
         }
+        assert_engines_agree(&format!("grazing light at {deg} degrees"), &images);
     }
 }
 
@@ -99,6 +117,7 @@ fn touching_and_coplanar_faces_show_no_speckle() {
         settings(160, 120, 2),
     );
     let oracle = lancer::render::reference::Reference::new(&with);
+    let mut images = Vec::new();
     for engine in ENGINES {
         let out = lancer::render(&with, engine, &|_| {}).unwrap();
         assert_eq!(out.background_pixels, 0);
@@ -136,7 +155,9 @@ fn touching_and_coplanar_faces_show_no_speckle() {
         }
         println!("{engine:?}: {speckle} speckled pixels around touching faces");
         assert_eq!(speckle, 0);
+        images.push(out.image);
     }
+    assert_engines_agree("touching faces", &images);
 }
 
 /// Degenerate and extreme input: no NaN or infinity in any pixel, no panic.
