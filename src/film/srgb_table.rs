@@ -21,21 +21,26 @@ struct Table {
 
 const ONE_BUCKET: usize = (0x3f80_0000u32 >> 16) as usize;
 
+/// Bit pattern of the smallest f32 in (0, 1] whose encoding is at least `level` (1..=255).
+fn first_reaching(level: usize) -> u32 {
+    let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+    // Invariant: encode(lo) < level <= encode(hi).
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if encode_srgb8(f32::from_bits(mid)) as usize >= level {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
 fn build() -> Table {
-    // steps[v] = smallest f32 in (0, 1] whose encoding is >= v, for v = 1..=255.
+    // steps[v] = smallest f32 whose encoding is >= v, for v = 1..=255.
     let mut steps = vec![0.0f32; 256];
     for (v, step) in steps.iter_mut().enumerate().skip(1) {
-        let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
-        // Invariant: encode(lo) < v <= encode(hi).
-        while hi - lo > 1 {
-            let mid = lo + (hi - lo) / 2;
-            if encode_srgb8(f32::from_bits(mid)) as usize >= v {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        *step = f32::from_bits(hi);
+        *step = f32::from_bits(first_reaching(v));
     }
     let mut base = vec![0u8; ONE_BUCKET];
     let mut next = vec![f32::INFINITY; ONE_BUCKET];
@@ -103,15 +108,7 @@ mod tests {
             checked += 1;
         }
         for v in 1..=255usize {
-            let (mut lo, mut hi) = (0u32, one);
-            while hi - lo > 1 {
-                let mid = lo + (hi - lo) / 2;
-                if encode_srgb8(f32::from_bits(mid)) as usize >= v {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
+            let hi = first_reaching(v);
             for b in hi.saturating_sub(1 << 12)..(hi + (1 << 12)).min(one + 1) {
                 let x = f32::from_bits(b);
                 assert_eq!(encode_srgb8_fast(x), encode_srgb8(x), "at {x:e}");
