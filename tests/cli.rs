@@ -16,6 +16,16 @@ fn lancer(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// `lancer render SCENE -o OUT`, nothing else.
+fn render_to(scene: &Path, out: &Path) -> Output {
+    lancer(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -302,22 +312,12 @@ fn bad_outputs_fail_before_rendering() {
         ("out.jpg", "unknown output extension .jpg"),
         ("out", "(none)"),
     ] {
-        let o = lancer(&[
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            d.path(out).to_str().unwrap(),
-        ]);
+        let o = render_to(&scene, &d.path(out));
         assert_eq!(o.status.code(), Some(1));
         assert!(stderr(&o).contains(fragment), "{}", stderr(&o));
     }
     let missing_dir = d.path("no/such/dir/out.png");
-    let o = lancer(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        missing_dir.to_str().unwrap(),
-    ]);
+    let o = render_to(&scene, &missing_dir);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("output directory") && stderr(&o).contains("does not exist"));
     assert_eq!(d.names(), vec!["ok.toml", "tri.obj"]);
@@ -347,12 +347,7 @@ f 1 2 3\nf 1 2 4\nf 5 2 3\nf 1 6 7\nf 3 3 2\n",
     );
     let scene = d.file("s.toml", &scene_text("mixed.obj", ""));
     let out = d.path("out.png");
-    let o = lancer(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_to(&scene, &out);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(
@@ -377,12 +372,7 @@ fn missing_mtl_or_material_warns_once_and_renders_grey() {
     );
     let scene = d.file("s.toml", &scene_text("a.obj", ""));
     let out = d.path("out.png");
-    let o = lancer(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_to(&scene, &out);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches("warning").count(), 1, "{err}");
@@ -399,12 +389,7 @@ fn missing_mtl_or_material_warns_once_and_renders_grey() {
         &format!("mtllib m.mtl\nusemtl shiny\n{TRIANGLE_OBJ}"),
     );
     let scene = d.file("s.toml", &scene_text("b.obj", ""));
-    let o = lancer(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_to(&scene, &out);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches("warning").count(), 1, "{err}");
@@ -547,12 +532,7 @@ fn unsupported_material_features_warn() {
     );
     let scene = d.file("s.toml", &scene_text("t.obj", ""));
     let out = d.path("out.png");
-    let o = lancer(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_to(&scene, &out);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(

@@ -11,13 +11,13 @@ use glam::Vec3;
 use lancer::scene::MaterialKind;
 use lancer::scene::procedural::{uv_sphere, uv_sphere_inner_radius};
 
-#[test]
-fn million_triangle_sphere_matches_the_analytic_silhouette() {
-    let (rings, segments, radius) = (500u32, 1000u32, 1.0f32);
-    let tris = uv_sphere(Vec3::ZERO, radius, rings, segments);
-    assert!(tris.len() > 990_000, "{}", tris.len());
-    let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
-    let sc = scene(
+/// The sphere `tris`, grey Phong, one light, seen by `cam` at `side` x `side`, depth 0.
+fn sphere_scene(
+    tris: Vec<[Vec3; 3]>,
+    cam: lancer::scene::Camera,
+    side: u32,
+) -> lancer::scene::Scene {
+    scene(
         vec![(tris, 0)],
         vec![material(
             "grey",
@@ -31,8 +31,17 @@ fn million_triangle_sphere_matches_the_analytic_silhouette() {
             color: Vec3::ONE,
         }],
         cam,
-        settings(320, 320, 0),
-    );
+        settings(side, side, 0),
+    )
+}
+
+#[test]
+fn million_triangle_sphere_matches_the_analytic_silhouette() {
+    let (rings, segments, radius) = (500u32, 1000u32, 1.0f32);
+    let tris = uv_sphere(Vec3::ZERO, radius, rings, segments);
+    assert!(tris.len() > 990_000, "{}", tris.len());
+    let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
+    let sc = sphere_scene(tris, cam, 320);
     let start = Instant::now();
     let out = render_reference(&sc);
     println!(
@@ -78,22 +87,7 @@ fn million_triangle_sphere_packet_engine_has_no_cracks_and_matches_the_reference
 
     let (rings, segments, radius) = (500u32, 1000u32, 1.0f32);
     let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
-    let sc = scene(
-        vec![(uv_sphere(Vec3::ZERO, radius, rings, segments), 0)],
-        vec![material(
-            "grey",
-            MaterialKind::Phong,
-            Vec3::splat(0.6),
-            Vec3::splat(0.3),
-            30.0,
-        )],
-        vec![lancer::scene::PointLight {
-            position: Vec3::new(2.0, 3.0, 4.0),
-            color: Vec3::ONE,
-        }],
-        cam,
-        settings(640, 640, 0),
-    );
+    let sc = sphere_scene(uv_sphere(Vec3::ZERO, radius, rings, segments), cam, 640);
     let out = lancer::render(&sc, lancer::Engine::Packet, &|_| {}).unwrap();
     println!(
         "packet engine, {} triangles, 640x640: build {:.0} ms, render {:.0} ms",
