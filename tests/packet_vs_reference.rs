@@ -273,3 +273,53 @@ fn sampling_is_deterministic_and_seeded() {
         "one sample is the pixel centre"
     );
 }
+
+/// The packet engine traces each light's shadow rays only through the triangles that can block
+/// that light (`accel::occluders`); the reference traces them through everything. A room with
+/// a block on its floor and a slab leaning against the floor, lit from inside, from behind a
+/// wall (the wall must block), from 1e-3 above the floor's and the block top's planes, and
+/// low beside the slab: the images must agree as closely as everywhere else. (Not exactly in
+/// a plane: there N·L = 0 and rounding decides which engine casts a shadow ray of zero weight,
+/// which the path comparison would count although the colours agree.)
+#[test]
+fn shadows_through_occluder_subsets_agree() {
+    use common::{camera, cuboid, material, quad, scene, settings};
+    use glam::Vec3;
+    use lancer::scene::{MaterialKind, PointLight};
+    let room = cuboid(Vec3::new(-3.0, 0.0, -3.0), Vec3::new(3.0, 4.0, 3.0));
+    let block = cuboid(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5));
+    // Touches the floor along x = 1.5 and leans out over it, lit side facing down.
+    let slab = quad(
+        Vec3::new(1.5, 0.0, -1.0),
+        Vec3::new(0.0, 0.0, 2.0),
+        Vec3::new(1.0, 1.0, 0.0),
+    )
+    .to_vec();
+    let grey = material(
+        "grey",
+        MaterialKind::Phong,
+        Vec3::splat(0.6),
+        Vec3::splat(0.3),
+        20.0,
+    );
+    let lights = [
+        Vec3::new(0.3, 3.5, 0.8),
+        Vec3::new(5.0, 2.0, 0.7),
+        Vec3::new(-2.0, 1e-3, 2.0),
+        Vec3::new(1.0, 1.001, -2.0),
+        Vec3::new(2.8, 0.2, 0.0),
+    ];
+    for (i, light) in lights.into_iter().enumerate() {
+        let s = scene(
+            vec![(room.clone(), 0), (block.clone(), 0), (slab.clone(), 0)],
+            vec![grey.clone()],
+            vec![PointLight {
+                position: light,
+                color: Vec3::splat(0.8),
+            }],
+            camera([0.0, 2.5, 2.9], [0.5, 0.5, 0.0], 75.0),
+            settings(240, 240, 0),
+        );
+        check_scene(&format!("occluder subsets, light {i} at {light}"), &s);
+    }
+}

@@ -9,6 +9,7 @@
 pub mod bvh;
 pub mod from_point;
 pub mod lanes;
+pub mod occluders;
 pub mod packet;
 pub mod soa;
 

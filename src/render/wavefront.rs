@@ -22,12 +22,13 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::offset::offset_distance_lanes;
+use super::offset::{offset_distance, offset_distance_lanes};
 use super::sampling::pixel_sample;
 use super::shading::refract_f32;
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
+use crate::accel::occluders::possible_occluders;
 use crate::accel::packet::trace_closest;
 use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
@@ -113,7 +114,57 @@ pub struct Prepared<'s> {
     materials: Vec<ShadeMaterial>,
     /// Some material reflects or refracts: levels above 0 can exist.
     secondary: bool,
+    /// Per light, what its shadow rays are traced through.
+    shadow_accel: Vec<ShadowAccel>,
     options: PacketOptions,
+}
+
+/// What one light's shadow rays are traced through: the scene's tree, a tree of only the
+/// triangles that can block that light ([`possible_occluders`]), or nothing at all.
+enum ShadowAccel {
+    Scene,
+    Occluders(Box<Accel>),
+    Unblockable,
+}
+
+impl ShadowAccel {
+    /// Leaves out the triangles that cannot block `light`'s shadow rays, when the scene is
+    /// small enough to check and that leaves out any.
+    fn new(scene: &Scene, light: Vec3, options: AccelOptions) -> Self {
+        // Every coordinate a hit point or ray origin is computed from: the offset rule's
+        // magnitude is at most this, and the offset at most twice its offset (slack).
+        let magnitude = scene
+            .triangles
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
+            .max(light.abs().max_element())
+            .max(scene.camera.eye.abs().max_element() as f32) as f64;
+        let offset_bound = 2.0 * offset_distance(magnitude);
+        let Some(kept) = possible_occluders(&scene.triangles, light, offset_bound, magnitude)
+        else {
+            return ShadowAccel::Scene;
+        };
+        if kept.is_empty() {
+            ShadowAccel::Unblockable
+        } else if kept.len() == scene.triangles.len() {
+            ShadowAccel::Scene
+        } else {
+            let tris: Vec<_> = kept.iter().map(|&i| scene.triangles[i as usize]).collect();
+            let materials: Vec<_> = kept
+                .iter()
+                .map(|&i| scene.triangle_material[i as usize])
+                .collect();
+            ShadowAccel::Occluders(Box::new(Accel::build(&tris, &materials, options)))
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        match self {
+            ShadowAccel::Occluders(a) => a.bytes(),
+            _ => 0,
+        }
+    }
 }
 
 impl<'s> Prepared<'s> {
@@ -138,11 +189,17 @@ impl<'s> Prepared<'s> {
                 ambient: m.ka * ambient,
             })
             .collect();
+        let shadow_accel = scene
+            .lights
+            .iter()
+            .map(|l| ShadowAccel::new(scene, l.position, options.accel))
+            .collect();
         Prepared {
             scene,
             accel,
             materials,
             secondary: scene.has_secondary_rays(),
+            shadow_accel,
             options,
         }
     }
@@ -302,7 +359,12 @@ pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> Rend
         background_pixels,
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
-        accel_bytes: prepared.accel.bytes(),
+        accel_bytes: prepared.accel.bytes()
+            + prepared
+                .shadow_accel
+                .iter()
+                .map(ShadowAccel::bytes)
+                .sum::<usize>(),
         path,
     }
 }
@@ -668,13 +730,17 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
         return;
     }
     sc.rays.shadow += cast as u64;
-    trace_occluded_from::<L>(
-        &prep.accel,
-        light.position,
-        &sh.rays,
-        &sh.t_min,
-        &mut sc.blocked,
-    );
+    let accel = match &prep.shadow_accel[li] {
+        ShadowAccel::Scene => Some(&prep.accel),
+        ShadowAccel::Occluders(a) => Some(&**a),
+        ShadowAccel::Unblockable => None,
+    };
+    if let Some(accel) = accel {
+        trace_occluded_from::<L>(accel, light.position, &sh.rays, &sh.t_min, &mut sc.blocked);
+    } else {
+        sc.blocked.clear();
+        sc.blocked.resize(padded, 0);
+    }
     let record = prep.options.record_paths;
     for (packet, &bits) in sh.facing.iter().enumerate() {
         let mut b = bits;
