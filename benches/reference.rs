@@ -27,6 +27,7 @@ fn sphere_scene() -> Scene {
             position: Vec3::new(2.0, 3.0, 4.0),
             color: Vec3::ONE,
         }],
+        area_lights: vec![],
         camera: Camera::new(DVec3::new(0.0, 0.5, 3.2), DVec3::ZERO, DVec3::Y, 45.0).unwrap(),
         settings: RenderSettings {
             width: 320,

@@ -268,7 +268,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     };
     let r = &stats.rays;
     eprintln!(
-        "lancer: {} triangles, {}x{} depth {} spp {}, {} engine, {} threads | load {:.1} ms, build {:.1} ms, render {:.1} ms, write {:.1} ms, total {:.1} ms | rays {} primary, {} shadow, {} reflection, {} refraction | {:.2} Mrays/s | {} background pixels -> {}",
+        "lancer: {} triangles, {}x{} depth {} spp {}, {} engine, {} threads | load {:.1} ms, build {:.1} ms, render {:.1} ms, write {:.1} ms, total {:.1} ms | rays {} primary, {} shadow, {} reflection, {} refraction{} | {:.2} Mrays/s | {} background pixels -> {}",
         stats.triangles,
         stats.width,
         stats.height,
@@ -285,6 +285,15 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         r.shadow,
         r.reflection,
         r.refraction,
+        [
+            (r.glossy, "glossy"),
+            (r.diffuse, "diffuse"),
+            (r.occlusion, "occlusion")
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, k)| format!(", {n} {k}"))
+        .collect::<String>(),
         stats.mrays_per_s,
         stats.background_pixels,
         args.output.display()

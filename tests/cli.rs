@@ -539,10 +539,8 @@ fn unsupported_material_features_warn() {
         err.contains("t.obj: material tex: texture maps not supported"),
         "{err}"
     );
-    assert!(
-        err.contains("t.obj: material lamp: emission (Ke) not supported"),
-        "{err}"
-    );
+    // Emission (Ke) is supported: no warning for the lamp.
+    assert!(!err.contains("material lamp"), "{err}");
     std::fs::remove_file(&out).unwrap();
     expect_failure(&d, &scene, &["--strict"], 1, &["texture maps"]);
 }

@@ -4,6 +4,7 @@
 //! chosen [`Engine`]. Every engine returns a [`RenderOutput`]: the linear image plus ray counts
 //! by kind. `reference` is the oracle: plain recursion in f64, one ray at a time.
 
+pub mod effects;
 pub mod offset;
 pub mod reference;
 pub mod sampling;
@@ -41,14 +42,27 @@ impl Engine {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct RayCounts {
     pub primary: u64,
+    /// Towards point lights and area-light samples.
     pub shadow: u64,
     pub reflection: u64,
     pub refraction: u64,
+    /// Glossy reflection samples.
+    pub glossy: u64,
+    /// Diffuse inter-reflection samples.
+    pub diffuse: u64,
+    /// Ambient-occlusion rays.
+    pub occlusion: u64,
 }
 
 impl RayCounts {
     pub fn total(&self) -> u64 {
-        self.primary + self.shadow + self.reflection + self.refraction
+        self.primary
+            + self.shadow
+            + self.reflection
+            + self.refraction
+            + self.glossy
+            + self.diffuse
+            + self.occlusion
     }
 }
 
@@ -58,6 +72,9 @@ impl AddAssign for RayCounts {
         self.shadow += o.shadow;
         self.reflection += o.reflection;
         self.refraction += o.refraction;
+        self.glossy += o.glossy;
+        self.diffuse += o.diffuse;
+        self.occlusion += o.occlusion;
     }
 }
 
@@ -84,6 +101,8 @@ pub struct RenderOutput {
 pub mod path {
     /// Triangle id recorded for a ray that hits nothing.
     pub const MISS: u64 = u64::MAX;
+    /// A ray that ended on an area light.
+    pub const EMITTER: u64 = u64::MAX - 1;
 
     fn mix(mut z: u64) -> u64 {
         // splitmix64's finaliser.
@@ -95,6 +114,16 @@ pub mod path {
     /// A ray of recursion `level` whose nearest hit is scene triangle `tri` (or [`MISS`]).
     pub fn hit(level: u32, tri: u64) -> u64 {
         mix(tri.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ level as u64)
+    }
+
+    /// Sample `j` of the shadow rays towards area light `light`, blocked or not.
+    pub fn area_shadow(level: u32, light: usize, j: u32, blocked: bool) -> u64 {
+        mix(shadow(level, light, blocked) ^ 0x8ebc_6af0_9c88_c6e3 ^ ((j as u64) << 8))
+    }
+
+    /// Ambient-occlusion ray `i`, blocked or not.
+    pub fn occlusion(level: u32, i: u32, blocked: bool) -> u64 {
+        mix(shadow(level, 0, blocked) ^ 0x5897_4a2c_4e2b_0d1f ^ ((i as u64) << 8))
     }
 
     /// A shadow ray cast at recursion `level` towards light `light`, blocked or not.

@@ -19,8 +19,12 @@ use obvhs::{
 };
 use rayon::prelude::*;
 
+use super::effects::{
+    PixelKey, area_light_point, area_light_term, diffuse_child, emitter_seen, glossy_direction,
+    occlusion_direction, phong_term,
+};
 use super::offset::{shadow_segment, spawn_origin};
-use super::sampling::pixel_sample;
+use super::sampling::{child_key, pixel_sample, root_key, slot};
 use super::shading::{reflect, refract};
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::film::Image;
@@ -215,39 +219,85 @@ impl<'s> Reference<'s> {
         }
     }
 
-    /// The colour seen along a ray of recursion `level` (the primary ray is level 0).
+    /// The colour seen along a ray of recursion `level` (the primary ray is level 0), for
+    /// pixel (0, 0), sample 0.
     pub fn trace(&self, o: DVec3, d: DVec3, level: u32, rays: &mut RayCounts) -> DVec3 {
-        self.trace_hit(o, d, level, rays, &mut 0).0
+        let ray = RayPath {
+            pixel: self.pixel_key(0, 0),
+            key: root_key(0),
+            diffuse: false,
+        };
+        self.trace_hit(o, d, level, ray, rays, &mut 0).0
     }
 
-    /// [`Self::trace`], and whether the ray hit anything; adds the events of the ray's tree to
-    /// the path signature `sig` (see [`super::path`]).
+    fn pixel_key(&self, x: u32, y: u32) -> PixelKey {
+        PixelKey {
+            seed: self.scene.settings.seed,
+            x,
+            y,
+        }
+    }
+
+    /// [`Self::trace`] for the ray `ray` names, and whether the ray hit anything; adds the
+    /// events of the ray's tree to the path signature `sig` (see [`super::path`]).
     pub fn trace_hit(
         &self,
         o: DVec3,
         d: DVec3,
         level: u32,
+        ray: RayPath,
         rays: &mut RayCounts,
         sig: &mut u64,
     ) -> (DVec3, bool) {
-        let s = &self.scene.settings;
-        let Some((t, id)) = self.closest(o, d) else {
+        let scene = self.scene;
+        let s = &scene.settings;
+        let hit = self.closest(o, d);
+        // Area lights are seen by every ray but those of diffuse inter-reflection (which
+        // gather the lights' light by sampling them instead).
+        let t_hit = hit.map_or(f64::INFINITY, |h| h.0);
+        if let Some((_, radiance)) = emitter_seen(&scene.area_lights, o, d, t_hit) {
+            *sig = sig.wrapping_add(path::hit(level, path::EMITTER));
+            let seen = if ray.diffuse { DVec3::ZERO } else { radiance };
+            return (seen, true);
+        }
+        let Some((t, id)) = hit else {
             *sig = sig.wrapping_add(path::hit(level, path::MISS));
             return (s.background.as_dvec3(), false);
         };
         *sig = sig.wrapping_add(path::hit(level, id as u64));
         let tri = &self.triangles[id];
-        let m = &self.scene.materials[self.scene.triangle_material[id] as usize];
+        let m = &scene.materials[scene.triangle_material[id] as usize];
         if m.kind == MaterialKind::Constant {
             return (m.kd.as_dvec3(), true);
         }
         let p = o + d * t;
         let entering = tri.normal.dot(d) < 0.0;
         let n = if entering { tri.normal } else { -tri.normal };
-        let (kd, ks) = (m.kd.as_dvec3(), m.ks.as_dvec3());
-        let mut colour = m.ka.as_dvec3() * s.ambient.as_dvec3();
+        let (kd, ks, ns) = (m.kd.as_dvec3(), m.ks.as_dvec3(), m.ns as f64);
+        let highlight = m.kind.has_highlight();
+        let pk = ray.pixel;
+        let so = spawn_origin(p, o, n);
+        let mut colour = m.ke.as_dvec3();
 
-        for (li, light) in self.scene.lights.iter().enumerate() {
+        // Ambient, times the unoccluded fraction of the occlusion rays when they are on.
+        let ambient = m.ka.as_dvec3() * s.ambient.as_dvec3();
+        if !s.physical && ambient != DVec3::ZERO {
+            let mut open = 1.0;
+            if s.ao_samples > 0 {
+                let mut unblocked = 0;
+                for i in 0..s.ao_samples {
+                    let dir = occlusion_direction(&pk, ray.key, i, n);
+                    rays.occlusion += 1;
+                    let blocked = self.occluded(so, dir, 0.0, s.ao_distance as f64);
+                    *sig = sig.wrapping_add(path::occlusion(level, i, blocked));
+                    unblocked += !blocked as u32;
+                }
+                open = unblocked as f64 / s.ao_samples as f64;
+            }
+            colour += ambient * open;
+        }
+
+        for (li, light) in scene.lights.iter().enumerate() {
             let lp = light.position.as_dvec3();
             let l = (lp - p).normalize_or_zero();
             let n_dot_l = n.dot(l);
@@ -255,7 +305,6 @@ impl<'s> Reference<'s> {
                 continue;
             }
             rays.shadow += 1;
-            let so = spawn_origin(p, o, n);
             let to_light = lp - so;
             let dist = to_light.length();
             let (t_min, t_max) = shadow_segment(so, lp, dist);
@@ -264,13 +313,41 @@ impl<'s> Reference<'s> {
             if blocked {
                 continue;
             }
-            let intensity = light.color.as_dvec3();
-            colour += kd * intensity * n_dot_l;
-            if m.kind.has_highlight() {
-                let r = n * (2.0 * n_dot_l) - l;
-                let r_dot_v = -r.dot(d);
-                if r_dot_v > 0.0 {
-                    colour += ks * intensity * r_dot_v.powf(m.ns as f64);
+            let mut radiance_in = light.color.as_dvec3();
+            if s.physical {
+                radiance_in /= (lp - p).length_squared();
+            }
+            colour += phong_term(
+                s.physical,
+                kd,
+                ks,
+                ns,
+                highlight,
+                n,
+                l,
+                d,
+                n_dot_l,
+                radiance_in,
+            );
+        }
+
+        for (qi, quad) in scene.area_lights.iter().enumerate() {
+            let samples = s.light_samples;
+            for j in 0..samples {
+                let q = area_light_point(&pk, ray.key, qi, j, samples, quad);
+                let Some(term) =
+                    area_light_term(s.physical, quad, samples, q, p, n, d, kd, ks, ns, highlight)
+                else {
+                    continue;
+                };
+                rays.shadow += 1;
+                let to_light = q - so;
+                let dist = to_light.length();
+                let (t_min, t_max) = shadow_segment(so, q, dist);
+                let blocked = self.occluded(so, to_light / dist, t_min, t_max);
+                *sig = sig.wrapping_add(path::area_shadow(level, qi, j, blocked));
+                if !blocked {
+                    colour += term;
                 }
             }
         }
@@ -278,38 +355,89 @@ impl<'s> Reference<'s> {
         if level >= s.max_depth {
             return (colour, true);
         }
-        let mut child = |weight: DVec3, dir: DVec3, side: DVec3, rays: &mut RayCounts| {
+        let mut child = |weight: DVec3,
+                         dir: DVec3,
+                         side: DVec3,
+                         key: u64,
+                         diffuse: bool,
+                         rays: &mut RayCounts| {
             if weight == DVec3::ZERO {
                 return DVec3::ZERO;
             }
             let origin = spawn_origin(p, o, side);
-            weight * self.trace_hit(origin, dir, level + 1, rays, sig).0
+            let path = RayPath {
+                pixel: pk,
+                key,
+                diffuse,
+            };
+            weight * self.trace_hit(origin, dir, level + 1, path, rays, sig).0
+        };
+        // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
+        let glossy = m.glossy && level < s.glossy_depth;
+        let reflection = |w: DVec3, rays: &mut RayCounts, child: &mut SpawnChild| {
+            let r = reflect(d, n);
+            if !glossy {
+                rays.reflection += 1;
+                return child(w, r, n, child_key(ray.key, slot::REFLECT), false, rays);
+            }
+            let mut sum = DVec3::ZERO;
+            let share = w / s.glossy_samples as f64;
+            for i in 0..s.glossy_samples {
+                let (key, dir) = glossy_direction(&pk, ray.key, i, r, n, ns);
+                if let Some(dir) = dir {
+                    rays.glossy += 1;
+                    sum += child(share, dir, n, key, false, rays);
+                }
+            }
+            sum
         };
         match m.kind {
             MaterialKind::Mirror if ks != DVec3::ZERO => {
-                rays.reflection += 1;
-                colour += child(ks, reflect(d, n), n, rays);
+                colour += reflection(ks, rays, &mut child);
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
                 let ni = m.ni as f64;
                 let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
                 let r = refract(d, n, n1, n2);
                 if r.reflectance > 0.0 {
-                    rays.reflection += 1;
-                    colour += child(DVec3::splat(r.reflectance), reflect(d, n), n, rays);
+                    colour += reflection(DVec3::splat(r.reflectance), rays, &mut child);
                 }
                 if let (MaterialKind::Glass, Some(dir)) = (m.kind, r.transmitted) {
                     let weight = m.tf.as_dvec3() * (1.0 - r.reflectance);
                     if weight != DVec3::ZERO {
                         rays.refraction += 1;
-                        colour += child(weight, dir, -n, rays);
+                        let key = child_key(ray.key, slot::REFRACT);
+                        colour += child(weight, dir, -n, key, false, rays);
                     }
                 }
             }
             _ => {}
         }
+        if s.gi_samples > 0 && level < s.gi_depth && kd != DVec3::ZERO {
+            for i in 0..s.gi_samples {
+                if let Some((key, dir, w)) =
+                    diffuse_child(&pk, ray.key, i, s.gi_samples, level, n, kd)
+                {
+                    rays.diffuse += 1;
+                    colour += child(w, dir, n, key, true, rays);
+                }
+            }
+        }
         (colour, true)
     }
+}
+
+/// Traces a child ray: (weight, direction, side of the surface it leaves by, path key,
+/// whether diffuse inter-reflection spawned it, ray counts) -> weighted colour.
+type SpawnChild<'a> = dyn FnMut(DVec3, DVec3, DVec3, u64, bool, &mut RayCounts) -> DVec3 + 'a;
+
+/// What names a ray for its random numbers: its pixel, its path key, and whether it was
+/// spawned by diffuse inter-reflection (such rays do not see area lights: those are sampled).
+#[derive(Clone, Copy, Debug)]
+pub struct RayPath {
+    pub pixel: PixelKey,
+    pub key: u64,
+    pub diffuse: bool,
 }
 
 /// Renders the whole image, rows in parallel on the current rayon pool.
@@ -337,7 +465,13 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
                         let (dx, dy) = pixel_sample(s.seed, x, y, i, s.spp);
                         let d = scene.camera.direction(x as f64 + dx, y as f64 + dy, w, h);
                         rays.primary += 1;
-                        let (colour, hit) = reference.trace_hit(eye, d, 0, &mut rays, &mut sig);
+                        let ray = RayPath {
+                            pixel: reference.pixel_key(x, y),
+                            key: root_key(i),
+                            diffuse: false,
+                        };
+                        let (colour, hit) =
+                            reference.trace_hit(eye, d, 0, ray, &mut rays, &mut sig);
                         all_missed &= !hit;
                         sum += colour;
                     }

@@ -1,7 +1,10 @@
 //! Deterministic sampling: a counter-based random number generator keyed on
 //! (seed, pixel x, pixel y, sample index, dimension), so every random choice depends only on
 //! what it is for — the same image for any thread count, tile size or packet width — and
-//! stratified sample positions inside a pixel for anti-aliasing.
+//! stratified sample positions inside a pixel for anti-aliasing; directions for glossy
+//! reflection and diffuse inter-reflection (cosine-power lobes).
+
+use glam::DVec3;
 
 /// A uniform number in [0, 1) for this key. Counter-based: no state, no sequence.
 pub fn uniform(seed: u64, x: u32, y: u32, sample: u32, dim: u32) -> f64 {
@@ -43,6 +46,78 @@ pub fn pixel_sample(seed: u64, x: u32, y: u32, i: u32, spp: u32) -> (f64, f64) {
     let shift = (uniform(seed, x, y, 0, 2) * spp as f64) as u32 % spp;
     let row = (i + shift) % spp;
     ((i as f64 + jx) / spp as f64, (row as f64 + jy) / spp as f64)
+}
+
+/// A uniform number in [0, 1) for dimension `dim` of the ray whose path key is `key`.
+///
+/// Path keys name a ray by its ancestry ([`root_key`], [`child_key`]), so both engines, which
+/// visit rays in different orders, draw the same number for the same purpose.
+pub fn path_uniform(seed: u64, x: u32, y: u32, key: u64, dim: u32) -> f64 {
+    let mut h = 0x2545_f491_4f6c_dd1du64;
+    for k in [seed, ((x as u64) << 32) | y as u64, key, dim as u64] {
+        h = mix(h ^ k);
+    }
+    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// The key of the camera ray of pixel sample `sample`.
+pub fn root_key(sample: u32) -> u64 {
+    mix(0x6a09_e667_f3bc_c909 ^ sample as u64)
+}
+
+/// The key of child `slot` of the ray keyed `parent` (see [`slot`] for the numbering).
+pub fn child_key(parent: u64, slot: u32) -> u64 {
+    mix(parent ^ mix(0xbb67_ae85_84ca_a73b ^ slot as u64))
+}
+
+/// Child slots and the dimensions drawn at a hit. Children: 0 the reflection, 1 the
+/// refraction, `GLOSSY + i` the glossy samples, `DIFFUSE + i` the inter-reflection samples.
+/// Dimensions of the ray's own key: `AO + 2i` (two per occlusion ray), `LIGHT + 2(l·n + j)`
+/// (two per area-light sample); a child draws its direction from dimensions 0 and 1 of its own
+/// key, and its Russian roulette from dimension 2.
+pub mod slot {
+    pub const REFLECT: u32 = 0;
+    pub const REFRACT: u32 = 1;
+    pub const GLOSSY: u32 = 1 << 16;
+    pub const DIFFUSE: u32 = 2 << 16;
+    pub const AO: u32 = 16;
+    pub const LIGHT: u32 = 1 << 20;
+    pub const ROULETTE: u32 = 2;
+}
+
+/// Sample `j` of `n` in [0, 1)², stratified: a k x k grid when n = k², else n columns with the
+/// rows in a shuffled order; `u` jitters inside the cell, `shift` (in [0, 1)) rotates the rows.
+pub fn stratified(j: u32, n: u32, u: (f64, f64), shift: f64) -> (f64, f64) {
+    let k = (n as f64).sqrt().round() as u32;
+    if k * k == n {
+        return (
+            ((j % k) as f64 + u.0) / k as f64,
+            ((j / k) as f64 + u.1) / k as f64,
+        );
+    }
+    let row = (j + (shift * n as f64) as u32 % n) % n;
+    ((j as f64 + u.0) / n as f64, (row as f64 + u.1) / n as f64)
+}
+
+/// Two unit vectors completing the unit vector `n` to an orthonormal basis (Duff et al. 2017).
+pub fn basis(n: DVec3) -> (DVec3, DVec3) {
+    let sign = 1f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// A direction around the unit vector `axis` with density ∝ cos^e θ (θ from the axis):
+/// cos θ = u₁^(1/(e+1)), φ = 2π u₂. e = 1 is the cosine-weighted hemisphere.
+pub fn cosine_power(axis: DVec3, e: f64, u1: f64, u2: f64) -> DVec3 {
+    let cos_t = (1.0 - u1).powf(1.0 / (e + 1.0));
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = std::f64::consts::TAU * u2;
+    let (t, b) = basis(axis);
+    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + axis * cos_t).normalize()
 }
 
 #[cfg(test)]
@@ -89,6 +164,70 @@ mod tests {
                     "spp {spp}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn cosine_power_has_the_right_mean_cosine() {
+        // E[cos θ] = (e + 1)/(e + 2) for density ∝ cos^e θ over the hemisphere.
+        let axis = DVec3::new(0.3, -0.5, 0.8).normalize();
+        for e in [1.0, 10.0, 500.0] {
+            let n = 20_000;
+            let mut sum = 0.0;
+            for i in 0..n {
+                let d = cosine_power(
+                    axis,
+                    e,
+                    path_uniform(1, 0, 0, i, 0),
+                    path_uniform(1, 0, 0, i, 1),
+                );
+                assert!((d.length() - 1.0).abs() < 1e-9 && d.dot(axis) >= 0.0);
+                sum += d.dot(axis);
+            }
+            let expected = (e + 1.0) / (e + 2.0);
+            assert!(
+                (sum / n as f64 - expected).abs() < 0.01,
+                "e {e}: {} vs {expected}",
+                sum / n as f64
+            );
+        }
+    }
+
+    #[test]
+    fn basis_is_orthonormal() {
+        for n in [
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::X,
+            DVec3::new(1.0, 2.0, -3.0).normalize(),
+        ] {
+            let (t, b) = basis(n);
+            for (u, v) in [(t, b), (t, n), (b, n)] {
+                assert!(u.dot(v).abs() < 1e-12);
+            }
+            assert!((t.length() - 1.0).abs() < 1e-12 && (b.length() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn stratified_samples_fill_every_cell() {
+        for n in [4, 7, 16] {
+            let pts: Vec<_> = (0..n).map(|j| stratified(j, n, (0.5, 0.5), 0.3)).collect();
+            for &(a, b) in &pts {
+                assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
+            }
+            // One sample per column (and per row) of the strata.
+            let k = if n == 4 {
+                2
+            } else if n == 16 {
+                4
+            } else {
+                n
+            };
+            let mut cols: Vec<u32> = pts.iter().map(|p| (p.0 * k as f64) as u32).collect();
+            cols.sort();
+            cols.dedup();
+            assert_eq!(cols.len() as u32, k, "n {n}");
         }
     }
 }

@@ -22,14 +22,19 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::offset::{offset_distance, offset_distance_lanes};
+use super::effects::{
+    PixelKey, area_light_point, area_light_term, diffuse_child, emitter_seen, glossy_direction,
+    occlusion_direction,
+};
+use super::offset::{offset_distance, offset_distance_lanes, shadow_segment};
 use super::sampling::pixel_sample;
+use super::sampling::{child_key, root_key, slot};
 use super::shading::refract_f32;
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
 use crate::accel::occluders::possible_occluders;
-use crate::accel::packet::trace_closest;
+use crate::accel::packet::{trace_closest, trace_occluded};
 use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
@@ -97,14 +102,18 @@ impl Default for PacketOptions {
 struct ShadeMaterial {
     kind: MaterialKind,
     kd: Vec3,
-    /// Ks where the material has a highlight, else zero.
-    ks_highlight: Vec3,
     ks: Vec3,
     ns: f32,
     ni: f32,
     tf: Vec3,
     /// Ka × ambient.
     ambient: Vec3,
+    /// Kd and the highlight's Ks as the light pass multiplies them: as given (Whitted), or
+    /// Kd/π and Ks·(Ns + 2)/(2π) (physical mode).
+    kd_light: Vec3,
+    ks_light: Vec3,
+    ke: Vec3,
+    glossy: bool,
 }
 
 /// A scene prepared once for the packet engine: what it contains decides what is skipped.
@@ -116,6 +125,13 @@ pub struct Prepared<'s> {
     secondary: bool,
     /// Per light, what its shadow rays are traced through.
     shadow_accel: Vec<ShadowAccel>,
+    /// Some ray needs random numbers (glossy, inter-reflection, occlusion, area lights): rays
+    /// carry path keys.
+    sampled: bool,
+    /// Ambient occlusion rays are cast (and the ambient term waits for them).
+    occlusion: bool,
+    /// Most glossy and inter-reflection children one surface can spawn.
+    max_sampled_children: u32,
     options: PacketOptions,
 }
 
@@ -170,25 +186,45 @@ impl ShadowAccel {
 impl<'s> Prepared<'s> {
     pub fn new(scene: &'s Scene, options: PacketOptions) -> Self {
         let accel = Accel::build(&scene.triangles, &scene.triangle_material, options.accel);
-        let ambient = scene.settings.ambient;
-        let materials = scene
+        let s = &scene.settings;
+        let ambient = if s.physical { Vec3::ZERO } else { s.ambient };
+        let pi = std::f32::consts::PI;
+        let materials: Vec<ShadeMaterial> = scene
             .materials
             .iter()
-            .map(|m| ShadeMaterial {
-                kind: m.kind,
-                kd: m.kd,
-                ks_highlight: if m.kind.has_highlight() {
+            .map(|m| {
+                let ks_highlight = if m.kind.has_highlight() {
                     m.ks
                 } else {
                     Vec3::ZERO
-                },
-                ks: m.ks,
-                ns: m.ns,
-                ni: m.ni,
-                tf: m.tf,
-                ambient: m.ka * ambient,
+                };
+                let (kd_light, ks_light) = if s.physical {
+                    (m.kd / pi, ks_highlight * ((m.ns + 2.0) / (2.0 * pi)))
+                } else {
+                    (m.kd, ks_highlight)
+                };
+                ShadeMaterial {
+                    kind: m.kind,
+                    kd: m.kd,
+                    ks: m.ks,
+                    ns: m.ns,
+                    ni: m.ni,
+                    tf: m.tf,
+                    ambient: m.ka * ambient,
+                    kd_light,
+                    ks_light,
+                    ke: m.ke,
+                    glossy: m.glossy,
+                }
             })
             .collect();
+        let occlusion = s.ao_samples > 0 && materials.iter().any(|m| m.ambient != Vec3::ZERO);
+        let sampled = occlusion
+            || s.gi_samples > 0
+            || !scene.area_lights.is_empty()
+            || materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let max_sampled_children = if glossy { s.glossy_samples } else { 0 } + s.gi_samples;
         let shadow_accel = scene
             .lights
             .iter()
@@ -200,6 +236,9 @@ impl<'s> Prepared<'s> {
             materials,
             secondary: scene.has_secondary_rays(),
             shadow_accel,
+            sampled,
+            occlusion,
+            max_sampled_children,
             options,
         }
     }
@@ -217,6 +256,10 @@ struct RayInfo {
 struct RayBatch {
     rays: RaySoa,
     info: Vec<RayInfo>,
+    /// Path keys (`render::sampling`) and whether diffuse inter-reflection spawned the ray:
+    /// written only when the scene samples anything.
+    keys: Vec<u64>,
+    diffuse: Vec<bool>,
 }
 
 impl RayBatch {
@@ -225,6 +268,8 @@ impl RayBatch {
         self.rays.reset(n, lanes);
         if self.info.len() < n {
             self.info.resize(n, RayInfo::default());
+            self.keys.resize(n, 0);
+            self.diffuse.resize(n, false);
         }
     }
 
@@ -325,9 +370,33 @@ struct ShadowBatch {
     facing: Vec<u32>,
 }
 
+/// Shadow rays that do not share an origin (area-light samples, ambient occlusion): each
+/// from its surface, with the colour it adds to its pixel if unblocked and its path event.
+#[derive(Default)]
+struct ScatteredShadows {
+    rays: RaySoa,
+    pixel: Vec<u32>,
+    contribution: Vec<Vec3>,
+    /// For the path signature: (area light, sample), or ([`AO_EVENT`], ray index).
+    event: Vec<(u32, u32)>,
+    len: usize,
+}
+
+impl ScatteredShadows {
+    fn clear(&mut self) {
+        self.len = 0;
+        self.pixel.clear();
+        self.contribution.clear();
+        self.event.clear();
+    }
+}
+
 /// Everything a thread needs to render tiles, reused from tile to tile.
 #[derive(Default)]
 pub struct Scratch {
+    scattered: ScatteredShadows,
+    /// The tile being rendered: left, top, width (to find a surface's pixel in the image).
+    tile: (u32, u32, u32),
     current: RayBatch,
     next: RayBatch,
     hits: HitSoa,
@@ -440,6 +509,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     sc.any_hit.resize(n, false);
     sc.path.clear();
     sc.path.resize(n, 0);
+    sc.tile = (x0, y0, tw);
     let eye = scene.camera.eye.as_vec3();
     let sample_weight = Vec3::splat(1.0 / s.spp as f32);
     let max_level = if prep.secondary { s.max_depth } else { 0 };
@@ -481,6 +551,10 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
                                 pixel: yy * tw + xx,
                                 weight: sample_weight,
                             };
+                            if prep.sampled {
+                                sc.current.keys[k] = root_key(sample);
+                                sc.current.diffuse[k] = false;
+                            }
                             c += 1;
                             k += 1;
                         }
@@ -510,6 +584,9 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         let mut level = 0;
         loop {
             trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
+            if !scene.area_lights.is_empty() {
+                see_emitters(prep, sc);
+            }
             if level == 0 {
                 let n = sc.current.len();
                 for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
@@ -535,14 +612,162 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     for li in 0..prep.scene.lights.len() {
         light_surfaces::<L>(prep, sc, level, li);
     }
-    let n = if spawn { sc.surfaces.len() * 2 } else { 0 };
-    sc.next.reset(n, L::N);
-    let len = if spawn {
-        spawn_children(prep, &sc.surfaces, &mut sc.next, &mut sc.rays)
+    if prep.occlusion || !prep.scene.area_lights.is_empty() {
+        scattered_shadows::<L>(prep, sc, level);
+    }
+    let per_surface = 2 + prep.max_sampled_children as usize;
+    let n = if spawn {
+        sc.surfaces.len() * per_surface
     } else {
         0
     };
+    sc.next.reset(n, L::N);
+    let len = match (spawn, prep.sampled) {
+        (false, _) => 0,
+        (true, false) => spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays),
+        (true, true) => spawn_sampled(prep, sc, level),
+    };
     sc.next.finish(len, L::N);
+}
+
+/// The image pixel of tile pixel `pixel`, as the key of its random numbers.
+fn pixel_key(prep: &Prepared, tile: (u32, u32, u32), pixel: u32) -> PixelKey {
+    PixelKey {
+        seed: prep.scene.settings.seed,
+        x: tile.0 + pixel % tile.2,
+        y: tile.1 + pixel / tile.2,
+    }
+}
+
+/// Rays that meet an area light before their nearest triangle end there: they add its
+/// radiance (unless diffuse inter-reflection spawned them) and are marked [`EMITTER_HIT`].
+fn see_emitters(prep: &Prepared, sc: &mut Scratch) {
+    let batch = &sc.current;
+    for i in 0..batch.len() {
+        let (o, d) = (
+            batch.rays.origin(i).as_dvec3(),
+            batch.rays.dir(i).as_dvec3(),
+        );
+        let t = sc.hits.t[i];
+        let t_max = if sc.hits.tri[i] == NO_HIT {
+            f64::INFINITY
+        } else {
+            t as f64
+        };
+        if let Some((_, radiance)) = emitter_seen(&prep.scene.area_lights, o, d, t_max) {
+            sc.hits.tri[i] = EMITTER_HIT;
+            if !(prep.sampled && batch.diffuse[i]) {
+                let info = batch.info[i];
+                sc.accum[info.pixel as usize] += info.weight * radiance.as_vec3();
+            }
+        }
+    }
+}
+
+/// Marks an ambient-occlusion ray in `ScatteredShadows::event`.
+const AO_EVENT: u32 = u32::MAX;
+
+/// Marks a ray that ended on an area light in `HitSoa::tri`.
+const EMITTER_HIT: u32 = NO_HIT - 1;
+
+/// Ambient occlusion and area-light shadow rays of the current level's surfaces: generated
+/// one surface at a time by the same keyed functions as the reference's
+/// (`render::effects`), traced as packets through the scene's tree, and the unblocked ones'
+/// contributions added.
+fn scattered_shadows<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+    let s = &prep.scene.settings;
+    let sf = &sc.surfaces;
+    let batch = &sc.current;
+    let ex = &mut sc.scattered;
+    ex.clear();
+    let ao = if prep.occlusion { s.ao_samples } else { 0 };
+    let per_surface = ao as usize + prep.scene.area_lights.len() * s.light_samples as usize;
+    ex.rays.reset(sf.len() * per_surface, L::N);
+    {
+        let mut rays = ex.rays.slices();
+        let mut k = 0;
+        for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+            if si.material == NO_MATERIAL {
+                continue;
+            }
+            let m = &prep.materials[si.material as usize];
+            let pk = pixel_key(prep, sc.tile, si.pixel);
+            let key = batch.keys[j];
+            let (p, n, d) = (sf.p(j), sf.n(j), sf.d(j));
+            let so = p + n * sf.offset[j];
+            let (p64, n64, d64, so64) = (p.as_dvec3(), n.as_dvec3(), d.as_dvec3(), so.as_dvec3());
+            if ao > 0 && m.ambient != Vec3::ZERO {
+                let share = si.weight * m.ambient / ao as f32;
+                for i in 0..ao {
+                    let dir = occlusion_direction(&pk, key, i, n64).as_vec3();
+                    rays.set(k, so, dir, s.ao_distance);
+                    ex.pixel.push(si.pixel);
+                    ex.contribution.push(share);
+                    ex.event.push((AO_EVENT, i));
+                    k += 1;
+                }
+            }
+            let highlight = m.kind.has_highlight();
+            for (qi, quad) in prep.scene.area_lights.iter().enumerate() {
+                for jj in 0..s.light_samples {
+                    let q = area_light_point(&pk, key, qi, jj, s.light_samples, quad);
+                    let Some(term) = area_light_term(
+                        s.physical,
+                        quad,
+                        s.light_samples,
+                        q,
+                        p64,
+                        n64,
+                        d64,
+                        m.kd.as_dvec3(),
+                        m.ks.as_dvec3(),
+                        m.ns as f64,
+                        highlight,
+                    ) else {
+                        continue;
+                    };
+                    let to_light = q - so64;
+                    let dist = to_light.length();
+                    let dir = to_light / dist;
+                    let (t_min, t_max) = shadow_segment(so64, q, dist);
+                    // The segment (t_min, t_max) from `so`, as a ray from its start.
+                    let start = (so64 + dir * t_min).as_vec3();
+                    rays.set(k, start, dir.as_vec3(), (t_max - t_min) as f32);
+                    ex.pixel.push(si.pixel);
+                    ex.contribution.push(si.weight * term.as_vec3());
+                    ex.event.push((qi as u32, jj));
+                    k += 1;
+                }
+            }
+        }
+        ex.len = k;
+    }
+    ex.rays.finish(ex.len, L::N);
+    if ex.len == 0 {
+        return;
+    }
+    trace_occluded::<L>(&prep.accel, &ex.rays, &mut sc.blocked);
+    let ao_rays = ex.event[..ex.len]
+        .iter()
+        .filter(|e| e.0 == AO_EVENT)
+        .count() as u64;
+    sc.rays.occlusion += ao_rays;
+    sc.rays.shadow += ex.len as u64 - ao_rays;
+    let record = prep.options.record_paths;
+    for i in 0..ex.len {
+        let px = ex.pixel[i] as usize;
+        let blocked = sc.blocked[i] != 0;
+        if record {
+            let event = match ex.event[i] {
+                (AO_EVENT, r) => path::occlusion(level, r, blocked),
+                (qi, j) => path::area_shadow(level, qi as usize, j, blocked),
+            };
+            sc.path[px] = sc.path[px].wrapping_add(event);
+        }
+        if !blocked {
+            sc.accum[px] += ex.contribution[i];
+        }
+    }
 }
 
 /// Adds the background, constant colours and ambient terms of the current batch's rays, and
@@ -555,6 +780,7 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
+    let occlusion = prep.occlusion;
     let batch = &sc.current;
     let count = batch.len();
     let sf = &mut sc.surfaces;
@@ -574,28 +800,32 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
             let (px, w) = (info.pixel as usize, info.weight);
             let tri = sc.hits.tri[i];
             if record {
-                let id = if tri == NO_HIT {
-                    path::MISS
-                } else {
-                    tris.source[tri as usize] as u64
+                let id = match tri {
+                    NO_HIT => path::MISS,
+                    EMITTER_HIT => path::EMITTER,
+                    _ => tris.source[tri as usize] as u64,
                 };
                 sc.path[px] = sc.path[px].wrapping_add(path::hit(level, id));
             }
             let mut material = NO_MATERIAL;
             if tri == NO_HIT {
                 accum[px] += w * background;
-            } else {
+            } else if tri != EMITTER_HIT {
                 let t = tri as usize;
                 let m = &prep.materials[tris.material[t] as usize];
                 if m.kind == MaterialKind::Constant {
                     accum[px] += w * m.kd;
                 } else {
-                    accum[px] += w * m.ambient;
+                    // With occlusion rays the ambient term waits for them.
+                    if !occlusion {
+                        accum[px] += w * m.ambient;
+                    }
+                    accum[px] += w * m.ke;
                     material = tris.material[t];
                     for k in 0..3 {
                         g[k][lane] = tris.normal[k][t];
-                        g[3 + k][lane] = m.kd[k];
-                        g[6 + k][lane] = m.ks_highlight[k];
+                        g[3 + k][lane] = m.kd_light[k];
+                        g[6 + k][lane] = m.ks_light[k];
                         g[10 + k][lane] = w[k];
                     }
                     g[9][lane] = m.ns;
@@ -665,6 +895,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     let lp = arr3(|k| L::splat(light.position[k]));
     let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
+    let physical = prep.scene.settings.physical;
     let zero = L::splat(0.0);
     let mut cast = 0;
     {
@@ -675,6 +906,12 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
             let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
             let inv_len = L::splat(1.0) / len2.sqrt();
+            // Physical mode: point lights fall off with the square of the distance.
+            let falloff = if physical {
+                L::splat(1.0) / len2
+            } else {
+                L::splat(1.0)
+            };
             let l = arr3(|k| to_l[k] * inv_len);
             let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
             let facing = n_dot_l.gt(zero);
@@ -716,7 +953,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             };
             for k in 0..3 {
                 let w_kd = L::load(&sf.w_kd[k][start..]);
-                let term = intensity[k] * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
+                let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
                 term.store(&mut sh.contribution[k][start..]);
                 (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
             }
@@ -761,9 +998,11 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
 }
 
 /// Reflected and refracted rays of the surfaces into `next` (reset for 2 rays per surface);
-/// returns how many were written.
+/// returns how many were written. For scenes that sample nothing: [`spawn_sampled`] does the
+/// same and more, but its closures, which the compiler does not inline, made this pass twice
+/// as slow on the seed room.
 #[inline(never)]
-fn spawn_children(
+fn spawn_whitted(
     prep: &Prepared,
     sf: &SurfaceSoa,
     next: &mut RayBatch,
@@ -819,6 +1058,122 @@ fn spawn_children(
                 }
             }
             _ => {}
+        }
+    }
+    k
+}
+
+/// Reflected, refracted, glossy and inter-reflection rays of the current level's surfaces into
+/// `sc.next` (reset for enough rays), with their path keys; returns how many were written.
+#[inline(never)]
+fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
+    let s = &prep.scene.settings;
+    let min_weight = prep.options.min_weight;
+    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
+    let sampled = prep.sampled;
+    let glossy_level = level < s.glossy_depth;
+    let gi = s.gi_samples > 0 && level < s.gi_depth;
+    let (sf, current, next, counts, tile) = (
+        &sc.surfaces,
+        &sc.current,
+        &mut sc.next,
+        &mut sc.rays,
+        sc.tile,
+    );
+    let mut rays = next.rays.slices();
+    let (info, keys, diffuse) = (
+        &mut next.info[..],
+        &mut next.keys[..],
+        &mut next.diffuse[..],
+    );
+    let mut k = 0;
+    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3, key: u64, from_diffuse: bool| {
+        rays.set(k, o, d, f32::INFINITY);
+        info[k] = RayInfo { pixel, weight };
+        if sampled {
+            keys[k] = key;
+            diffuse[k] = from_diffuse;
+        }
+        k += 1;
+    };
+    for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+        if si.material == NO_MATERIAL {
+            continue;
+        }
+        let m = &prep.materials[si.material as usize];
+        let gi_here = gi && m.kd != Vec3::ZERO;
+        if !m.kind.reflects() && !gi_here {
+            continue;
+        }
+        let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
+        let key = if sampled { current.keys[j] } else { 0 };
+        let pk = pixel_key(prep, tile, si.pixel);
+        // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
+        let mut reflect = |w: Vec3, counts: &mut RayCounts| {
+            if m.glossy && glossy_level {
+                let share = w / s.glossy_samples as f32;
+                if !keep(share) {
+                    return;
+                }
+                let r = (d - n * (2.0 * d.dot(n))).as_dvec3();
+                for i in 0..s.glossy_samples {
+                    let (child, dir) = glossy_direction(&pk, key, i, r, n.as_dvec3(), m.ns as f64);
+                    if let Some(dir) = dir {
+                        emit(p + n * off, dir.as_vec3(), si.pixel, share, child, false);
+                        counts.glossy += 1;
+                    }
+                }
+            } else if keep(w) {
+                let r = d - n * (2.0 * d.dot(n));
+                let child = if sampled {
+                    child_key(key, slot::REFLECT)
+                } else {
+                    0
+                };
+                emit(p + n * off, r, si.pixel, w, child, false);
+                counts.reflection += 1;
+            }
+        };
+        match m.kind {
+            MaterialKind::Mirror => reflect(si.weight * m.ks, counts),
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                let (n1, n2) = if si.entering {
+                    (1.0, m.ni)
+                } else {
+                    (m.ni, 1.0)
+                };
+                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
+                if reflectance > 0.0 {
+                    reflect(si.weight * reflectance, counts);
+                }
+                if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
+                    let tw = si.weight * m.tf * (1.0 - reflectance);
+                    if keep(tw) {
+                        let child = if sampled {
+                            child_key(key, slot::REFRACT)
+                        } else {
+                            0
+                        };
+                        emit(p - n * off, t, si.pixel, tw, child, false);
+                        counts.refraction += 1;
+                    }
+                }
+            }
+            _ => {}
+        }
+        if gi_here {
+            let (n64, kd) = (n.as_dvec3(), m.kd.as_dvec3());
+            for i in 0..s.gi_samples {
+                if let Some((child, dir, w)) =
+                    diffuse_child(&pk, key, i, s.gi_samples, level, n64, kd)
+                {
+                    let cw = si.weight * w.as_vec3();
+                    if keep(cw) {
+                        emit(p + n * off, dir.as_vec3(), si.pixel, cw, child, true);
+                        counts.diffuse += 1;
+                    }
+                }
+            }
         }
     }
     k

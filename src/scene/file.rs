@@ -11,7 +11,8 @@ use serde::Deserialize;
 
 use super::obj::{self, MeshTransform};
 use super::{
-    Camera, MaterialKind, PointLight, RenderSettings, Scene, frame_bounds, invalid_setting,
+    Camera, MaterialKind, PointLight, QuadLight, RenderSettings, Scene, frame_bounds,
+    invalid_setting,
 };
 use crate::error::{Error, Result};
 
@@ -23,6 +24,8 @@ struct SceneFile {
     render: RenderTable,
     #[serde(default)]
     light: Vec<LightTable>,
+    #[serde(default)]
+    area_light: Vec<AreaLightTable>,
     #[serde(default)]
     mesh: Vec<MeshTable>,
     #[serde(default)]
@@ -53,6 +56,25 @@ struct RenderTable {
     seed: Option<u64>,
     background: Option<[f32; 3]>,
     ambient: Option<[f32; 3]>,
+    glossy_samples: Option<u32>,
+    glossy_depth: Option<u32>,
+    gi_samples: Option<u32>,
+    gi_depth: Option<u32>,
+    physical: Option<bool>,
+    ao_samples: Option<u32>,
+    ao_distance: Option<f32>,
+    light_samples: Option<u32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AreaLightTable {
+    corner: [f32; 3],
+    edge_a: [f32; 3],
+    edge_b: [f32; 3],
+    /// Exactly one of the two: radiance, or total power (radiance = power / (π · area)).
+    radiance: Option<[f32; 3]>,
+    power: Option<[f32; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -91,6 +113,9 @@ struct MaterialToml {
     Tf: Option<[f32; 3]>,
     d: Option<f32>,
     illum: Option<u8>,
+    Ke: Option<[f32; 3]>,
+    glossy: Option<bool>,
+    roughness: Option<f32>,
 }
 
 /// 1-based line and column of byte offset `at` in `text`.
@@ -139,6 +164,14 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         seed: r.seed.unwrap_or(d.seed),
         background: r.background.map(Vec3::from).unwrap_or(d.background),
         ambient: r.ambient.map(Vec3::from).unwrap_or(d.ambient),
+        glossy_samples: r.glossy_samples.unwrap_or(d.glossy_samples),
+        glossy_depth: r.glossy_depth.unwrap_or(d.glossy_depth),
+        gi_samples: r.gi_samples.unwrap_or(d.gi_samples),
+        gi_depth: r.gi_depth.unwrap_or(d.gi_depth),
+        physical: r.physical.unwrap_or(d.physical),
+        ao_samples: r.ao_samples.unwrap_or(d.ao_samples),
+        ao_distance: r.ao_distance.unwrap_or(d.ao_distance),
+        light_samples: r.light_samples.unwrap_or(d.light_samples),
     };
     settings
         .validate()
@@ -153,6 +186,35 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
                 "position must be finite and color finite and non-negative",
             ));
         }
+    }
+
+    let mut area_lights = Vec::new();
+    for (i, l) in parsed.area_light.iter().enumerate() {
+        let err = |k: &str, m: &str| Error::input(path, Some(format!("area_light[{i}].{k}")), m);
+        let (corner, edge_a, edge_b) = (
+            Vec3::from(l.corner),
+            Vec3::from(l.edge_a),
+            Vec3::from(l.edge_b),
+        );
+        if !(corner.is_finite() && edge_a.is_finite() && edge_b.is_finite()) {
+            return Err(err("corner", "corner and edges must be finite"));
+        }
+        let area = edge_a.cross(edge_b).length();
+        if !(area > 0.0 && area.is_finite()) {
+            return Err(err(
+                "edge_b",
+                "the edges must span a parallelogram of non-zero area",
+            ));
+        }
+        let radiance = match (l.radiance, l.power) {
+            (Some(r), None) => Vec3::from(r),
+            (None, Some(p)) => Vec3::from(p) / (std::f32::consts::PI * area),
+            _ => return Err(err("radiance", "give exactly one of radiance and power")),
+        };
+        if !radiance.is_finite() || radiance.min_element() < 0.0 {
+            return Err(err("radiance", "must be finite and non-negative"));
+        }
+        area_lights.push((corner, edge_a, edge_b, radiance));
     }
 
     let mut table = obj::MaterialTable::default();
@@ -235,11 +297,21 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
             color: Vec3::from(l.color),
         })
         .collect();
+    let area_lights = area_lights
+        .into_iter()
+        .map(|(corner, edge_a, edge_b, radiance)| QuadLight {
+            corner: (corner.as_dvec3() - offset).as_vec3(),
+            edge_a,
+            edge_b,
+            radiance,
+        })
+        .collect();
     Ok(Scene {
         triangles,
         triangle_material,
         materials: table.list,
         lights,
+        area_lights,
         camera,
         settings,
         warnings,
@@ -284,6 +356,10 @@ fn apply_material_table(
     colour("Ka", t.Ka, &mut m.ka)?;
     colour("Ks", t.Ks, &mut m.ks)?;
     colour("Tf", t.Tf, &mut m.tf)?;
+    colour("Ke", t.Ke, &mut m.ke)?;
+    if let Some(g) = t.glossy {
+        m.glossy = g;
+    }
     for (k, v, dst) in [
         ("Ns", t.Ns, &mut m.ns),
         ("Ni", t.Ni, &mut m.ni),
@@ -302,6 +378,13 @@ fn apply_material_table(
     }
     if m.ni <= 0.0 {
         return Err(Error::input(path, key("Ni"), "must be positive"));
+    }
+    if let Some(r) = t.roughness {
+        if !(r > 0.0 && r <= 1.0) {
+            return Err(Error::input(path, key("roughness"), "must be in (0, 1]"));
+        }
+        m.glossy = true;
+        m.ns = obj::roughness_to_ns(r);
     }
     if let Some(illum) = t.illum {
         m.kind = MaterialKind::from_illum(illum).ok_or_else(|| {
@@ -335,6 +418,7 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
         world_offset: offset,
         materials: Vec::new(),
         lights: Vec::new(),
+        area_lights: Vec::new(),
         camera: frame_bounds(Vec3::ZERO, Vec3::ONE),
         settings: RenderSettings::default(),
         warnings,

@@ -41,6 +41,11 @@ impl MaterialKind {
         })
     }
 
+    /// Whether the material has a diffuse part (lit by lights, ambient, inter-reflection).
+    pub fn is_diffuse(self) -> bool {
+        self != MaterialKind::Constant
+    }
+
     /// Whether a hit on this material adds a Phong highlight.
     pub fn has_highlight(self) -> bool {
         !matches!(self, MaterialKind::Constant | MaterialKind::Diffuse)
@@ -78,6 +83,14 @@ pub struct Material {
     pub dissolve: f32,
     pub illum: u8,
     pub kind: MaterialKind,
+    /// Reflected rays are sampled from the Phong lobe of exponent `ns` around the mirror
+    /// direction (`glossy_samples` of them, up to level `glossy_depth`) instead of one mirror
+    /// ray. Scene file `glossy = true` or `roughness = r` (which also sets Ns = 2/r² − 2);
+    /// MTL extension lines `glossy 1` and `roughness r`.
+    pub glossy: bool,
+    /// Emitted radiance (MTL `Ke`): added to every ray that sees the surface, except the rays
+    /// of diffuse inter-reflection, whose light is gathered by sampling the lights instead.
+    pub ke: Vec3,
 }
 
 impl Material {
@@ -94,6 +107,8 @@ impl Material {
             dissolve: 1.0,
             illum: 1,
             kind: MaterialKind::Diffuse,
+            glossy: false,
+            ke: Vec3::ZERO,
         }
     }
 }

@@ -50,8 +50,53 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Colour of a ray that hits nothing.
     pub background: Vec3,
-    /// Ambient light: each hit adds `Ka * ambient`.
+    /// Ambient light: each hit adds `Ka * ambient` (times the unoccluded fraction when
+    /// `ao_samples > 0`; nothing in physical mode).
     pub ambient: Vec3,
+    /// Reflected rays per glossy hit, and the levels below which glossy hits sample
+    /// (deeper ones reflect as a perfect mirror).
+    pub glossy_samples: u32,
+    pub glossy_depth: u32,
+    /// Diffuse inter-reflection: cosine-distributed rays per diffuse hit (0 = off), spawned at
+    /// hits of level below `gi_depth`; past level [`RUSSIAN_ROULETTE_LEVEL`] a ray survives
+    /// with the probability of its material's largest Kd component (and is weighted up).
+    pub gi_samples: u32,
+    pub gi_depth: u32,
+    /// Physically based shading: Lambertian Kd/π, energy-normalised highlight
+    /// Ks·(Ns + 2)/(2π)·cos^Ns, inverse-square point lights, no ambient (README, "Physical mode").
+    pub physical: bool,
+    /// Ambient occlusion: rays per hit (0 = off) and their length.
+    pub ao_samples: u32,
+    pub ao_distance: f32,
+    /// Shadow rays per hit and area light, stratified over the quad.
+    pub light_samples: u32,
+}
+
+/// From this level on, diffuse inter-reflection rays play Russian roulette.
+pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
+
+/// Most sampled rays of one kind per hit (glossy, diffuse, occlusion, area-light shadow).
+pub const MAX_RAYS_PER_HIT: u32 = 4096;
+
+/// A parallelogram light: `corner`, `corner + edge_a`, `corner + edge_a + edge_b`,
+/// `corner + edge_b`, emitting `radiance` from the side `edge_a × edge_b` points to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuadLight {
+    pub corner: Vec3,
+    pub edge_a: Vec3,
+    pub edge_b: Vec3,
+    /// In physical mode W/(m²·sr); otherwise the colour of a point light spread over the quad.
+    pub radiance: Vec3,
+}
+
+impl QuadLight {
+    pub fn normal(&self) -> Vec3 {
+        self.edge_a.cross(self.edge_b).normalize_or_zero()
+    }
+
+    pub fn area(&self) -> f32 {
+        self.edge_a.cross(self.edge_b).length()
+    }
 }
 
 impl Default for RenderSettings {
@@ -64,6 +109,14 @@ impl Default for RenderSettings {
             seed: 0,
             background: Vec3::ZERO,
             ambient: Vec3::splat(0.1),
+            glossy_samples: 8,
+            glossy_depth: 1,
+            gi_samples: 0,
+            gi_depth: 1,
+            physical: false,
+            ao_samples: 0,
+            ao_distance: 1.0,
+            light_samples: 16,
         }
     }
 }
@@ -95,6 +148,38 @@ impl RenderSettings {
                 format!("must be at most {MAX_DEPTH_LIMIT}, got {}", self.max_depth),
             ));
         }
+        for (key, v) in [
+            ("glossy_samples", self.glossy_samples),
+            ("gi_samples", self.gi_samples),
+            ("ao_samples", self.ao_samples),
+            ("light_samples", self.light_samples),
+        ] {
+            if v > MAX_RAYS_PER_HIT {
+                return Err((key, format!("must be at most {MAX_RAYS_PER_HIT}, got {v}")));
+            }
+        }
+        if self.light_samples == 0 || self.glossy_samples == 0 {
+            let key = if self.light_samples == 0 {
+                "light_samples"
+            } else {
+                "glossy_samples"
+            };
+            return Err((key, "must be at least 1".to_string()));
+        }
+        for (key, v) in [
+            ("glossy_depth", self.glossy_depth),
+            ("gi_depth", self.gi_depth),
+        ] {
+            if v > MAX_DEPTH_LIMIT {
+                return Err((key, format!("must be at most {MAX_DEPTH_LIMIT}, got {v}")));
+            }
+        }
+        if !self.ao_distance.is_finite() || self.ao_distance <= 0.0 {
+            return Err((
+                "ao_distance",
+                format!("must be finite and positive, got {}", self.ao_distance),
+            ));
+        }
         for (key, c) in [("background", self.background), ("ambient", self.ambient)] {
             if !c.is_finite() || c.min_element() < 0.0 {
                 return Err((key, format!("must be finite and non-negative, got {c:?}")));
@@ -113,6 +198,7 @@ pub struct Scene {
     pub triangle_material: Vec<u32>,
     pub materials: Vec<Material>,
     pub lights: Vec<PointLight>,
+    pub area_lights: Vec<QuadLight>,
     pub camera: Camera,
     pub settings: RenderSettings,
     /// Things the loader worked around (missing MTL, skipped triangles...), one line each.
@@ -142,9 +228,10 @@ impl Scene {
         Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
     }
 
-    /// Whether any material spawns secondary (reflected or refracted) rays.
+    /// Whether any material spawns secondary (reflected or refracted) rays, or diffuse
+    /// inter-reflection is on.
     pub fn has_secondary_rays(&self) -> bool {
-        self.materials.iter().any(|m| m.kind.reflects())
+        self.materials.iter().any(|m| m.kind.reflects()) || self.settings.gi_samples > 0
     }
 }
 

@@ -250,15 +250,9 @@ fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> M
     ]
     .iter()
     .any(|t| t.is_some());
-    let emissive = v3(m.emissive).is_some_and(|e| e.max_element() > 0.0);
-    if textured || emissive {
-        let what = match (textured, emissive) {
-            (true, true) => "texture maps and emission (Ke)",
-            (true, false) => "texture maps",
-            _ => "emission (Ke)",
-        };
+    if textured {
         warnings.push(format!(
-            "{}: material {}: {what} not supported, ignored (constant colours are used)",
+            "{}: material {}: texture maps not supported, ignored (constant colours are used)",
             path.display(),
             m.name
         ));
@@ -288,18 +282,54 @@ fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> M
         illum = 2;
         MaterialKind::Phong
     });
+    let mut ns = m.shininess.unwrap_or(1.0);
+    let mut glossy = false;
+    let mut bad = |key: &str, v: &str| {
+        warnings.push(format!(
+            "{}: material {}: `{key} {v}` is not valid (glossy takes 0 or 1, roughness a number in (0, 1]); ignored",
+            path.display(),
+            m.name
+        ))
+    };
+    if let Some(v) = param("glossy") {
+        match v.as_str() {
+            "0" => glossy = false,
+            "1" => glossy = true,
+            _ => bad("glossy", &v),
+        }
+    }
+    if let Some(v) = param("roughness") {
+        match v.parse::<f32>() {
+            Ok(r) if r > 0.0 && r <= 1.0 => {
+                glossy = true;
+                ns = roughness_to_ns(r);
+            }
+            _ => bad("roughness", &v),
+        }
+    }
+    let ke = v3(m.emissive)
+        .filter(|e| e.is_finite() && e.min_element() >= 0.0)
+        .unwrap_or(Vec3::ZERO);
     Material {
         name: m.name.clone(),
         ka: v3(m.ambient).unwrap_or(kd),
         kd,
         ks,
-        ns: m.shininess.unwrap_or(1.0),
+        ns,
         ni: m.optical_density.unwrap_or(1.0),
         tf,
         dissolve,
         illum,
         kind,
+        glossy,
+        ke,
     }
+}
+
+/// The Phong exponent of a roughness r: Ns = 2/r² − 2 (the exponent whose lobe matches a
+/// Beckmann distribution of slope r), so r = 1 is a nearly diffuse lobe and r → 0 a mirror.
+pub fn roughness_to_ns(r: f32) -> f32 {
+    2.0 / (r * r) - 2.0
 }
 
 /// "r g b" or a single grey value.

@@ -24,6 +24,8 @@ pub fn material(name: &str, kind: MaterialKind, kd: Vec3, ks: Vec3, ns: f32) -> 
         ni: 1.0,
         tf: Vec3::ONE,
         dissolve: 1.0,
+        glossy: false,
+        ke: Vec3::ZERO,
         illum,
         kind,
     }
@@ -68,6 +70,7 @@ pub fn scene(
         triangle_material,
         materials,
         lights,
+        area_lights: Vec::new(),
         camera,
         settings,
         warnings: Vec::new(),
@@ -88,6 +91,7 @@ pub fn settings(width: u32, height: u32, max_depth: u32) -> RenderSettings {
         seed: 0,
         background: Vec3::new(1.0, 0.0, 1.0),
         ambient: Vec3::ZERO,
+        ..RenderSettings::default()
     }
 }
 
