@@ -1,0 +1,286 @@
+//! The sampled effects (glossy reflection, diffuse inter-reflection, physical mode, ambient
+//! occlusion, area lights): their estimators converge to the values they must, in both
+//! engines, and do not depend on the thread count.
+//!
+//! Tolerances are statistical: each test states how many independent samples its mean has
+//! and allows about four standard errors.
+
+mod common;
+
+use common::{camera, material, quad, scene, settings};
+use glam::Vec3;
+use lancer::scene::{MaterialKind, PointLight, QuadLight, Scene, procedural::uv_sphere};
+use lancer::{Engine, Image};
+
+fn render(scene: &Scene, engine: Engine) -> lancer::RenderOutput {
+    lancer::render(scene, engine, &|_| {}).unwrap()
+}
+
+fn mean(image: &Image) -> Vec3 {
+    image.pixels.iter().copied().sum::<Vec3>() / image.pixels.len() as f32
+}
+
+/// Camera inside a closed diffuse sphere of albedo `a` whose surface emits `le` everywhere,
+/// no lights, physical mode: every ray sees L = le + a·L, so L = le / (1 − a).
+#[test]
+fn furnace_gives_emission_over_one_minus_albedo() {
+    let (a, le) = (0.5f32, 1.0f32);
+    let mut m = material(
+        "furnace",
+        MaterialKind::Diffuse,
+        Vec3::splat(a),
+        Vec3::ZERO,
+        1.0,
+    );
+    m.ke = Vec3::splat(le);
+    let mut s = scene(
+        vec![(uv_sphere(Vec3::ZERO, 1.0, 24, 48), 0)],
+        vec![m],
+        vec![],
+        camera([0.0, 0.0, 0.3], [0.0, 0.0, -1.0], 90.0),
+        settings(16, 16, 64),
+    );
+    s.settings.physical = true;
+    s.settings.gi_samples = 1;
+    s.settings.gi_depth = 64;
+    s.settings.spp = 64;
+    let expected = le / (1.0 - a);
+    // 16 384 paths; a path's estimate has a standard deviation of about 0.7 here, so the
+    // mean's standard error is about 0.006: allow 0.03 (1.5 %).
+    for engine in [Engine::Packet, Engine::Reference] {
+        let out = render(&s, engine);
+        let m = mean(&out.image);
+        println!(
+            "furnace, {engine:?}: mean {m} (expected {expected}), rays {:?}",
+            out.rays
+        );
+        assert!(
+            (m - Vec3::splat(expected)).abs().max_element() < 0.03,
+            "{engine:?}: {m}"
+        );
+        assert!(out.rays.diffuse > 0);
+    }
+}
+
+/// A floor seen from above in a mirror (or a glossy mirror) at 45 degrees.
+fn mirror_scene(glossy: bool, ns: f32) -> Scene {
+    let floor = quad(Vec3::new(-10.0, 0.0, -10.0), Vec3::Z * 20.0, Vec3::X * 20.0);
+    // A checker of two strips, so the reflection has edges to blur.
+    let stripes: Vec<_> = (0..10)
+        .flat_map(|i| {
+            quad(
+                Vec3::new(-10.0 + 2.0 * i as f32, 0.01, -10.0),
+                Vec3::Z * 20.0,
+                Vec3::X * 1.0,
+            )
+        })
+        .collect();
+    let mirror = quad(
+        Vec3::new(-3.0, 0.0, -3.0),
+        Vec3::X * 6.0,
+        Vec3::new(0.0, 6.0, 6.0),
+    );
+    let mut m = material(
+        "mirror",
+        MaterialKind::Mirror,
+        Vec3::ZERO,
+        Vec3::splat(0.9),
+        ns,
+    );
+    m.glossy = glossy;
+    let mut s = scene(
+        vec![(floor.to_vec(), 1), (stripes, 2), (mirror.to_vec(), 0)],
+        vec![
+            m,
+            material(
+                "light",
+                MaterialKind::Constant,
+                Vec3::splat(0.8),
+                Vec3::ZERO,
+                1.0,
+            ),
+            material(
+                "dark",
+                MaterialKind::Constant,
+                Vec3::splat(0.1),
+                Vec3::ZERO,
+                1.0,
+            ),
+        ],
+        vec![],
+        camera([0.0, 2.0, 8.0], [0.0, 1.5, 0.0], 40.0),
+        settings(64, 48, 2),
+    );
+    s.settings.glossy_samples = 16;
+    s
+}
+
+/// The Phong lobe narrows to the mirror direction as Ns grows (its angular radius is about
+/// 1/√Ns; a pixel here spans 0.011 rad): the error against the mirror falls with Ns and is
+/// below 1e-3 RMSE at Ns = 1e8.
+#[test]
+fn glossy_converges_to_the_mirror() {
+    for engine in [Engine::Packet, Engine::Reference] {
+        let mirror = render(&mirror_scene(false, 1.0), engine).image;
+        let mut errors = Vec::new();
+        for ns in [20.0, 1e4, 1e8] {
+            let out = render(&mirror_scene(true, ns), engine);
+            assert!(out.rays.glossy > 0);
+            errors.push(
+                lancer::film::compare::compare(&mirror, &out.image)
+                    .unwrap()
+                    .rmse,
+            );
+        }
+        println!("glossy vs mirror, {engine:?}: RMSE at Ns 20, 1e4, 1e8: {errors:?}");
+        assert!(
+            errors[0] > errors[1] && errors[1] > errors[2],
+            "{engine:?}: {errors:?}"
+        );
+        assert!(
+            errors[2] < 1e-3 && errors[0] > 1e-2,
+            "{engine:?}: {errors:?}"
+        );
+    }
+}
+
+/// A grey floor under one light, seen from above: a point light of intensity I, or a square
+/// area light of side `side` at the same place facing down, with radiance I / area.
+fn lit_floor(area: Option<f32>, physical: bool) -> Scene {
+    let floor = quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::Z * 2.0, Vec3::X * 2.0);
+    let grey = material(
+        "grey",
+        MaterialKind::Diffuse,
+        Vec3::splat(0.5),
+        Vec3::ZERO,
+        1.0,
+    );
+    let (height, intensity) = (20.0, 400.0);
+    let mut s = scene(
+        vec![(floor.to_vec(), 0)],
+        vec![grey],
+        vec![],
+        camera([0.0, 3.0, 0.01], [0.0, 0.0, 0.0], 30.0),
+        settings(32, 32, 0),
+    );
+    s.settings.physical = physical;
+    s.settings.light_samples = 16;
+    match area {
+        None => s.lights.push(PointLight {
+            position: Vec3::new(0.2, height, 0.1),
+            color: Vec3::splat(intensity),
+        }),
+        Some(side) => s.area_lights.push(QuadLight {
+            corner: Vec3::new(0.2 - side / 2.0, height, 0.1 - side / 2.0),
+            edge_a: Vec3::X * side,
+            edge_b: Vec3::Z * side,
+            radiance: Vec3::splat(if physical {
+                intensity / (side * side)
+            } else {
+                intensity
+            }),
+        }),
+    }
+    s
+}
+
+/// Far away, a small quad light acts as a point light of intensity radiance × area (physical
+/// mode) or of its colour (Whitted mode): within 0.5 % at 20 units for a side of 0.5.
+#[test]
+fn a_far_quad_light_converges_to_a_point_light() {
+    for physical in [true, false] {
+        for engine in [Engine::Packet, Engine::Reference] {
+            let point = mean(&render(&lit_floor(None, physical), engine).image);
+            let out = render(&lit_floor(Some(0.5), physical), engine);
+            let quad = mean(&out.image);
+            let ratio = quad.x / point.x;
+            println!(
+                "quad / point light, physical {physical}, {engine:?}: {ratio:.5} (point {point}, quad {quad}), shadow rays {}",
+                out.rays.shadow
+            );
+            assert!((ratio - 1.0).abs() < 5e-3, "{ratio}");
+        }
+    }
+}
+
+/// The area light is an emitter seen by camera rays, from its front only.
+#[test]
+fn area_lights_are_visible_from_the_front() {
+    let mut s = lit_floor(Some(2.0), true);
+    s.area_lights[0].corner = Vec3::new(-1.0, 1.0, -1.0);
+    s.area_lights[0].radiance = Vec3::splat(3.0);
+    for engine in [Engine::Packet, Engine::Reference] {
+        // The camera looks down at the quad's back (it emits downwards): the floor, lit.
+        let from_above = render(&s, engine).image;
+        let centre = from_above.pixels[16 * 32 + 16];
+        assert!(centre.x > 0.0 && centre.x < 3.0, "{centre}");
+        // From below, looking up, the quad's front fills the view: its radiance.
+        let mut below = s.clone();
+        below.camera = camera([0.0, 0.5, 0.01], [0.0, 2.0, 0.0], 30.0);
+        let seen = render(&below, engine).image;
+        assert_eq!(seen.pixels[16 * 32 + 16], Vec3::splat(3.0), "{engine:?}");
+    }
+}
+
+/// Ambient occlusion: in the open the ambient term is whole; in a corner it is less.
+#[test]
+fn occlusion_darkens_corners_only() {
+    let floor = quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::Z * 10.0, Vec3::X * 10.0);
+    let wall = quad(Vec3::new(-5.0, 0.0, 0.0), Vec3::Y * 5.0, Vec3::X * 10.0);
+    let grey = material(
+        "grey",
+        MaterialKind::Diffuse,
+        Vec3::splat(0.5),
+        Vec3::ZERO,
+        1.0,
+    );
+    let mut s = scene(
+        vec![(floor.to_vec(), 0), (wall.to_vec(), 0)],
+        vec![grey],
+        vec![],
+        camera([0.0, 4.0, 4.0], [0.0, 0.0, 1.0], 50.0),
+        settings(48, 48, 0),
+    );
+    s.settings.ambient = Vec3::ONE;
+    s.settings.ao_samples = 64;
+    s.settings.ao_distance = 1.0;
+    for engine in [Engine::Packet, Engine::Reference] {
+        let out = render(&s, engine);
+        let img = &out.image;
+        // Bottom rows: floor far from the wall (more than ao_distance): exactly Ka·ambient.
+        let open = img.pixels[47 * 48 + 24];
+        assert_eq!(open, Vec3::splat(0.5), "{engine:?}");
+        // The darkest pixel is at the corner, well under the open value.
+        let darkest = img.pixels.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
+        println!(
+            "occlusion, {engine:?}: open {open}, darkest {darkest}, rays {:?}",
+            out.rays
+        );
+        assert!(
+            darkest < 0.4 && out.rays.occlusion > 0,
+            "{engine:?}: {darkest}"
+        );
+    }
+}
+
+/// Sampled images do not depend on the thread count (keyed random numbers), in either engine.
+#[test]
+fn sampled_renders_are_thread_count_invariant() {
+    let mut s = Scene::load(&common::repo("scenes/cornell-box-physical.toml")).unwrap();
+    s.settings.width = 64;
+    s.settings.height = 64;
+    s.settings.spp = 4;
+    for engine in [Engine::Packet, Engine::Reference] {
+        let images: Vec<Image> = [1, 2]
+            .iter()
+            .map(|&threads| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| render(&s, engine).image)
+            })
+            .collect();
+        assert!(images[0].pixels == images[1].pixels, "{engine:?}");
+    }
+}
