@@ -158,6 +158,17 @@ struct Stats {
     accel_bytes: usize,
     background_pixels: u64,
     simd: Vec<&'static str>,
+    /// Builds with the `lane-stats` feature: per level, the fraction of packet lanes that
+    /// entered the nodes visited, and the lane-visits counted.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    lane_utilisation: Vec<LevelUtilisation>,
+}
+
+#[derive(Serialize)]
+struct LevelUtilisation {
+    level: u32,
+    utilisation: f64,
+    lane_visits: u64,
 }
 
 fn main() -> ExitCode {
@@ -265,6 +276,14 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         accel_bytes: output.accel_bytes,
         background_pixels: output.background_pixels,
         simd: lancer::simd_features(),
+        lane_utilisation: lancer::accel::lane_stats::take()
+            .into_iter()
+            .map(|(level, utilisation, lane_visits)| LevelUtilisation {
+                level,
+                utilisation,
+                lane_visits,
+            })
+            .collect(),
     };
     let r = &stats.rays;
     eprintln!(

@@ -111,6 +111,8 @@ fn occluded_packet<L: Lanes, S: NodeStack>(
         } else {
             box_hit(p, node, t_min, t_max, remaining)
         };
+        #[cfg(feature = "lane-stats")]
+        super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
         if mask.none() {
             continue;
         }

@@ -8,6 +8,7 @@
 
 pub mod bvh;
 pub mod from_point;
+pub mod lane_stats;
 pub mod lanes;
 pub mod occluders;
 pub mod packet;

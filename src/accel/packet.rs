@@ -246,6 +246,8 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
         } else {
             box_entry(p, node, *t_best, p.active).lt(inf)
         };
+        #[cfg(feature = "lane-stats")]
+        super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
         if mask.none() {
             continue;
         }
@@ -306,6 +308,8 @@ pub fn occluded_packet<L: Lanes, S: NodeStack>(
         } else {
             box_entry(p, node, t_max, remaining).lt(inf)
         };
+        #[cfg(feature = "lane-stats")]
+        super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
         if mask.none() {
             continue;
         }

@@ -32,7 +32,7 @@ fn mix(mut z: u64) -> u64 {
 /// Position of sample `i` of `spp` in pixel (`x`, `y`), as an offset in [0, 1)² from the pixel's
 /// corner. One sample is the pixel centre. Otherwise the samples are stratified and jittered:
 /// on a k x k grid when spp = k², else "N-rooks" (one sample in each of spp columns and in each
-/// of spp rows, rows assigned by a seeded rotation), each jittered inside its cell.
+/// of spp rows, rows assigned by a seeded permutation), each jittered inside its cell.
 pub fn pixel_sample(seed: u64, x: u32, y: u32, i: u32, spp: u32) -> (f64, f64) {
     if spp <= 1 {
         return (0.5, 0.5);
@@ -43,8 +43,8 @@ pub fn pixel_sample(seed: u64, x: u32, y: u32, i: u32, spp: u32) -> (f64, f64) {
         let (cx, cy) = (i % k, i / k);
         return ((cx as f64 + jx) / k as f64, (cy as f64 + jy) / k as f64);
     }
-    let shift = (uniform(seed, x, y, 0, 2) * spp as f64) as u32 % spp;
-    let row = (i + shift) % spp;
+    let pattern = (uniform(seed, x, y, 0, 2) * 4_294_967_296.0) as u32;
+    let row = permute(i, spp, pattern);
     ((i as f64 + jx) / spp as f64, (row as f64 + jy) / spp as f64)
 }
 
@@ -86,8 +86,9 @@ pub mod slot {
 }
 
 /// Sample `j` of `n` in [0, 1)², stratified: a k x k grid when n = k², else n columns with the
-/// rows in a shuffled order; `u` jitters inside the cell, `shift` (in [0, 1)) rotates the rows.
-pub fn stratified(j: u32, n: u32, u: (f64, f64), shift: f64) -> (f64, f64) {
+/// rows in a shuffled order; `u` jitters inside the cell, `pattern` (in [0, 1)) chooses the
+/// row permutation.
+pub fn stratified(j: u32, n: u32, u: (f64, f64), pattern: f64) -> (f64, f64) {
     let k = (n as f64).sqrt().round() as u32;
     if k * k == n {
         return (
@@ -95,8 +96,47 @@ pub fn stratified(j: u32, n: u32, u: (f64, f64), shift: f64) -> (f64, f64) {
             ((j / k) as f64 + u.1) / k as f64,
         );
     }
-    let row = (j + (shift * n as f64) as u32 % n) % n;
+    let row = permute(j, n, (pattern * 4_294_967_296.0) as u32);
     ((j as f64 + u.0) / n as f64, (row as f64 + u.1) / n as f64)
+}
+
+/// Element `i` of a pseudo-random permutation of 0..`n` chosen by `pattern`: Kensler's
+/// hash-based permutation ("Correlated Multi-Jittered Sampling", Pixar 2013), a bijection on
+/// the next power of two, cycle-walked until it lands below `n`. (A rotation of the rows,
+/// used before, put N-rooks samples on one diagonal line: their mean kept the error of a
+/// line integral however many samples there were.)
+pub fn permute(i: u32, n: u32, pattern: u32) -> u32 {
+    let p = pattern;
+    let mut w = n.max(1) - 1;
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    let mut i = i;
+    loop {
+        i ^= p;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= p >> 16;
+        i ^= (i & w) >> 4;
+        i ^= p >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= p >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | p >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            return (i + p) % n;
+        }
+    }
 }
 
 /// Two unit vectors completing the unit vector `n` to an orthonormal basis (Duff et al. 2017).
@@ -228,6 +268,19 @@ mod tests {
             cols.sort();
             cols.dedup();
             assert_eq!(cols.len() as u32, k, "n {n}");
+        }
+    }
+
+    #[test]
+    fn permute_is_a_permutation_and_not_a_rotation() {
+        for n in [1, 2, 7, 100, 2048] {
+            for pattern in [0u32, 12345, 0xdead_beef] {
+                let mut seen: Vec<u32> = (0..n).map(|i| permute(i, n, pattern)).collect();
+                let rotation = (1..n).all(|i| (seen[i as usize] + n - seen[0]) % n == i);
+                seen.sort();
+                assert_eq!(seen, (0..n).collect::<Vec<_>>(), "n {n}");
+                assert!(n < 7 || !rotation, "n {n}: rows only rotated");
+            }
         }
     }
 }

@@ -130,8 +130,8 @@ pub struct Prepared<'s> {
     sampled: bool,
     /// Ambient occlusion rays are cast (and the ambient term waits for them).
     occlusion: bool,
-    /// Most glossy and inter-reflection children one surface can spawn.
-    max_sampled_children: u32,
+    /// Some reflecting material is glossy.
+    glossy: bool,
     options: PacketOptions,
 }
 
@@ -224,7 +224,6 @@ impl<'s> Prepared<'s> {
             || !scene.area_lights.is_empty()
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
-        let max_sampled_children = if glossy { s.glossy_samples } else { 0 } + s.gi_samples;
         let shadow_accel = scene
             .lights
             .iter()
@@ -238,7 +237,7 @@ impl<'s> Prepared<'s> {
             shadow_accel,
             sampled,
             occlusion,
-            max_sampled_children,
+            glossy,
             options,
         }
     }
@@ -583,6 +582,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         sc.rays.primary += sc.current.len() as u64;
         let mut level = 0;
         loop {
+            crate::accel::lane_stats::set_level(level);
             trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
             if !scene.area_lights.is_empty() {
                 see_emitters(prep, sc);
@@ -615,7 +615,18 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     if prep.occlusion || !prep.scene.area_lights.is_empty() {
         scattered_shadows::<L>(prep, sc, level);
     }
-    let per_surface = 2 + prep.max_sampled_children as usize;
+    // Children one surface can spawn at this level (the reset sizes the next batch for all).
+    let s = &prep.scene.settings;
+    let per_surface =
+        2 + if prep.glossy && level < s.glossy_depth {
+            s.glossy_samples as usize
+        } else {
+            0
+        } + if level < s.gi_depth {
+            s.gi_samples as usize
+        } else {
+            0
+        };
     let n = if spawn {
         sc.surfaces.len() * per_surface
     } else {

@@ -75,6 +75,9 @@ pub struct RenderSettings {
 /// From this level on, diffuse inter-reflection rays play Russian roulette.
 pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
 
+/// Most inter-reflection rays one camera ray may branch into (gi_samples^gi_depth).
+pub const MAX_BRANCHING: f64 = 1e6;
+
 /// Most sampled rays of one kind per hit (glossy, diffuse, occlusion, area-light shadow).
 pub const MAX_RAYS_PER_HIT: u32 = 4096;
 
@@ -173,6 +176,17 @@ impl RenderSettings {
             if v > MAX_DEPTH_LIMIT {
                 return Err((key, format!("must be at most {MAX_DEPTH_LIMIT}, got {v}")));
             }
+        }
+        // Inter-reflection branches: gi_samples rays at every level below gi_depth.
+        let levels = self.gi_depth.min(self.max_depth) as i32;
+        if self.gi_samples > 1 && (self.gi_samples as f64).powi(levels) > MAX_BRANCHING {
+            return Err((
+                "gi_samples",
+                format!(
+                    "gi_samples^gi_depth = {}^{levels} rays per camera ray is more than {MAX_BRANCHING:e}: lower gi_depth (or use gi_samples = 1 and more spp, which is path tracing)",
+                    self.gi_samples
+                ),
+            ));
         }
         if !self.ao_distance.is_finite() || self.ao_distance <= 0.0 {
             return Err((
