@@ -127,6 +127,10 @@ struct RenderArgs {
     /// (see PERF.md for the measured error).
     #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_weight)]
     min_weight: f32,
+    /// Packet engine: keep glossy and inter-reflection batches in spawn order instead of
+    /// regrouping them by direction octant (for measurements; the image is the same).
+    #[arg(long)]
+    no_regroup: bool,
     /// Write the run's figures (times, rays by kind, ...) to this JSON file.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
@@ -240,6 +244,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         tile: args.tile,
         width: args.lanes,
         min_weight: args.min_weight,
+        regroup: !args.no_regroup,
         accel: AccelOptions {
             quality: args.bvh_quality,
             ..AccelOptions::default()

@@ -284,3 +284,33 @@ fn sampled_renders_are_thread_count_invariant() {
         assert!(images[0].pixels == images[1].pixels, "{engine:?}");
     }
 }
+
+/// Regrouping sampled batches by direction octant reorders rays, not what they trace: the
+/// image is the same up to the order of float additions into a pixel.
+#[test]
+fn regrouping_does_not_change_the_image() {
+    use lancer::render::wavefront::PacketOptions;
+    let mut s = Scene::load(&common::repo("scenes/seed-room-glossy.toml")).unwrap();
+    s.settings.width = 96;
+    s.settings.height = 96;
+    s.settings.gi_samples = 2;
+    s.settings.gi_depth = 2;
+    let run = |regroup| {
+        let options = PacketOptions {
+            regroup,
+            ..PacketOptions::default()
+        };
+        lancer::render_with(&s, Engine::Packet, options, &|_| {}).unwrap()
+    };
+    let (a, b) = (run(true), run(false));
+    assert_eq!(a.rays, b.rays);
+    let worst = a
+        .image
+        .pixels
+        .iter()
+        .zip(&b.image.pixels)
+        .map(|(p, q)| ((*p - *q).abs() / q.abs().max(Vec3::splat(1e-3))).max_element())
+        .fold(0.0f32, f32::max);
+    println!("regrouped vs spawn order: largest relative difference {worst:e}");
+    assert!(worst < 1e-5, "{worst}");
+}

@@ -83,6 +83,10 @@ pub struct PacketOptions {
     pub min_weight: f32,
     /// Record every pixel's path signature (`RenderOutput::path`), for engine comparisons.
     pub record_paths: bool,
+    /// Reorder sampled (glossy, inter-reflection) batches by ray direction octant: 10-18 %
+    /// faster on the glossy seed room and a 74k-triangle cathedral with inter-reflection
+    /// (PERF.md); the image is the same.
+    pub regroup: bool,
 }
 
 impl Default for PacketOptions {
@@ -93,6 +97,7 @@ impl Default for PacketOptions {
             accel: AccelOptions::default(),
             min_weight: 0.0,
             record_paths: false,
+            regroup: true,
         }
     }
 }
@@ -398,6 +403,8 @@ pub struct Scratch {
     tile: (u32, u32, u32),
     current: RayBatch,
     next: RayBatch,
+    /// Where [`regroup_by_octant`] writes the next batch before swapping it in.
+    spare: RayBatch,
     hits: HitSoa,
     surfaces: SurfaceSoa,
     shadow: ShadowBatch,
@@ -635,10 +642,54 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     sc.next.reset(n, L::N);
     let len = match (spawn, prep.sampled) {
         (false, _) => 0,
+        // Whitted batches are not regrouped: their mirror and glass rays stay coherent in
+        // tile order, and regrouping them measured slower on the seed room (PERF.md).
         (true, false) => spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays),
-        (true, true) => spawn_sampled(prep, sc, level),
+        (true, true) => {
+            let len = spawn_sampled(prep, sc, level);
+            if prep.options.regroup {
+                regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+            }
+            len
+        }
     };
     sc.next.finish(len, L::N);
+}
+
+/// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
+/// counting sort through `spare`, which is swapped in), so that a packet holds rays whose
+/// traversals agree on the order of children and on which boxes they can meet.
+fn regroup_by_octant(batch: &mut RayBatch, spare: &mut RayBatch, len: usize, lanes: usize) {
+    let d = &batch.rays.d;
+    let octant = |i: usize| {
+        (d[0][i] < 0.0) as usize | ((d[1][i] < 0.0) as usize) << 1 | ((d[2][i] < 0.0) as usize) << 2
+    };
+    let mut start = [0usize; 9];
+    for i in 0..len {
+        start[octant(i) + 1] += 1;
+    }
+    for o in 0..8 {
+        start[o + 1] += start[o];
+    }
+    spare.reset(len, lanes);
+    {
+        let mut out = spare.rays.slices();
+        for i in 0..len {
+            let o = octant(i);
+            let j = start[o];
+            start[o] += 1;
+            out.set(
+                j,
+                batch.rays.origin(i),
+                batch.rays.dir(i),
+                batch.rays.t_max[i],
+            );
+            spare.info[j] = batch.info[i];
+            spare.keys[j] = batch.keys[i];
+            spare.diffuse[j] = batch.diffuse[i];
+        }
+    }
+    std::mem::swap(batch, spare);
 }
 
 /// The image pixel of tile pixel `pixel`, as the key of its random numbers.
