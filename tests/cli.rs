@@ -544,3 +544,93 @@ fn unsupported_material_features_warn() {
     std::fs::remove_file(&out).unwrap();
     expect_failure(&d, &scene, &["--strict"], 1, &["texture maps"]);
 }
+
+#[test]
+fn sampled_effect_settings_are_checked() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let with = |name: &str, render: &str, tail: &str| {
+        d.file(name, &format!("{}{tail}", scene_text("tri.obj", render)))
+    };
+    let both = with(
+        "both.toml",
+        "",
+        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [0, 0, 1]\nradiance = [1, 1, 1]\npower = [1, 1, 1]\n",
+    );
+    expect_failure(
+        &d,
+        &both,
+        &[],
+        1,
+        &["both.toml", "area_light[0].radiance", "exactly one"],
+    );
+    let flat = with(
+        "flat.toml",
+        "",
+        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [2, 0, 0]\npower = [1, 1, 1]\n",
+    );
+    expect_failure(
+        &d,
+        &flat,
+        &[],
+        1,
+        &["flat.toml", "area_light[0].edge_b", "non-zero area"],
+    );
+    let branching = with(
+        "branch.toml",
+        "max_depth = 8\ngi_samples = 64\ngi_depth = 5",
+        "",
+    );
+    expect_failure(
+        &d,
+        &branching,
+        &[],
+        1,
+        &["branch.toml", "[render] gi_samples", "64^5"],
+    );
+    let distance = with("ao.toml", "ao_samples = 4\nao_distance = -1.0", "");
+    expect_failure(
+        &d,
+        &distance,
+        &[],
+        1,
+        &["ao.toml", "[render] ao_distance", "positive"],
+    );
+    let rough = with("rough.toml", "", "\n[material.grey]\nroughness = 1.5\n");
+    expect_failure(
+        &d,
+        &rough,
+        &[],
+        1,
+        &["rough.toml", "[material.grey] roughness", "(0, 1]"],
+    );
+    // And a valid scene with every sampled effect renders, in both engines.
+    let all = with(
+        "all.toml",
+        "spp = 4\ngi_samples = 2\ngi_depth = 2\nao_samples = 4\nlight_samples = 4",
+        "\n[[area_light]]\ncorner = [-0.5, 2, 0.5]\nedge_a = [1, 0, 0]\nedge_b = [0, 0, -1]\npower = [3, 3, 3]\n\n[material.shiny]\nKs = [0.5, 0.5, 0.5]\nillum = 3\nglossy = true\nNs = 50\n",
+    );
+    for engine in ["packet", "reference"] {
+        let out = d.path(&format!("all-{engine}.png"));
+        let stats = d.path(&format!("all-{engine}.json"));
+        let o = lancer(&[
+            "render",
+            all.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--engine",
+            engine,
+            "--stats",
+            stats.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        for key in ["diffuse", "occlusion", "shadow"] {
+            assert!(
+                json["rays"][key].as_u64().unwrap() > 0,
+                "{engine}: {key}: {json}"
+            );
+        }
+    }
+}
