@@ -118,6 +118,9 @@ struct ShadeMaterial {
     kd_light: Vec3,
     ks_light: Vec3,
     ke: Vec3,
+    /// What every hit adds at once: emission, and the ambient term unless occlusion rays
+    /// decide it.
+    at_hit: Vec3,
     glossy: bool,
 }
 
@@ -194,7 +197,7 @@ impl<'s> Prepared<'s> {
         let s = &scene.settings;
         let ambient = if s.physical { Vec3::ZERO } else { s.ambient };
         let pi = std::f32::consts::PI;
-        let materials: Vec<ShadeMaterial> = scene
+        let mut materials: Vec<ShadeMaterial> = scene
             .materials
             .iter()
             .map(|m| {
@@ -219,11 +222,17 @@ impl<'s> Prepared<'s> {
                     kd_light,
                     ks_light,
                     ke: m.ke,
+                    at_hit: m.ke + m.ka * ambient,
                     glossy: m.glossy,
                 }
             })
             .collect();
         let occlusion = s.ao_samples > 0 && materials.iter().any(|m| m.ambient != Vec3::ZERO);
+        if occlusion {
+            for m in &mut materials {
+                m.at_hit = m.ke;
+            }
+        }
         let sampled = occlusion
             || s.gi_samples > 0
             || !scene.area_lights.is_empty()
@@ -842,12 +851,24 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
-    let occlusion = prep.occlusion;
     let batch = &sc.current;
     let count = batch.len();
     let sf = &mut sc.surfaces;
     let accum = &mut sc.accum[..];
     sf.reset(count, L::N);
+    // Every array as a slice bound once: reached through the structs, each store made the
+    // compiler reload the other arrays' pointers.
+    let (out_p, out_n, out_d) = (slices(&mut sf.p), slices(&mut sf.n), slices(&mut sf.d));
+    let (out_kd, out_ks) = (slices(&mut sf.w_kd), slices(&mut sf.w_ks));
+    let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
+    let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
+    let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
+    let normals = [
+        &tris.normal[0][..],
+        &tris.normal[1][..],
+        &tris.normal[2][..],
+    ];
+    let path_sig = &mut sc.path[..];
     let zero = L::splat(0.0);
     // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
     let mut g = [[0.0f32; 16]; 13];
@@ -858,34 +879,30 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
         }
         for lane in 0..lanes {
             let i = start + lane;
-            let info = batch.info[i];
+            let info = in_info[i];
             let (px, w) = (info.pixel as usize, info.weight);
-            let tri = sc.hits.tri[i];
+            let tri = hit_tri[i];
             if record {
                 let id = match tri {
                     NO_HIT => path::MISS,
                     EMITTER_HIT => path::EMITTER,
-                    _ => tris.source[tri as usize] as u64,
+                    _ => tri_source[tri as usize] as u64,
                 };
-                sc.path[px] = sc.path[px].wrapping_add(path::hit(level, id));
+                path_sig[px] = path_sig[px].wrapping_add(path::hit(level, id));
             }
             let mut material = NO_MATERIAL;
             if tri == NO_HIT {
                 accum[px] += w * background;
             } else if tri != EMITTER_HIT {
                 let t = tri as usize;
-                let m = &prep.materials[tris.material[t] as usize];
+                let m = &prep.materials[tri_material[t] as usize];
                 if m.kind == MaterialKind::Constant {
                     accum[px] += w * m.kd;
                 } else {
-                    // With occlusion rays the ambient term waits for them.
-                    if !occlusion {
-                        accum[px] += w * m.ambient;
-                    }
-                    accum[px] += w * m.ke;
-                    material = tris.material[t];
+                    accum[px] += w * m.at_hit;
+                    material = tri_material[t];
                     for k in 0..3 {
-                        g[k][lane] = tris.normal[k][t];
+                        g[k][lane] = normals[k][t];
                         g[3 + k][lane] = m.kd_light[k];
                         g[6 + k][lane] = m.ks_light[k];
                         g[10 + k][lane] = w[k];
@@ -893,7 +910,7 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
                     g[9][lane] = m.ns;
                 }
             }
-            sf.info[i] = SurfaceInfo {
+            out_info[i] = SurfaceInfo {
                 pixel: info.pixel,
                 material,
                 entering: false,
@@ -902,7 +919,7 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
         }
         let o = arr3(|k| L::load(&batch.rays.o[k][start..]));
         let d = arr3(|k| L::load(&batch.rays.d[k][start..]));
-        let t = L::load(&sc.hits.t[start..]);
+        let t = L::load(&hit_t[start..]);
         // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
         let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
         let p = arr3(|k| d[k].mul_add(t, o[k]));
@@ -918,23 +935,28 @@ fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
         let offset = offset_distance_lanes(magnitude);
         for k in 0..3 {
             let w = L::load(&g[10 + k]);
-            p[k].store(&mut sf.p[k][start..]);
-            nf[k].store(&mut sf.n[k][start..]);
-            d[k].store(&mut sf.d[k][start..]);
-            (w * L::load(&g[3 + k])).store(&mut sf.w_kd[k][start..]);
-            (w * L::load(&g[6 + k])).store(&mut sf.w_ks[k][start..]);
+            p[k].store(&mut out_p[k][start..]);
+            nf[k].store(&mut out_n[k][start..]);
+            d[k].store(&mut out_d[k][start..]);
+            (w * L::load(&g[3 + k])).store(&mut out_kd[k][start..]);
+            (w * L::load(&g[6 + k])).store(&mut out_ks[k][start..]);
         }
-        offset.store(&mut sf.offset[start..]);
-        L::load(&g[9]).store(&mut sf.ns[start..]);
+        offset.store(&mut out_offset[start..]);
+        L::load(&g[9]).store(&mut out_ns[start..]);
         let mut bits = entering.bitmask();
         while bits != 0 {
             let lane = bits.trailing_zeros() as usize;
             bits &= bits - 1;
             if lane < lanes {
-                sf.info[start + lane].entering = true;
+                out_info[start + lane].entering = true;
             }
         }
     }
+}
+
+/// The three coordinate arrays as slices.
+fn slices(a: &mut [Vec<f32>; 3]) -> [&mut [f32]; 3] {
+    a.each_mut().map(|v| &mut v[..])
 }
 
 /// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
@@ -954,6 +976,20 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
         }
     }
     sh.facing.clear();
+    sh.facing.resize(padded / L::N, 0);
+    // Slices bound once (see `gather_surfaces`).
+    let (sp, sn, sd) = (
+        sf.p.each_ref().map(|v| &v[..]),
+        sf.n.each_ref().map(|v| &v[..]),
+        sf.d.each_ref().map(|v| &v[..]),
+    );
+    let (s_kd, s_ks) = (
+        sf.w_kd.each_ref().map(|v| &v[..]),
+        sf.w_ks.each_ref().map(|v| &v[..]),
+    );
+    let (s_offset, s_ns) = (&sf.offset[..], &sf.ns[..]);
+    let (facing_out, t_min_out) = (&mut sh.facing[..], &mut sh.t_min[..]);
+    let contribution_out = slices(&mut sh.contribution);
     let lp = arr3(|k| L::splat(light.position[k]));
     let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
@@ -963,8 +999,8 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
     {
         let rays = sh.rays.slices();
         for start in (0..count).step_by(L::N) {
-            let p = arr3(|k| L::load(&sf.p[k][start..]));
-            let n = arr3(|k| L::load(&sf.n[k][start..]));
+            let p = arr3(|k| L::load(&sp[k][start..]));
+            let n = arr3(|k| L::load(&sn[k][start..]));
             let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
             let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
             let inv_len = L::splat(1.0) / len2.sqrt();
@@ -978,7 +1014,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
             let facing = n_dot_l.gt(zero);
             let bits = facing.bitmask();
-            sh.facing.push(bits);
+            facing_out[start / L::N] = bits;
             if bits == 0 {
                 rays.t_max[start..start + L::N].fill(0.0);
                 continue;
@@ -986,7 +1022,7 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
             cast += bits.count_ones();
             // Shadow segment: from the light to the offset origin, trimmed at both ends by the
             // offset rule (`offset::shadow_segment`, as the reference's, reversed).
-            let off = L::load(&sf.offset[start..]);
+            let off = L::load(&s_offset[start..]);
             let so = arr3(|k| n[k].mul_add(off, p[k]));
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
             let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
@@ -997,26 +1033,26 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
                 .max(so[2].abs())
                 .max(lp_magnitude);
             let trim = offset_distance_lanes(magnitude);
-            trim.store(&mut sh.t_min[start..]);
+            trim.store(&mut t_min_out[start..]);
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
             // costly power) only where some lane has one: walls of Ks = 0 skip it.
-            let w_ks = arr3(|k| L::load(&sf.w_ks[k][start..]));
+            let w_ks = arr3(|k| L::load(&s_ks[k][start..]));
             let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
             let spec = if has_highlight.any() {
-                let d = arr3(|k| L::load(&sf.d[k][start..]));
+                let d = arr3(|k| L::load(&sd[k][start..]));
                 let two_ndl = n_dot_l + n_dot_l;
                 let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
                 let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
                 let positive = r_dot_v.gt(zero);
                 let base = positive.select(r_dot_v, L::splat(0.5));
-                positive.select(base.powf(L::load(&sf.ns[start..])), zero)
+                positive.select(base.powf(L::load(&s_ns[start..])), zero)
             } else {
                 zero
             };
             for k in 0..3 {
-                let w_kd = L::load(&sf.w_kd[k][start..]);
+                let w_kd = L::load(&s_kd[k][start..]);
                 let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
-                term.store(&mut sh.contribution[k][start..]);
+                term.store(&mut contribution_out[k][start..]);
                 (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
             }
             facing
@@ -1041,19 +1077,23 @@ fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: u
         sc.blocked.resize(padded, 0);
     }
     let record = prep.options.record_paths;
+    // Slices bound once: through the structs, every store into `accum` made the compiler
+    // reload the other arrays' pointers.
+    let (info, blocked, accum) = (&sf.info[..], &sc.blocked[..], &mut sc.accum[..]);
+    let [c0, c1, c2] = &sh.contribution;
+    let (c0, c1, c2) = (&c0[..], &c1[..], &c2[..]);
     for (packet, &bits) in sh.facing.iter().enumerate() {
         let mut b = bits;
         while b != 0 {
             let e = packet * L::N + b.trailing_zeros() as usize;
             b &= b - 1;
-            let px = sf.info[e].pixel as usize;
-            let blocked = sc.blocked[e] != 0;
+            let px = info[e].pixel as usize;
+            let is_blocked = blocked[e] != 0;
             if record {
-                sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, blocked));
+                sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, is_blocked));
             }
-            if !blocked {
-                let c = &sh.contribution;
-                sc.accum[px] += Vec3::new(c[0][e], c[1][e], c[2][e]);
+            if !is_blocked {
+                accum[px] += Vec3::new(c0[e], c1[e], c2[e]);
             }
         }
     }
@@ -1080,15 +1120,23 @@ fn spawn_whitted(
         info[k] = RayInfo { pixel, weight };
         k += 1;
     };
+    // Slices bound once (see `gather_surfaces`).
+    let (sp, sn, sd) = (
+        sf.p.each_ref().map(|v| &v[..]),
+        sf.n.each_ref().map(|v| &v[..]),
+        sf.d.each_ref().map(|v| &v[..]),
+    );
+    let (s_offset, materials) = (&sf.offset[..], &prep.materials[..]);
+    let at = |a: &[&[f32]; 3], j: usize| Vec3::new(a[0][j], a[1][j], a[2][j]);
     for (j, si) in sf.info[..sf.len()].iter().enumerate() {
         if si.material == NO_MATERIAL {
             continue;
         }
-        let m = &prep.materials[si.material as usize];
+        let m = &materials[si.material as usize];
         if !m.kind.reflects() {
             continue;
         }
-        let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
+        let (p, n, d, off) = (at(&sp, j), at(&sn, j), at(&sd, j), s_offset[j]);
         match m.kind {
             MaterialKind::Mirror => {
                 let cw = si.weight * m.ks;
