@@ -195,9 +195,10 @@ impl NodeStack for Vec<u32> {
     }
 }
 
-/// Entry distance of `node`'s box per lane (`+∞` where it is missed or the lane is inactive).
+/// The lanes of `active` whose ray enters `node`'s box before `t_far` (a mask: the entry
+/// distance itself is not needed, and returning it cost a select and a compare per visit).
 #[inline(always)]
-fn box_entry<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
+fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
     let mut t_min = L::splat(0.0);
     let mut t_max = t_far;
     for k in 0..3 {
@@ -206,7 +207,7 @@ fn box_entry<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
         t_min = t_min.max(t0.min(t1));
         t_max = t_max.min(t0.max(t1));
     }
-    (active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))).select(t_min, L::splat(f32::INFINITY))
+    active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
 }
 
 /// Nearest hits of one packet: updates `t_best` and `id_best` (leaf-order triangle ids as
@@ -236,7 +237,6 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
         leaf(0, tris.len(), p.active, t_best, id_best);
         return;
     }
-    let inf = L::splat(f32::INFINITY);
     stack.clear();
     stack.push(0);
     while let Some(ni) = stack.pop() {
@@ -244,7 +244,7 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
         let mask = if node.same_box_as_parent {
             p.active
         } else {
-            box_entry(p, node, *t_best, p.active).lt(inf)
+            box_hit(p, node, *t_best, p.active)
         };
         #[cfg(feature = "lane-stats")]
         super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
@@ -298,7 +298,6 @@ pub fn occluded_packet<L: Lanes, S: NodeStack>(
         leaf(0, tris.len(), remaining, &mut remaining, &mut blocked);
         return blocked;
     }
-    let inf = L::splat(f32::INFINITY);
     stack.clear();
     stack.push(0);
     while let Some(ni) = stack.pop() {
@@ -306,7 +305,7 @@ pub fn occluded_packet<L: Lanes, S: NodeStack>(
         let mask = if node.same_box_as_parent {
             remaining
         } else {
-            box_entry(p, node, t_max, remaining).lt(inf)
+            box_hit(p, node, t_max, remaining)
         };
         #[cfg(feature = "lane-stats")]
         super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
