@@ -160,7 +160,10 @@ fn touching_and_coplanar_faces_show_no_speckle() {
     assert_engines_agree("touching faces", &images);
 }
 
-/// Degenerate and extreme input: no NaN or infinity in any pixel, no panic.
+/// Degenerate and extreme input: no NaN or infinity in any pixel, no panic; and, without the
+/// triangle of 1e30 coordinates, the engines agree. (With it they legitimately differ: its
+/// Möller–Trumbore determinant, about 1e60, overflows f32, so the packet engine misses the
+/// triangle that the f64 reference hits; both stay finite. The test prints that difference.)
 #[test]
 fn degenerate_input_gives_finite_pixels() {
     let base_tris = vec![
@@ -204,7 +207,11 @@ fn degenerate_input_gives_finite_pixels() {
             "Ns = 0, depth 8",
             camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], 60.0),
             vec![PointLight {
-                position: Vec3::new(0.0, 0.0, 2.0),
+                // Off the edge-on triangle's plane x = 0: with Ns = 0 the highlight is Ks·I
+                // whatever N·L, so a light in that plane would make the engines' f32 and f64
+                // signs of N·L = 0 decide a jump of Ks·I (the light-on-a-surface case above
+                // is the one that tests a light in a plane).
+                position: Vec3::new(0.05, 0.0, 2.0),
                 color: Vec3::ONE,
             }],
             0.0,
@@ -214,7 +221,11 @@ fn degenerate_input_gives_finite_pixels() {
             "Ns = 1e6, depth 8",
             camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], 60.0),
             vec![PointLight {
-                position: Vec3::new(0.0, 0.0, 2.0),
+                // Off the edge-on triangle's plane x = 0: with Ns = 0 the highlight is Ks·I
+                // whatever N·L, so a light in that plane would make the engines' f32 and f64
+                // signs of N·L = 0 decide a jump of Ks·I (the light-on-a-surface case above
+                // is the one that tests a light in a plane).
+                position: Vec3::new(0.05, 0.0, 2.0),
                 color: Vec3::ONE,
             }],
             1e6,
@@ -231,49 +242,100 @@ fn degenerate_input_gives_finite_pixels() {
             64,
         ),
     ];
+    let huge = 3;
     for (i, (name, cam, lights, ns, depth)) in cases.into_iter().enumerate() {
-        let mut objects = vec![(base_tris.clone(), 0)];
-        // The cube is glass, except around the camera in the last case: inside mirrors the
-        // ray tree is a chain 64 levels deep; inside glass every hit would split it in two
-        // (2^64 rays at depth 64), which is why the glass cases stop at depth 8.
-        objects.push((
-            cuboid(Vec3::new(-0.6, -0.6, 0.1), Vec3::new(0.6, 0.6, 0.7)),
-            if i == 3 { 0 } else { 1 },
-        ));
-        let mut glass = material(
-            "glass",
-            MaterialKind::Glass,
-            Vec3::ZERO,
-            Vec3::splat(0.2),
-            ns,
-        );
-        glass.ni = 1.5;
-        let mut s = settings(48, 48, depth);
-        s.ambient = Vec3::splat(0.1);
-        let sc = scene(
-            objects,
-            vec![
-                material(
-                    "mirror",
-                    MaterialKind::Mirror,
-                    Vec3::splat(0.2),
-                    Vec3::splat(0.9),
-                    ns,
-                ),
-                glass,
-            ],
-            lights,
-            cam,
-            s,
-        );
-        for engine in ENGINES {
-            let out = lancer::render(&sc, engine, &|_| {}).unwrap();
-            let bad = out.image.pixels.iter().filter(|p| !p.is_finite()).count();
-            println!(
-                "{name}, {engine:?}: {bad} non-finite pixels, rays {:?}",
-                out.rays
+        for with_huge in [true, false] {
+            let tris: Vec<_> = base_tris
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| with_huge || *k != huge)
+                .map(|(_, t)| *t)
+                .collect();
+            let mut objects = vec![(tris, 0)];
+            // The cube is glass, except around the camera in the last case: inside mirrors the
+            // ray tree is a chain 64 levels deep; inside glass every hit would split it in two
+            // (2^64 rays at depth 64), which is why the glass cases stop at depth 8.
+            objects.push((
+                cuboid(Vec3::new(-0.6, -0.6, 0.1), Vec3::new(0.6, 0.6, 0.7)),
+                if i == 3 { 0 } else { 1 },
+            ));
+            let mut glass = material(
+                "glass",
+                MaterialKind::Glass,
+                Vec3::ZERO,
+                Vec3::splat(0.2),
+                ns,
             );
-            assert_eq!(bad, 0, "{name}");
+            glass.ni = 1.5;
+            let mut s = settings(48, 48, depth);
+            s.ambient = Vec3::splat(0.1);
+            let sc = scene(
+                objects,
+                vec![
+                    material(
+                        "mirror",
+                        MaterialKind::Mirror,
+                        Vec3::splat(0.2),
+                        Vec3::splat(0.9),
+                        ns,
+                    ),
+                    glass,
+                ],
+                lights.clone(),
+                cam,
+                s,
+            );
+            let mut images = Vec::new();
+            for engine in ENGINES {
+                let out = lancer::render(&sc, engine, &|_| {}).unwrap();
+                let bad = out.image.pixels.iter().filter(|p| !p.is_finite()).count();
+                println!(
+                    "{name} (1e30 triangle: {with_huge}), {engine:?}: {bad} non-finite pixels, rays {:?}",
+                    out.rays
+                );
+                assert_eq!(bad, 0, "{name}");
+                images.push(out.image);
+            }
+            let label = format!("{name} (1e30 triangle: {with_huge})");
+            if with_huge {
+                let c = lancer::film::compare::compare(&images[0], &images[1]).unwrap();
+                println!(
+                    "{label}: engines differ on {:.3} % of pixels",
+                    c.percent_over_0
+                );
+            } else if depth < 64 {
+                assert_engines_agree(&label, &images);
+            } else {
+                // 64 mirror bounces: f32 and f64 directions drift apart until some rays hit
+                // different triangles (the ones inside the cube). Those pixels are counted
+                // apart, as in `packet_vs_reference.rs`; every other pixel must agree within
+                // 2 levels.
+                let o = lancer::render::wavefront::PacketOptions {
+                    record_paths: true,
+                    ..Default::default()
+                };
+                let r = lancer::render_with(&sc, Engine::Reference, o, &|_| {}).unwrap();
+                let p = lancer::render_with(&sc, Engine::Packet, o, &|_| {}).unwrap();
+                let (pr, pp) = (r.path.unwrap(), p.path.unwrap());
+                let levels = |c: Vec3| c.to_array().map(lancer::film::encode_srgb8);
+                let mut different_path = 0;
+                for i in 0..pr.len() {
+                    if pr[i] != pp[i] {
+                        different_path += 1;
+                        continue;
+                    }
+                    let (a, b) = (levels(r.image.pixels[i]), levels(p.image.pixels[i]));
+                    let worst = (0..3).map(|k| a[k].abs_diff(b[k])).max().unwrap();
+                    assert!(
+                        worst <= 2,
+                        "{label}: pixel {i}: {worst} levels on the same path"
+                    );
+                }
+                println!(
+                    "{label}: {different_path} of {} pixels took different paths; the rest agree within 2 levels",
+                    pr.len()
+                );
+            }
         }
     }
 }
