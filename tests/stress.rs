@@ -166,7 +166,7 @@ fn touching_and_coplanar_faces_show_no_speckle() {
 /// triangle that the f64 reference hits; both stay finite. The test prints that difference.)
 #[test]
 fn degenerate_input_gives_finite_pixels() {
-    let base_tris = vec![
+    let base_tris = [
         [
             Vec3::new(-1.0, -1.0, 0.0),
             Vec3::new(1.0, -1.0, 0.0),
