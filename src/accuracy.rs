@@ -11,12 +11,12 @@ use crate::error::Result;
 use crate::film::compare::{Comparison, compare};
 use crate::render::wavefront::PacketOptions;
 use crate::render::{Engine, RenderOutput, render_with};
-use crate::scene::Scene;
+use crate::scene::{RenderSettings, Scene};
 
 /// One variant: what it is, its median render time, rays traced, and its error.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
-    /// `engine`, `cutoff` or `depth`.
+    /// `engine`, `cutoff`, `depth` or `sampling`.
     pub group: &'static str,
     pub label: String,
     pub render_ms: f64,
@@ -101,6 +101,72 @@ pub fn run_time_vs_error(scene: &Scene, runs: usize) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// A sample count `lancer bench --sampling` can vary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SampleCount {
+    Spp,
+    GlossySamples,
+    GiSamples,
+    LightSamples,
+    AoSamples,
+}
+
+impl SampleCount {
+    /// The `[render]` key.
+    pub fn key(self) -> &'static str {
+        match self {
+            SampleCount::Spp => "spp",
+            SampleCount::GlossySamples => "glossy_samples",
+            SampleCount::GiSamples => "gi_samples",
+            SampleCount::LightSamples => "light_samples",
+            SampleCount::AoSamples => "ao_samples",
+        }
+    }
+
+    /// Sets this count in `s`.
+    pub fn set(self, s: &mut RenderSettings, n: u32) {
+        *match self {
+            SampleCount::Spp => &mut s.spp,
+            SampleCount::GlossySamples => &mut s.glossy_samples,
+            SampleCount::GiSamples => &mut s.gi_samples,
+            SampleCount::LightSamples => &mut s.light_samples,
+            SampleCount::AoSamples => &mut s.ao_samples,
+        } = n;
+    }
+}
+
+/// Sample count against time and error: `scene` rendered (packet engine, `runs` times each)
+/// with `count` set to each of `values`, every render compared with one made with `converged`
+/// samples and everything else the same. The random numbers are keyed on what they are for,
+/// so the renders differ only by the samples they take.
+pub fn sampling_rows(
+    scene: &Scene,
+    count: SampleCount,
+    values: &[u32],
+    converged: u32,
+    runs: usize,
+) -> Result<Vec<Row>> {
+    let exact = PacketOptions::default();
+    let mut converged_scene = scene.clone();
+    count.set(&mut converged_scene.settings, converged);
+    let (reference, _) = timed(&converged_scene, Engine::Packet, exact, 1)?;
+    let mut rows = Vec::new();
+    for &n in values {
+        let mut s = scene.clone();
+        count.set(&mut s.settings, n);
+        let (out, ms) = timed(&s, Engine::Packet, exact, runs)?;
+        rows.push(Row {
+            group: "sampling",
+            label: format!("{} {n}", count.key()),
+            render_ms: ms,
+            rays: out.rays.total(),
+            baseline: format!("{} {converged}", count.key()),
+            error: compare(&reference.image, &out.image)?,
+        });
+    }
+    Ok(rows)
+}
+
 /// The rows as a Markdown table.
 pub fn markdown_table(rows: &[Row]) -> String {
     let mut t = String::from(
@@ -145,6 +211,7 @@ pub fn svg_plot(rows: &[Row], title: &str) -> String {
     let colour = |g: &str| match g {
         "engine" => "#1f77b4",
         "cutoff" => "#d62728",
+        "sampling" => "#9467bd",
         _ => "#2ca02c",
     };
     let mut s = format!(

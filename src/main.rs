@@ -64,6 +64,17 @@ struct BenchArgs {
     /// Print the rows as JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Instead of the engine, cut-off and depth rows: this sample count at each of
+    /// `--values`, against a render with `--converged` samples.
+    #[arg(long, value_enum, value_name = "COUNT")]
+    sampling: Option<lancer::accuracy::SampleCount>,
+    /// Sample counts for `--sampling` (1 to 4096 each).
+    #[arg(long, value_delimiter = ',', default_values_t = [1u32, 4, 16, 64, 256],
+          value_parser = clap::value_parser!(u32).range(1..=4096))]
+    values: Vec<u32>,
+    /// Sample count of the converged render for `--sampling` (1 to 65536).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    converged: u32,
 }
 
 #[derive(clap::Args)]
@@ -336,7 +347,25 @@ fn run_bench(args: BenchArgs) -> Result<(), Error> {
     let mut scene = Scene::load(&args.scene)?;
     scene.settings.width = args.width.unwrap_or(scene.settings.width);
     scene.settings.height = args.height.unwrap_or(scene.settings.height);
-    let rows = lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?;
+    let rows = match args.sampling {
+        None => lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?,
+        Some(count) => {
+            for n in args.values.iter().chain([&args.converged]) {
+                let mut s = scene.settings;
+                count.set(&mut s, *n);
+                s.validate().map_err(|(key, message)| {
+                    Error::setting(format!("--sampling {key}"), message)
+                })?;
+            }
+            lancer::accuracy::sampling_rows(
+                &scene,
+                count,
+                &args.values,
+                args.converged,
+                args.runs as usize,
+            )?
+        }
+    };
     if args.json {
         println!(
             "{}",

@@ -634,3 +634,40 @@ fn sampled_effect_settings_are_checked() {
         }
     }
 }
+
+#[test]
+fn bench_reports_sample_count_against_error() {
+    let o = lancer(&[
+        "bench",
+        repo("scenes/cornell-box-physical.toml").to_str().unwrap(),
+        "--sampling",
+        "light-samples",
+        "--values",
+        "1,4,16",
+        "--converged",
+        "256",
+        "--runs",
+        "1",
+        "--width",
+        "24",
+        "--height",
+        "24",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rmse: Vec<f64> = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["error"]["rmse"].as_f64().unwrap())
+        .collect();
+    // More light samples, less error against the converged render.
+    assert_eq!(rmse.len(), 3);
+    assert!(
+        rmse[0] > rmse[1] && rmse[1] > rmse[2] && rmse[2] > 0.0,
+        "{rmse:?}"
+    );
+    assert_eq!(rows[0]["label"], "light_samples 1");
+    assert_eq!(rows[0]["baseline"], "light_samples 256");
+}
