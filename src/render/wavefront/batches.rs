@@ -1,0 +1,174 @@
+//! The packet engine's per-thread buffers: a level's rays ([`RayBatch`]), its hits as
+//! surfaces ([`SurfaceSoa`], parallel to the rays), shadow batches, and the [`Scratch`] that
+//! holds them all, reused across levels and tiles (the arrays only grow).
+
+use super::*;
+
+/// Where a ray's colour goes: the tile pixel and the weight of its contribution.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct RayInfo {
+    pub(super) pixel: u32,
+    pub(super) weight: Vec3,
+}
+
+/// Rays of one level: geometry for the kernels (SoA), and where each one's colour goes.
+#[derive(Default)]
+pub(super) struct RayBatch {
+    pub(super) rays: RaySoa,
+    pub(super) info: Vec<RayInfo>,
+    /// Path keys (`render::sampling`) and whether diffuse inter-reflection spawned the ray:
+    /// written only when the scene samples anything.
+    pub(super) keys: Vec<u64>,
+    pub(super) diffuse: Vec<bool>,
+}
+
+impl RayBatch {
+    /// Room for up to `n` rays; write them with `rays.slices()` and `info`, then `finish`.
+    pub(super) fn reset(&mut self, n: usize, lanes: usize) {
+        self.rays.reset(n, lanes);
+        if self.info.len() < n {
+            self.info.resize(n, RayInfo::default());
+            self.keys.resize(n, 0);
+            self.diffuse.resize(n, false);
+        }
+    }
+
+    pub(super) fn finish(&mut self, len: usize, lanes: usize) {
+        self.rays.finish(len, lanes);
+    }
+
+    pub(super) fn len(&self) -> usize {
+        self.rays.len()
+    }
+}
+
+/// The current level's hits, in the rays' order (surface `j` is ray `j`), as arrays the SIMD
+/// passes load directly. Rays that missed or hit a constant material are inactive: a zero
+/// normal (so N·L = 0 and no light or shadow ray) and no material (so no child ray).
+#[derive(Default)]
+pub(super) struct SurfaceSoa {
+    pub(super) p: [Vec<f32>; 3],
+    /// Geometric normal turned to face the incoming ray.
+    pub(super) n: [Vec<f32>; 3],
+    pub(super) d: [Vec<f32>; 3],
+    /// How far spawned rays start off the surface (the offset rule, computed once per hit).
+    pub(super) offset: Vec<f32>,
+    /// Ray weight × Kd, and ray weight × Ks where the material has a highlight.
+    pub(super) w_kd: [Vec<f32>; 3],
+    pub(super) w_ks: [Vec<f32>; 3],
+    pub(super) ns: Vec<f32>,
+    /// What the scalar passes need: pixel, weight, material, side.
+    pub(super) info: Vec<SurfaceInfo>,
+    pub(super) len: usize,
+}
+
+/// Marks an inactive surface in [`SurfaceInfo::material`].
+pub(super) const NO_MATERIAL: u32 = u32::MAX;
+
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct SurfaceInfo {
+    pub(super) pixel: u32,
+    pub(super) material: u32,
+    pub(super) entering: bool,
+    pub(super) weight: Vec3,
+}
+
+impl SurfaceSoa {
+    /// Room for `n` surfaces padded to whole packets; the arrays only grow.
+    pub(super) fn reset(&mut self, n: usize, lanes: usize) {
+        let cap = n.next_multiple_of(lanes);
+        let arrays = self
+            .p
+            .iter_mut()
+            .chain(self.n.iter_mut())
+            .chain(self.d.iter_mut())
+            .chain(self.w_kd.iter_mut())
+            .chain(self.w_ks.iter_mut())
+            .chain([&mut self.offset, &mut self.ns]);
+        for a in arrays {
+            if a.len() < cap {
+                a.resize(cap, 0.0);
+            }
+        }
+        if self.info.len() < cap {
+            self.info.resize(cap, SurfaceInfo::default());
+        }
+        self.len = n;
+    }
+
+    pub(super) fn len(&self) -> usize {
+        self.len
+    }
+
+    pub(super) fn p(&self, j: usize) -> Vec3 {
+        Vec3::new(self.p[0][j], self.p[1][j], self.p[2][j])
+    }
+
+    pub(super) fn n(&self, j: usize) -> Vec3 {
+        Vec3::new(self.n[0][j], self.n[1][j], self.n[2][j])
+    }
+
+    pub(super) fn d(&self, j: usize) -> Vec3 {
+        Vec3::new(self.d[0][j], self.d[1][j], self.d[2][j])
+    }
+}
+
+/// Shadow rays of one light, in the surfaces' order: ray `j` belongs to surface `j`. They are
+/// traced from the light towards the surface (the same segment, so the same answer; a common
+/// origin makes the kernel cheaper: `accel::from_point`), over t in (`t_min`, `t_max`).
+/// Surfaces with N·L <= 0 cast none: their lanes are inactive (`facing` clear) and the
+/// kernels skip them. (Compacting the active rays into dense packets was measured: on the seed
+/// room 92 % of lanes are active, and the compaction cost more than the idle lanes; PERF.md.)
+#[derive(Default)]
+pub(super) struct ShadowBatch {
+    pub(super) rays: RaySoa,
+    /// Where each ray's segment starts: the light's end moved in by the offset rule.
+    pub(super) t_min: Vec<f32>,
+    /// The light's Phong term for each surface, added if its ray is not blocked.
+    pub(super) contribution: [Vec<f32>; 3],
+    /// Per packet, the lanes facing the light.
+    pub(super) facing: Vec<u32>,
+}
+
+/// Shadow rays that do not share an origin (area-light samples, ambient occlusion): each
+/// from its surface, with the colour it adds to its pixel if unblocked and its path event.
+#[derive(Default)]
+pub(super) struct ScatteredShadows {
+    pub(super) rays: RaySoa,
+    pub(super) pixel: Vec<u32>,
+    pub(super) contribution: Vec<Vec3>,
+    /// For the path signature: (area light, sample), or ([`AO_EVENT`], ray index).
+    pub(super) event: Vec<(u32, u32)>,
+    pub(super) len: usize,
+}
+
+impl ScatteredShadows {
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+        self.pixel.clear();
+        self.contribution.clear();
+        self.event.clear();
+    }
+}
+
+/// Everything a thread needs to render tiles, reused from tile to tile.
+#[derive(Default)]
+pub struct Scratch {
+    pub(super) scattered: ScatteredShadows,
+    /// The tile being rendered: left, top, width (to find a surface's pixel in the image).
+    pub(super) tile: (u32, u32, u32),
+    pub(super) current: RayBatch,
+    pub(super) next: RayBatch,
+    /// Where [`regroup_by_octant`] writes the next batch before swapping it in.
+    pub(super) spare: RayBatch,
+    pub(super) hits: HitSoa,
+    pub(super) surfaces: SurfaceSoa,
+    pub(super) shadow: ShadowBatch,
+    pub(super) blocked: Vec<u8>,
+    pub(super) accum: Vec<Vec3>,
+    pub(super) any_hit: Vec<bool>,
+    /// Path signatures of the tile's pixels, when recorded.
+    pub(super) path: Vec<u64>,
+    pub(super) rays: RayCounts,
+    pub(super) background: u64,
+}

@@ -1,0 +1,388 @@
+//! The packet engine: wavefronts of ray packets per recursion level, tile by tile.
+//!
+//! The image is cut into bands of `tile` rows (rayon runs bands in parallel; each band is a
+//! contiguous slice of the image, so no locking) and each band into `tile`-wide tiles. A tile
+//! is rendered level by level ([`render_tile`]):
+//!
+//! 1. level 0 is the camera rays, in 4 x 4 (16 lanes), 4 x 2 or 2 x 2 pixel blocks so that
+//!    consecutive packets are coherent;
+//! 2. the whole batch is traced to nearest hits ([`trace_closest`]);
+//! 3. [`gather_surfaces`]: misses add the background, constant materials their colour, every
+//!    other hit its emitted and ambient terms and a surface record (`batches::SurfaceSoa`);
+//! 4. [`light_surfaces`]: for each point light a shadow batch holds the surfaces with N·L > 0;
+//!    it is traced for occlusion from the light, through that light's occluder tree, and the
+//!    Phong terms (computed SIMD over the batch) of the unblocked ones are added; area-light
+//!    samples and occlusion rays follow (`sampled`);
+//! 5. mirrors, glass, glossy and diffuse surfaces spawn the next level's rays into a compacted
+//!    batch (`spawn`).
+//!
+//! Every buffer lives in a per-thread [`Scratch`] reused across levels and tiles: no
+//! allocation per ray. Weights multiply down the levels, so each level adds
+//! `weight × local shading` straight into the tile's accumulators.
+
+mod batches;
+mod prepare;
+mod sampled;
+mod shade;
+mod spawn;
+
+pub use batches::Scratch;
+pub use prepare::Prepared;
+
+use batches::*;
+use prepare::*;
+use sampled::*;
+use shade::*;
+use spawn::*;
+
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::effects::{
+    PixelKey, area_light_point, area_light_term, diffuse_child, emitter_seen, glossy_direction,
+    occlusion_direction,
+};
+use super::offset::{offset_distance, offset_distance_lanes, shadow_segment};
+use super::sampling::pixel_sample;
+use super::sampling::{child_key, root_key, slot};
+use super::shading::refract_f32;
+use super::{Progress, RayCounts, RenderOutput, path};
+use crate::accel::from_point::trace_occluded_from;
+use crate::accel::lanes::arr3;
+use crate::accel::occluders::possible_occluders;
+use crate::accel::packet::{trace_closest, trace_occluded};
+use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
+use crate::film::Image;
+use crate::scene::{MaterialKind, Scene};
+
+/// Lanes per packet. The default is the widest the build's CPU features run natively:
+/// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PacketWidth {
+    #[value(name = "4")]
+    Four,
+    #[value(name = "8")]
+    Eight,
+    #[value(name = "16")]
+    Sixteen,
+}
+
+impl Default for PacketWidth {
+    fn default() -> Self {
+        if cfg!(target_feature = "avx512f") {
+            PacketWidth::Sixteen
+        } else {
+            PacketWidth::Eight
+        }
+    }
+}
+
+impl PacketWidth {
+    pub fn lanes(self) -> usize {
+        match self {
+            PacketWidth::Four => 4,
+            PacketWidth::Eight => 8,
+            PacketWidth::Sixteen => 16,
+        }
+    }
+}
+
+/// How the packet engine runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PacketOptions {
+    /// Side of a square tile in pixels (the bands are this many rows high).
+    pub tile: u32,
+    pub width: PacketWidth,
+    pub accel: AccelOptions,
+    /// Drop a child ray whose largest weight component is below this. 0 (the default) drops
+    /// only children of weight exactly zero, which cannot change the image.
+    pub min_weight: f32,
+    /// Record every pixel's path signature (`RenderOutput::path`), for engine comparisons.
+    pub record_paths: bool,
+    /// Reorder sampled (glossy, inter-reflection) batches by ray direction octant: 10-18 %
+    /// faster on the glossy seed room and a 74k-triangle cathedral with inter-reflection
+    /// (PERF.md); the image is the same.
+    pub regroup: bool,
+}
+
+impl Default for PacketOptions {
+    fn default() -> Self {
+        PacketOptions {
+            tile: 16,
+            width: PacketWidth::default(),
+            accel: AccelOptions::default(),
+            min_weight: 0.0,
+            record_paths: false,
+            regroup: true,
+        }
+    }
+}
+
+/// Renders `scene` with the packet engine on the current rayon pool.
+pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> RenderOutput {
+    let build_start = Instant::now();
+    let prepared = Prepared::new(scene, options);
+    let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
+    let render_start = Instant::now();
+    let (image, rays, background_pixels, path) = match options.width {
+        PacketWidth::Four => render_prepared::<wide::f32x4>(&prepared, progress),
+        PacketWidth::Eight => render_prepared::<wide::f32x8>(&prepared, progress),
+        PacketWidth::Sixteen => render_prepared::<wide::f32x16>(&prepared, progress),
+    };
+    RenderOutput {
+        image,
+        rays,
+        background_pixels,
+        build_ms,
+        render_ms: render_start.elapsed().as_secs_f64() * 1e3,
+        accel_bytes: prepared.accel.bytes()
+            + prepared
+                .shadow_accel
+                .iter()
+                .map(ShadowAccel::bytes)
+                .sum::<usize>(),
+        path,
+    }
+}
+
+/// What [`render_prepared`] returns: image, ray counts, background pixels, path signatures.
+pub type Rendered = (Image, RayCounts, u64, Option<Vec<u64>>);
+
+/// Renders a prepared scene with `L`-lane packets.
+pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendered {
+    let s = &prep.scene.settings;
+    let (w, h, tile) = (s.width, s.height, prep.options.tile.max(1));
+    let mut image = Image::new(w, h);
+    let band_len = (w * tile) as usize;
+    let totals = image
+        .pixels
+        .par_chunks_mut(band_len)
+        .enumerate()
+        .map_init(Scratch::default, |scratch, (band, pixels)| {
+            scratch.rays = RayCounts::default();
+            scratch.background = 0;
+            let y0 = band as u32 * tile;
+            let th = (pixels.len() / w as usize) as u32;
+            let mut band_path = vec![
+                0u64;
+                if prep.options.record_paths {
+                    pixels.len()
+                } else {
+                    0
+                }
+            ];
+            for x0 in (0..w).step_by(tile as usize) {
+                let tw = tile.min(w - x0);
+                render_tile::<L>(prep, scratch, x0, y0, tw, th);
+                for yy in 0..th {
+                    let (dst, src) = ((yy * w + x0) as usize, (yy * tw) as usize);
+                    pixels[dst..dst + tw as usize]
+                        .copy_from_slice(&scratch.accum[src..src + tw as usize]);
+                    if prep.options.record_paths {
+                        band_path[dst..dst + tw as usize]
+                            .copy_from_slice(&scratch.path[src..src + tw as usize]);
+                    }
+                }
+            }
+            progress(pixels.len() as u64);
+            (scratch.rays, scratch.background, band_path)
+        })
+        .collect::<Vec<_>>();
+    let mut rays = RayCounts::default();
+    let mut background = 0;
+    let mut path = Vec::new();
+    for (r, b, p) in totals {
+        rays += r;
+        background += b;
+        path.extend(p);
+    }
+    (
+        image,
+        rays,
+        background,
+        prep.options.record_paths.then_some(path),
+    )
+}
+
+/// Renders the `tw` x `th` tile at (`x0`, `y0`) into `scratch.accum` (row-major, `tw` wide).
+#[inline(never)]
+fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw: u32, th: u32) {
+    let scene = prep.scene;
+    let s = &scene.settings;
+    let n = (tw * th) as usize;
+    sc.accum.clear();
+    sc.accum.resize(n, Vec3::ZERO);
+    sc.any_hit.clear();
+    sc.any_hit.resize(n, false);
+    sc.path.clear();
+    sc.path.resize(n, 0);
+    sc.tile = (x0, y0, tw);
+    let eye = scene.camera.eye.as_vec3();
+    let sample_weight = Vec3::splat(1.0 / s.spp as f32);
+    let max_level = if prep.secondary { s.max_depth } else { 0 };
+    for sample in 0..s.spp {
+        sc.current.reset(n, L::N);
+        let mut k = 0;
+        {
+            let mut rays = sc.current.rays.slices();
+            // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels, directions
+            // computed a block at a time in f32 lanes (the reference computes the same
+            // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
+            let (bw, bh) = match L::N {
+                4 => (2, 2),
+                8 => (4, 2),
+                _ => (4, 4),
+            };
+            let (right, up, forward) = scene.camera.frame();
+            let tan = scene.camera.tan_half_fov();
+            let aspect = s.width as f64 / s.height as f64;
+            let (kx, ky) = (
+                2.0 * tan * aspect / s.width as f64,
+                2.0 * tan / s.height as f64,
+            );
+            // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
+            let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
+            let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
+            let mut fxs = [0.0f32; 16];
+            let mut fys = [0.0f32; 16];
+            for by in (0..th).step_by(bh) {
+                for bx in (0..tw).step_by(bw) {
+                    let start = k;
+                    let mut c = 0;
+                    for yy in by..(by + bh as u32).min(th) {
+                        for xx in bx..(bx + bw as u32).min(tw) {
+                            let (dx, dy) = pixel_sample(s.seed, x0 + xx, y0 + yy, sample, s.spp);
+                            fxs[c] = ((x0 + xx) as f64 + dx) as f32;
+                            fys[c] = ((y0 + yy) as f64 + dy) as f32;
+                            sc.current.info[k] = RayInfo {
+                                pixel: yy * tw + xx,
+                                weight: sample_weight,
+                            };
+                            if prep.sampled {
+                                sc.current.keys[k] = root_key(sample);
+                                sc.current.diffuse[k] = false;
+                            }
+                            c += 1;
+                            k += 1;
+                        }
+                    }
+                    let (fx, fy) = (L::load(&fxs), L::load(&fys));
+                    let d = arr3(|a| {
+                        fx.mul_add(
+                            L::splat(rx[a]),
+                            fy.mul_add(L::splat(uy[a]), L::splat(base[a])),
+                        )
+                    });
+                    let inv =
+                        L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                    let mut lanes = [[0.0f32; 16]; 3];
+                    for a in 0..3 {
+                        (d[a] * inv).store(&mut lanes[a]);
+                    }
+                    let [lx, ly, lz] = &lanes;
+                    for (i, ((x, y), z)) in lx.iter().zip(ly).zip(lz).take(c).enumerate() {
+                        rays.set(start + i, eye, Vec3::new(*x, *y, *z), f32::INFINITY);
+                    }
+                }
+            }
+        }
+        sc.current.finish(k, L::N);
+        sc.rays.primary += sc.current.len() as u64;
+        let mut level = 0;
+        loop {
+            crate::accel::lane_stats::set_level(level);
+            trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
+            if !scene.area_lights.is_empty() {
+                see_emitters(prep, sc);
+            }
+            if level == 0 {
+                let n = sc.current.len();
+                for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
+                    sc.any_hit[info.pixel as usize] |= tri != NO_HIT;
+                }
+            }
+            shade_level::<L>(prep, sc, level, level < max_level);
+            if sc.next.len() == 0 {
+                break;
+            }
+            std::mem::swap(&mut sc.current, &mut sc.next);
+            level += 1;
+        }
+    }
+    sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// Shades the current batch's hits into the accumulators; spawns children into `sc.next`
+/// when `spawn` (the level is below the maximum depth).
+#[inline(never)]
+fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: bool) {
+    gather_surfaces::<L>(prep, sc, level);
+    for li in 0..prep.scene.lights.len() {
+        light_surfaces::<L>(prep, sc, level, li);
+    }
+    if prep.occlusion || !prep.scene.area_lights.is_empty() {
+        scattered_shadows::<L>(prep, sc, level);
+    }
+    // Children one surface can spawn at this level (the reset sizes the next batch for all).
+    let s = &prep.scene.settings;
+    let per_surface =
+        2 + if prep.glossy && level < s.glossy_depth {
+            s.glossy_samples as usize
+        } else {
+            0
+        } + if level < s.gi_depth {
+            s.gi_samples as usize
+        } else {
+            0
+        };
+    let n = if spawn {
+        sc.surfaces.len() * per_surface
+    } else {
+        0
+    };
+    sc.next.reset(n, L::N);
+    let len = match (spawn, prep.sampled) {
+        (false, _) => 0,
+        // Whitted batches are not regrouped: their mirror and glass rays stay coherent in
+        // tile order, and regrouping them measured slower on the seed room (PERF.md).
+        (true, false) => spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays),
+        (true, true) => {
+            let len = spawn_sampled(prep, sc, level);
+            if prep.options.regroup {
+                regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+            }
+            len
+        }
+    };
+    sc.next.finish(len, L::N);
+}
+
+/// The nearest hit of every pixel centre's camera ray, row-major: (scene triangle index or
+/// [`NO_HIT`], distance). For checking the packet kernels against the reference.
+pub fn primary_hits(prep: &Prepared) -> Vec<(u32, f32)> {
+    let s = &prep.scene.settings;
+    let cam = &prep.scene.camera;
+    (0..s.height)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let mut rays = RaySoa::default();
+            let mut hits = HitSoa::default();
+            rays.reset(s.width as usize, 8);
+            let mut slices = rays.slices();
+            for x in 0..s.width {
+                let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, s.width, s.height);
+                slices.set(x as usize, cam.eye.as_vec3(), d.as_vec3(), f32::INFINITY);
+            }
+            rays.finish(s.width as usize, 8);
+            trace_closest::<wide::f32x8>(&prep.accel, &rays, &mut hits);
+            (0..s.width as usize)
+                .map(|i| match hits.tri[i] {
+                    NO_HIT => (NO_HIT, f32::INFINITY),
+                    t => (prep.accel.tris.source[t as usize], hits.t[i]),
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}

@@ -1,0 +1,160 @@
+//! A scene prepared once for the packet engine: per-material shading constants, the BVH,
+//! each point light's occluder tree, and what the scene does not need (secondary levels, path
+//! keys, occlusion rays).
+
+use super::*;
+
+/// Per-material constants in the form the shading loops read.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ShadeMaterial {
+    pub(super) kind: MaterialKind,
+    pub(super) kd: Vec3,
+    pub(super) ks: Vec3,
+    pub(super) ns: f32,
+    pub(super) ni: f32,
+    pub(super) tf: Vec3,
+    /// Ka × ambient.
+    pub(super) ambient: Vec3,
+    /// Kd and the highlight's Ks as the light pass multiplies them: as given (Whitted), or
+    /// Kd/π and Ks·(Ns + 2)/(2π) (physical mode).
+    pub(super) kd_light: Vec3,
+    pub(super) ks_light: Vec3,
+    pub(super) ke: Vec3,
+    /// What every hit adds at once: emission, and the ambient term unless occlusion rays
+    /// decide it.
+    pub(super) at_hit: Vec3,
+    pub(super) glossy: bool,
+}
+
+/// A scene prepared once for the packet engine: what it contains decides what is skipped.
+pub struct Prepared<'s> {
+    pub scene: &'s Scene,
+    pub accel: Accel,
+    pub(super) materials: Vec<ShadeMaterial>,
+    /// Some material reflects or refracts: levels above 0 can exist.
+    pub(super) secondary: bool,
+    /// Per light, what its shadow rays are traced through.
+    pub(super) shadow_accel: Vec<ShadowAccel>,
+    /// Some ray needs random numbers (glossy, inter-reflection, occlusion, area lights): rays
+    /// carry path keys.
+    pub(super) sampled: bool,
+    /// Ambient occlusion rays are cast (and the ambient term waits for them).
+    pub(super) occlusion: bool,
+    /// Some reflecting material is glossy.
+    pub(super) glossy: bool,
+    pub(super) options: PacketOptions,
+}
+
+/// What one light's shadow rays are traced through: the scene's tree, a tree of only the
+/// triangles that can block that light ([`possible_occluders`]), or nothing at all.
+pub(super) enum ShadowAccel {
+    Scene,
+    Occluders(Box<Accel>),
+    Unblockable,
+}
+
+impl ShadowAccel {
+    /// Leaves out the triangles that cannot block `light`'s shadow rays, when the scene is
+    /// small enough to check and that leaves out any.
+    pub(super) fn new(scene: &Scene, light: Vec3, options: AccelOptions) -> Self {
+        // Every coordinate a hit point or ray origin is computed from: the offset rule's
+        // magnitude is at most this, and the offset at most twice its offset (slack).
+        let magnitude = scene
+            .triangles
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
+            .max(light.abs().max_element())
+            .max(scene.camera.eye.abs().max_element() as f32) as f64;
+        let offset_bound = 2.0 * offset_distance(magnitude);
+        let Some(kept) = possible_occluders(&scene.triangles, light, offset_bound, magnitude)
+        else {
+            return ShadowAccel::Scene;
+        };
+        if kept.is_empty() {
+            ShadowAccel::Unblockable
+        } else if kept.len() == scene.triangles.len() {
+            ShadowAccel::Scene
+        } else {
+            let tris: Vec<_> = kept.iter().map(|&i| scene.triangles[i as usize]).collect();
+            let materials: Vec<_> = kept
+                .iter()
+                .map(|&i| scene.triangle_material[i as usize])
+                .collect();
+            ShadowAccel::Occluders(Box::new(Accel::build(&tris, &materials, options)))
+        }
+    }
+
+    pub(super) fn bytes(&self) -> usize {
+        match self {
+            ShadowAccel::Occluders(a) => a.bytes(),
+            _ => 0,
+        }
+    }
+}
+
+impl<'s> Prepared<'s> {
+    pub fn new(scene: &'s Scene, options: PacketOptions) -> Self {
+        let accel = Accel::build(&scene.triangles, &scene.triangle_material, options.accel);
+        let s = &scene.settings;
+        let ambient = if s.physical { Vec3::ZERO } else { s.ambient };
+        let pi = std::f32::consts::PI;
+        let mut materials: Vec<ShadeMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| {
+                let ks_highlight = if m.kind.has_highlight() {
+                    m.ks
+                } else {
+                    Vec3::ZERO
+                };
+                let (kd_light, ks_light) = if s.physical {
+                    (m.kd / pi, ks_highlight * ((m.ns + 2.0) / (2.0 * pi)))
+                } else {
+                    (m.kd, ks_highlight)
+                };
+                ShadeMaterial {
+                    kind: m.kind,
+                    kd: m.kd,
+                    ks: m.ks,
+                    ns: m.ns,
+                    ni: m.ni,
+                    tf: m.tf,
+                    ambient: m.ka * ambient,
+                    kd_light,
+                    ks_light,
+                    ke: m.ke,
+                    at_hit: m.ke + m.ka * ambient,
+                    glossy: m.glossy,
+                }
+            })
+            .collect();
+        let occlusion = s.ao_samples > 0 && materials.iter().any(|m| m.ambient != Vec3::ZERO);
+        if occlusion {
+            for m in &mut materials {
+                m.at_hit = m.ke;
+            }
+        }
+        let sampled = occlusion
+            || s.gi_samples > 0
+            || !scene.area_lights.is_empty()
+            || materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let shadow_accel = scene
+            .lights
+            .iter()
+            .map(|l| ShadowAccel::new(scene, l.position, options.accel))
+            .collect();
+        Prepared {
+            scene,
+            accel,
+            materials,
+            secondary: scene.has_secondary_rays(),
+            shadow_accel,
+            sampled,
+            occlusion,
+            glossy,
+            options,
+        }
+    }
+}

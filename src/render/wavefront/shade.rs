@@ -1,0 +1,264 @@
+//! Shading a level in bulk: [`gather_surfaces`] turns hits into surface records (scalar
+//! gather of triangle and material, geometry in SIMD) and adds the background, constant,
+//! emitted and ambient terms; [`light_surfaces`] builds one shadow batch per point light,
+//! traces it from the light and adds the Phong terms of the unblocked surfaces.
+
+use super::*;
+
+/// Adds the background, constant colours and ambient terms of the current batch's rays, and
+/// fills `sc.surfaces` (one per ray), `L` rays at a time: a scalar gather of each lane's
+/// triangle and material, then the geometry in SIMD.
+#[inline(never)]
+// The lane index addresses a dozen per-lane arrays at once; an iterator would hide that.
+#[allow(clippy::needless_range_loop)]
+pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+    let tris = &prep.accel.tris;
+    let background = prep.scene.settings.background;
+    let record = prep.options.record_paths;
+    let batch = &sc.current;
+    let count = batch.len();
+    let sf = &mut sc.surfaces;
+    let accum = &mut sc.accum[..];
+    sf.reset(count, L::N);
+    // Every array as a slice bound once: reached through the structs, each store made the
+    // compiler reload the other arrays' pointers.
+    let (out_p, out_n, out_d) = (slices(&mut sf.p), slices(&mut sf.n), slices(&mut sf.d));
+    let (out_kd, out_ks) = (slices(&mut sf.w_kd), slices(&mut sf.w_ks));
+    let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
+    let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
+    let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
+    let normals = [
+        &tris.normal[0][..],
+        &tris.normal[1][..],
+        &tris.normal[2][..],
+    ];
+    let path_sig = &mut sc.path[..];
+    let zero = L::splat(0.0);
+    // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
+    let mut g = [[0.0f32; 16]; 13];
+    for start in (0..count).step_by(L::N) {
+        let lanes = (count - start).min(L::N);
+        for row in g.iter_mut() {
+            row[..L::N].fill(0.0);
+        }
+        for lane in 0..lanes {
+            let i = start + lane;
+            let info = in_info[i];
+            let (px, w) = (info.pixel as usize, info.weight);
+            let tri = hit_tri[i];
+            if record {
+                let id = match tri {
+                    NO_HIT => path::MISS,
+                    EMITTER_HIT => path::EMITTER,
+                    _ => tri_source[tri as usize] as u64,
+                };
+                path_sig[px] = path_sig[px].wrapping_add(path::hit(level, id));
+            }
+            let mut material = NO_MATERIAL;
+            if tri == NO_HIT {
+                accum[px] += w * background;
+            } else if tri != EMITTER_HIT {
+                let t = tri as usize;
+                let m = &prep.materials[tri_material[t] as usize];
+                if m.kind == MaterialKind::Constant {
+                    accum[px] += w * m.kd;
+                } else {
+                    accum[px] += w * m.at_hit;
+                    material = tri_material[t];
+                    for k in 0..3 {
+                        g[k][lane] = normals[k][t];
+                        g[3 + k][lane] = m.kd_light[k];
+                        g[6 + k][lane] = m.ks_light[k];
+                        g[10 + k][lane] = w[k];
+                    }
+                    g[9][lane] = m.ns;
+                }
+            }
+            out_info[i] = SurfaceInfo {
+                pixel: info.pixel,
+                material,
+                entering: false,
+                weight: w,
+            };
+        }
+        let o = arr3(|k| L::load(&batch.rays.o[k][start..]));
+        let d = arr3(|k| L::load(&batch.rays.d[k][start..]));
+        let t = L::load(&hit_t[start..]);
+        // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
+        let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
+        let p = arr3(|k| d[k].mul_add(t, o[k]));
+        let n = arr3(|k| L::load(&g[k]));
+        let n_dot_d = n[0].mul_add(d[0], n[1].mul_add(d[1], n[2] * d[2]));
+        let entering = n_dot_d.lt(zero);
+        let nf = arr3(|k| entering.select(n[k], -n[k]));
+        let magnitude = p[0]
+            .abs()
+            .max(p[1].abs())
+            .max(p[2].abs())
+            .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
+        let offset = offset_distance_lanes(magnitude);
+        for k in 0..3 {
+            let w = L::load(&g[10 + k]);
+            p[k].store(&mut out_p[k][start..]);
+            nf[k].store(&mut out_n[k][start..]);
+            d[k].store(&mut out_d[k][start..]);
+            (w * L::load(&g[3 + k])).store(&mut out_kd[k][start..]);
+            (w * L::load(&g[6 + k])).store(&mut out_ks[k][start..]);
+        }
+        offset.store(&mut out_offset[start..]);
+        L::load(&g[9]).store(&mut out_ns[start..]);
+        let mut bits = entering.bitmask();
+        while bits != 0 {
+            let lane = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            if lane < lanes {
+                out_info[start + lane].entering = true;
+            }
+        }
+    }
+}
+
+/// The three coordinate arrays as slices.
+pub(super) fn slices(a: &mut [Vec<f32>; 3]) -> [&mut [f32]; 3] {
+    a.each_mut().map(|v| &mut v[..])
+}
+
+/// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
+/// shadow ray and the Phong term (`I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`); the shadow rays of
+/// the lanes facing the light are traced for occlusion, and unblocked ones add their term.
+#[inline(never)]
+pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: usize) {
+    let light = prep.scene.lights[li];
+    let sf = &sc.surfaces;
+    let sh = &mut sc.shadow;
+    let count = sf.len();
+    let padded = count.next_multiple_of(L::N);
+    sh.rays.reset(count, L::N);
+    for c in sh.contribution.iter_mut().chain([&mut sh.t_min]) {
+        if c.len() < padded {
+            c.resize(padded, 0.0);
+        }
+    }
+    sh.facing.clear();
+    sh.facing.resize(padded / L::N, 0);
+    // Slices bound once (see `gather_surfaces`).
+    let (sp, sn, sd) = (
+        sf.p.each_ref().map(|v| &v[..]),
+        sf.n.each_ref().map(|v| &v[..]),
+        sf.d.each_ref().map(|v| &v[..]),
+    );
+    let (s_kd, s_ks) = (
+        sf.w_kd.each_ref().map(|v| &v[..]),
+        sf.w_ks.each_ref().map(|v| &v[..]),
+    );
+    let (s_offset, s_ns) = (&sf.offset[..], &sf.ns[..]);
+    let (facing_out, t_min_out) = (&mut sh.facing[..], &mut sh.t_min[..]);
+    let contribution_out = slices(&mut sh.contribution);
+    let lp = arr3(|k| L::splat(light.position[k]));
+    let intensity = arr3(|k| L::splat(light.color[k]));
+    let lp_magnitude = L::splat(light.position.abs().max_element());
+    let physical = prep.scene.settings.physical;
+    let zero = L::splat(0.0);
+    let mut cast = 0;
+    {
+        let rays = sh.rays.slices();
+        for start in (0..count).step_by(L::N) {
+            let p = arr3(|k| L::load(&sp[k][start..]));
+            let n = arr3(|k| L::load(&sn[k][start..]));
+            let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
+            let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
+            let inv_len = L::splat(1.0) / len2.sqrt();
+            // Physical mode: point lights fall off with the square of the distance.
+            let falloff = if physical {
+                L::splat(1.0) / len2
+            } else {
+                L::splat(1.0)
+            };
+            let l = arr3(|k| to_l[k] * inv_len);
+            let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
+            let facing = n_dot_l.gt(zero);
+            let bits = facing.bitmask();
+            facing_out[start / L::N] = bits;
+            if bits == 0 {
+                rays.t_max[start..start + L::N].fill(0.0);
+                continue;
+            }
+            cast += bits.count_ones();
+            // Shadow segment: from the light to the offset origin, trimmed at both ends by the
+            // offset rule (`offset::shadow_segment`, as the reference's, reversed).
+            let off = L::load(&s_offset[start..]);
+            let so = arr3(|k| n[k].mul_add(off, p[k]));
+            let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
+            let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
+            let inv_dist = L::splat(1.0) / dist;
+            let magnitude = so[0]
+                .abs()
+                .max(so[1].abs())
+                .max(so[2].abs())
+                .max(lp_magnitude);
+            let trim = offset_distance_lanes(magnitude);
+            trim.store(&mut t_min_out[start..]);
+            // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
+            // costly power) only where some lane has one: walls of Ks = 0 skip it.
+            let w_ks = arr3(|k| L::load(&s_ks[k][start..]));
+            let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
+            let spec = if has_highlight.any() {
+                let d = arr3(|k| L::load(&sd[k][start..]));
+                let two_ndl = n_dot_l + n_dot_l;
+                let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
+                let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
+                let positive = r_dot_v.gt(zero);
+                let base = positive.select(r_dot_v, L::splat(0.5));
+                positive.select(base.powf(L::load(&s_ns[start..])), zero)
+            } else {
+                zero
+            };
+            for k in 0..3 {
+                let w_kd = L::load(&s_kd[k][start..]);
+                let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
+                term.store(&mut contribution_out[k][start..]);
+                (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
+            }
+            facing
+                .select(dist - trim, zero)
+                .store(&mut rays.t_max[start..]);
+        }
+    }
+    sh.rays.finish(count, L::N);
+    if cast == 0 {
+        return;
+    }
+    sc.rays.shadow += cast as u64;
+    let accel = match &prep.shadow_accel[li] {
+        ShadowAccel::Scene => Some(&prep.accel),
+        ShadowAccel::Occluders(a) => Some(&**a),
+        ShadowAccel::Unblockable => None,
+    };
+    if let Some(accel) = accel {
+        trace_occluded_from::<L>(accel, light.position, &sh.rays, &sh.t_min, &mut sc.blocked);
+    } else {
+        sc.blocked.clear();
+        sc.blocked.resize(padded, 0);
+    }
+    let record = prep.options.record_paths;
+    // Slices bound once: through the structs, every store into `accum` made the compiler
+    // reload the other arrays' pointers.
+    let (info, blocked, accum) = (&sf.info[..], &sc.blocked[..], &mut sc.accum[..]);
+    let [c0, c1, c2] = &sh.contribution;
+    let (c0, c1, c2) = (&c0[..], &c1[..], &c2[..]);
+    for (packet, &bits) in sh.facing.iter().enumerate() {
+        let mut b = bits;
+        while b != 0 {
+            let e = packet * L::N + b.trailing_zeros() as usize;
+            b &= b - 1;
+            let px = info[e].pixel as usize;
+            let is_blocked = blocked[e] != 0;
+            if record {
+                sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, is_blocked));
+            }
+            if !is_blocked {
+                accum[px] += Vec3::new(c0[e], c1[e], c2[e]);
+            }
+        }
+    }
+}

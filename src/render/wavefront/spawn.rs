@@ -1,0 +1,236 @@
+//! The next level's rays: [`spawn_whitted`] (mirror and glass children, for scenes that
+//! sample nothing), [`spawn_sampled`] (the same with path keys, glossy and inter-reflection
+//! children) and [`regroup_by_octant`] for sampled batches.
+
+use super::*;
+
+/// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
+/// counting sort through `spare`, which is swapped in), so that a packet holds rays whose
+/// traversals agree on the order of children and on which boxes they can meet.
+pub(super) fn regroup_by_octant(
+    batch: &mut RayBatch,
+    spare: &mut RayBatch,
+    len: usize,
+    lanes: usize,
+) {
+    let d = &batch.rays.d;
+    let octant = |i: usize| {
+        (d[0][i] < 0.0) as usize | ((d[1][i] < 0.0) as usize) << 1 | ((d[2][i] < 0.0) as usize) << 2
+    };
+    let mut start = [0usize; 9];
+    for i in 0..len {
+        start[octant(i) + 1] += 1;
+    }
+    for o in 0..8 {
+        start[o + 1] += start[o];
+    }
+    spare.reset(len, lanes);
+    {
+        let mut out = spare.rays.slices();
+        for i in 0..len {
+            let o = octant(i);
+            let j = start[o];
+            start[o] += 1;
+            out.set(
+                j,
+                batch.rays.origin(i),
+                batch.rays.dir(i),
+                batch.rays.t_max[i],
+            );
+            spare.info[j] = batch.info[i];
+            spare.keys[j] = batch.keys[i];
+            spare.diffuse[j] = batch.diffuse[i];
+        }
+    }
+    std::mem::swap(batch, spare);
+}
+
+/// Reflected and refracted rays of the surfaces into `next` (reset for 2 rays per surface);
+/// returns how many were written. For scenes that sample nothing: [`spawn_sampled`] does the
+/// same and more, but its closures, which the compiler does not inline, made this pass twice
+/// as slow on the seed room.
+#[inline(never)]
+pub(super) fn spawn_whitted(
+    prep: &Prepared,
+    sf: &SurfaceSoa,
+    next: &mut RayBatch,
+    counts: &mut RayCounts,
+) -> usize {
+    let min_weight = prep.options.min_weight;
+    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
+    let mut rays = next.rays.slices();
+    let info = &mut next.info[..];
+    let mut k = 0;
+    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3| {
+        rays.set(k, o, d, f32::INFINITY);
+        info[k] = RayInfo { pixel, weight };
+        k += 1;
+    };
+    // Slices bound once (see `gather_surfaces`).
+    let (sp, sn, sd) = (
+        sf.p.each_ref().map(|v| &v[..]),
+        sf.n.each_ref().map(|v| &v[..]),
+        sf.d.each_ref().map(|v| &v[..]),
+    );
+    let (s_offset, materials) = (&sf.offset[..], &prep.materials[..]);
+    let at = |a: &[&[f32]; 3], j: usize| Vec3::new(a[0][j], a[1][j], a[2][j]);
+    for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+        if si.material == NO_MATERIAL {
+            continue;
+        }
+        let m = &materials[si.material as usize];
+        if !m.kind.reflects() {
+            continue;
+        }
+        let (p, n, d, off) = (at(&sp, j), at(&sn, j), at(&sd, j), s_offset[j]);
+        match m.kind {
+            MaterialKind::Mirror => {
+                let cw = si.weight * m.ks;
+                if keep(cw) {
+                    let r = d - n * (2.0 * d.dot(n));
+                    emit(p + n * off, r, si.pixel, cw);
+                    counts.reflection += 1;
+                }
+            }
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                let (n1, n2) = if si.entering {
+                    (1.0, m.ni)
+                } else {
+                    (m.ni, 1.0)
+                };
+                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
+                let rw = si.weight * reflectance;
+                if reflectance > 0.0 && keep(rw) {
+                    let r = d - n * (2.0 * d.dot(n));
+                    emit(p + n * off, r, si.pixel, rw);
+                    counts.reflection += 1;
+                }
+                if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
+                    let tw = si.weight * m.tf * (1.0 - reflectance);
+                    if keep(tw) {
+                        emit(p - n * off, t, si.pixel, tw);
+                        counts.refraction += 1;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    k
+}
+
+/// Reflected, refracted, glossy and inter-reflection rays of the current level's surfaces into
+/// `sc.next` (reset for enough rays), with their path keys; returns how many were written.
+#[inline(never)]
+pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
+    let s = &prep.scene.settings;
+    let min_weight = prep.options.min_weight;
+    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
+    let sampled = prep.sampled;
+    let glossy_level = level < s.glossy_depth;
+    let gi = s.gi_samples > 0 && level < s.gi_depth;
+    let (sf, current, next, counts, tile) = (
+        &sc.surfaces,
+        &sc.current,
+        &mut sc.next,
+        &mut sc.rays,
+        sc.tile,
+    );
+    let mut rays = next.rays.slices();
+    let (info, keys, diffuse) = (
+        &mut next.info[..],
+        &mut next.keys[..],
+        &mut next.diffuse[..],
+    );
+    let mut k = 0;
+    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3, key: u64, from_diffuse: bool| {
+        rays.set(k, o, d, f32::INFINITY);
+        info[k] = RayInfo { pixel, weight };
+        if sampled {
+            keys[k] = key;
+            diffuse[k] = from_diffuse;
+        }
+        k += 1;
+    };
+    for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+        if si.material == NO_MATERIAL {
+            continue;
+        }
+        let m = &prep.materials[si.material as usize];
+        let gi_here = gi && m.kd != Vec3::ZERO;
+        if !m.kind.reflects() && !gi_here {
+            continue;
+        }
+        let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
+        let key = if sampled { current.keys[j] } else { 0 };
+        let pk = pixel_key(prep, tile, si.pixel);
+        // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
+        let mut reflect = |w: Vec3, counts: &mut RayCounts| {
+            if m.glossy && glossy_level {
+                let share = w / s.glossy_samples as f32;
+                if !keep(share) {
+                    return;
+                }
+                let r = (d - n * (2.0 * d.dot(n))).as_dvec3();
+                for i in 0..s.glossy_samples {
+                    let (child, dir) = glossy_direction(&pk, key, i, r, n.as_dvec3(), m.ns as f64);
+                    if let Some(dir) = dir {
+                        emit(p + n * off, dir.as_vec3(), si.pixel, share, child, false);
+                        counts.glossy += 1;
+                    }
+                }
+            } else if keep(w) {
+                let r = d - n * (2.0 * d.dot(n));
+                let child = if sampled {
+                    child_key(key, slot::REFLECT)
+                } else {
+                    0
+                };
+                emit(p + n * off, r, si.pixel, w, child, false);
+                counts.reflection += 1;
+            }
+        };
+        match m.kind {
+            MaterialKind::Mirror => reflect(si.weight * m.ks, counts),
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                let (n1, n2) = if si.entering {
+                    (1.0, m.ni)
+                } else {
+                    (m.ni, 1.0)
+                };
+                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
+                if reflectance > 0.0 {
+                    reflect(si.weight * reflectance, counts);
+                }
+                if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
+                    let tw = si.weight * m.tf * (1.0 - reflectance);
+                    if keep(tw) {
+                        let child = if sampled {
+                            child_key(key, slot::REFRACT)
+                        } else {
+                            0
+                        };
+                        emit(p - n * off, t, si.pixel, tw, child, false);
+                        counts.refraction += 1;
+                    }
+                }
+            }
+            _ => {}
+        }
+        if gi_here {
+            let (n64, kd) = (n.as_dvec3(), m.kd.as_dvec3());
+            for i in 0..s.gi_samples {
+                if let Some((child, dir, w)) =
+                    diffuse_child(&pk, key, i, s.gi_samples, level, n64, kd)
+                {
+                    let cw = si.weight * w.as_vec3();
+                    if keep(cw) {
+                        emit(p + n * off, dir.as_vec3(), si.pixel, cw, child, true);
+                        counts.diffuse += 1;
+                    }
+                }
+            }
+        }
+    }
+    k
+}
