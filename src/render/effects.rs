@@ -29,36 +29,44 @@ impl PixelKey {
     }
 }
 
-/// The light a surface point receives from a source at unit direction `l`, `n_dot_l` > 0:
+/// A surface point as the light terms see it: where it is, which way it faces (towards the
+/// incoming ray), the direction it is seen along, and its Phong material.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingPoint {
+    pub p: DVec3,
+    pub n: DVec3,
+    pub d: DVec3,
+    pub kd: DVec3,
+    pub ks: DVec3,
+    pub ns: f64,
+    /// Whether the material has a highlight at all.
+    pub highlight: bool,
+}
+
+/// The light the point receives from a source at unit direction `l`, `n_dot_l` > 0:
 /// `radiance_in` is the light's colour (Whitted mode) or its irradiance-producing term
 /// `I / r²` (physical mode), the BRDF is Phong: Whitted `Kd·N·L + Ks·(R·V)^Ns`, physical
 /// `(Kd/π + Ks·(Ns + 2)/(2π)·(R·V)^Ns)·N·L`.
-#[allow(clippy::too_many_arguments)]
 pub fn phong_term(
     physical: bool,
-    kd: DVec3,
-    ks: DVec3,
-    ns: f64,
-    highlight: bool,
-    n: DVec3,
+    sp: &ShadingPoint,
     l: DVec3,
-    d: DVec3,
     n_dot_l: f64,
     radiance_in: DVec3,
 ) -> DVec3 {
     let mut spec = 0.0;
-    if highlight {
-        let r = n * (2.0 * n_dot_l) - l;
-        let r_dot_v = -r.dot(d);
+    if sp.highlight {
+        let r = sp.n * (2.0 * n_dot_l) - l;
+        let r_dot_v = -r.dot(sp.d);
         if r_dot_v > 0.0 {
-            spec = r_dot_v.powf(ns);
+            spec = r_dot_v.powf(sp.ns);
         }
     }
     if physical {
         let pi = std::f64::consts::PI;
-        radiance_in * (kd / pi + ks * ((ns + 2.0) / (2.0 * pi) * spec)) * n_dot_l
+        radiance_in * (sp.kd / pi + sp.ks * ((sp.ns + 2.0) / (2.0 * pi) * spec)) * n_dot_l
     } else {
-        radiance_in * (kd * n_dot_l + ks * spec)
+        radiance_in * (sp.kd * n_dot_l + sp.ks * spec)
     }
 }
 
@@ -126,29 +134,22 @@ pub fn area_light_point(
     quad.corner.as_dvec3() + quad.edge_a.as_dvec3() * a + quad.edge_b.as_dvec3() * b
 }
 
-/// What one area-light sample at `q` adds to a surface point `p` (normal `n`, seen along `d`),
-/// if the segment is unblocked: the light's radiance through the Phong BRDF, with in physical
-/// mode the geometry term cos θ_light / r² and the area over the sample count, in Whitted
-/// mode a point light of colour radiance / samples. `None` when `p` does not face the
-/// sample or the sample's emitting side does not face `p`.
-#[allow(clippy::too_many_arguments)]
+/// What one area-light sample at `q` adds to the point `sp` if the segment is unblocked: the
+/// light's radiance through the Phong BRDF, with in physical mode the geometry term
+/// cos θ_light / r² and the area over the sample count, in Whitted mode a point light of
+/// colour radiance / samples. `None` when the point does not face the sample or the sample's
+/// emitting side does not face the point.
 pub fn area_light_term(
     physical: bool,
     quad: &QuadLight,
     samples: u32,
     q: DVec3,
-    p: DVec3,
-    n: DVec3,
-    d: DVec3,
-    kd: DVec3,
-    ks: DVec3,
-    ns: f64,
-    highlight: bool,
+    sp: &ShadingPoint,
 ) -> Option<DVec3> {
-    let to_q = q - p;
+    let to_q = q - sp.p;
     let dist2 = to_q.length_squared();
     let l = to_q / dist2.sqrt();
-    let n_dot_l = n.dot(l);
+    let n_dot_l = sp.n.dot(l);
     let cos_light = -quad.normal().as_dvec3().dot(l);
     if n_dot_l <= 0.0 || cos_light <= 0.0 || !dist2.is_finite() || dist2 == 0.0 {
         return None;
@@ -159,18 +160,7 @@ pub fn area_light_term(
     } else {
         le
     };
-    Some(phong_term(
-        physical,
-        kd,
-        ks,
-        ns,
-        highlight,
-        n,
-        l,
-        d,
-        n_dot_l,
-        radiance_in,
-    ))
+    Some(phong_term(physical, sp, l, n_dot_l, radiance_in))
 }
 
 /// Where the ray from `o` along `d` meets the emitting side of `quad`, if before `t_max`.

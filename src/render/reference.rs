@@ -20,8 +20,8 @@ use obvhs::{
 use rayon::prelude::*;
 
 use super::effects::{
-    PixelKey, area_light_point, area_light_term, diffuse_child, emitter_seen, glossy_direction,
-    occlusion_direction, phong_term,
+    PixelKey, ShadingPoint, area_light_point, area_light_term, diffuse_child, emitter_seen,
+    glossy_direction, occlusion_direction, phong_term,
 };
 use super::offset::{shadow_segment, spawn_origin};
 use super::sampling::{child_key, pixel_sample, root_key, slot};
@@ -274,7 +274,15 @@ impl<'s> Reference<'s> {
         let entering = tri.normal.dot(d) < 0.0;
         let n = if entering { tri.normal } else { -tri.normal };
         let (kd, ks, ns) = (m.kd.as_dvec3(), m.ks.as_dvec3(), m.ns as f64);
-        let highlight = m.kind.has_highlight();
+        let sp = ShadingPoint {
+            p,
+            n,
+            d,
+            kd,
+            ks,
+            ns,
+            highlight: m.kind.has_highlight(),
+        };
         let pk = ray.pixel;
         let so = spawn_origin(p, o, n);
         let mut colour = m.ke.as_dvec3();
@@ -317,27 +325,14 @@ impl<'s> Reference<'s> {
             if s.physical {
                 radiance_in /= (lp - p).length_squared();
             }
-            colour += phong_term(
-                s.physical,
-                kd,
-                ks,
-                ns,
-                highlight,
-                n,
-                l,
-                d,
-                n_dot_l,
-                radiance_in,
-            );
+            colour += phong_term(s.physical, &sp, l, n_dot_l, radiance_in);
         }
 
         for (qi, quad) in scene.area_lights.iter().enumerate() {
             let samples = s.light_samples;
             for j in 0..samples {
                 let q = area_light_point(&pk, ray.key, qi, j, samples, quad);
-                let Some(term) =
-                    area_light_term(s.physical, quad, samples, q, p, n, d, kd, ks, ns, highlight)
-                else {
+                let Some(term) = area_light_term(s.physical, quad, samples, q, &sp) else {
                     continue;
                 };
                 rays.shadow += 1;

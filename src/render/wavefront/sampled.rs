@@ -69,7 +69,7 @@ pub(super) fn scattered_shadows<L: Lanes>(prep: &Prepared, sc: &mut Scratch, lev
             let key = batch.keys[j];
             let (p, n, d) = (sf.p(j), sf.n(j), sf.d(j));
             let so = p + n * sf.offset[j];
-            let (p64, n64, d64, so64) = (p.as_dvec3(), n.as_dvec3(), d.as_dvec3(), so.as_dvec3());
+            let (n64, so64) = (n.as_dvec3(), so.as_dvec3());
             if ao > 0 && m.ambient != Vec3::ZERO {
                 let share = si.weight * m.ambient / ao as f32;
                 for i in 0..ao {
@@ -81,23 +81,20 @@ pub(super) fn scattered_shadows<L: Lanes>(prep: &Prepared, sc: &mut Scratch, lev
                     k += 1;
                 }
             }
-            let highlight = m.kind.has_highlight();
+            let sp = ShadingPoint {
+                p: p.as_dvec3(),
+                n: n64,
+                d: d.as_dvec3(),
+                kd: m.kd.as_dvec3(),
+                ks: m.ks.as_dvec3(),
+                ns: m.ns as f64,
+                highlight: m.kind.has_highlight(),
+            };
             for (qi, quad) in prep.scene.area_lights.iter().enumerate() {
                 for jj in 0..s.light_samples {
                     let q = area_light_point(&pk, key, qi, jj, s.light_samples, quad);
-                    let Some(term) = area_light_term(
-                        s.physical,
-                        quad,
-                        s.light_samples,
-                        q,
-                        p64,
-                        n64,
-                        d64,
-                        m.kd.as_dvec3(),
-                        m.ks.as_dvec3(),
-                        m.ns as f64,
-                        highlight,
-                    ) else {
+                    let Some(term) = area_light_term(s.physical, quad, s.light_samples, q, &sp)
+                    else {
                         continue;
                     };
                     let to_light = q - so64;

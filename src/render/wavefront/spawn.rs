@@ -93,11 +93,7 @@ pub(super) fn spawn_whitted(
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let (n1, n2) = if si.entering {
-                    (1.0, m.ni)
-                } else {
-                    (m.ni, 1.0)
-                };
+                let (n1, n2) = refraction_indices(si.entering, m.ni);
                 let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
                 let rw = si.weight * reflectance;
                 if reflectance > 0.0 && keep(rw) {
@@ -193,11 +189,7 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
         match m.kind {
             MaterialKind::Mirror => reflect(si.weight * m.ks, counts),
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let (n1, n2) = if si.entering {
-                    (1.0, m.ni)
-                } else {
-                    (m.ni, 1.0)
-                };
+                let (n1, n2) = refraction_indices(si.entering, m.ni);
                 let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
                 if reflectance > 0.0 {
                     reflect(si.weight * reflectance, counts);
@@ -233,4 +225,9 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
         }
     }
     k
+}
+
+/// The indices of refraction (from, to) at a glass surface of index `ni`.
+fn refraction_indices(entering: bool, ni: f32) -> (f32, f32) {
+    if entering { (1.0, ni) } else { (ni, 1.0) }
 }
