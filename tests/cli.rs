@@ -671,3 +671,23 @@ fn bench_reports_sample_count_against_error() {
     assert_eq!(rows[0]["label"], "light_samples 1");
     assert_eq!(rows[0]["baseline"], "light_samples 256");
 }
+
+#[test]
+fn triangles_beyond_the_coordinate_range_are_skipped_with_a_warning() {
+    let d = Dir::new();
+    d.file(
+        "far.obj",
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv -1e30 -1e30 -5\nv 1e30 -1e30 -5\nv 0 1e30 -5\nf 1 2 3\nf 4 5 6\n",
+    );
+    let scene = d.file("far.toml", &scene_text("far.obj", ""));
+    let out = d.path("out.png");
+    let o = render_to(&scene, &out);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("far.toml: skipped 1 triangle(s) of its meshes with a coordinate beyond"),
+        "{err}"
+    );
+    std::fs::remove_file(&out).unwrap();
+    expect_failure(&d, &scene, &["--strict"], 1, &["beyond"]);
+}

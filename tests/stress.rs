@@ -160,10 +160,11 @@ fn touching_and_coplanar_faces_show_no_speckle() {
     assert_engines_agree("touching faces", &images);
 }
 
-/// Degenerate and extreme input: no NaN or infinity in any pixel, no panic; and, without the
-/// triangle of 1e30 coordinates, the engines agree. (With it they legitimately differ: its
-/// Möller–Trumbore determinant, about 1e60, overflows f32, so the packet engine misses the
-/// triangle that the f64 reference hits; both stay finite. The test prints that difference.)
+/// Degenerate and extreme input: no NaN or infinity in any pixel, no panic, and the engines
+/// agree. Each case runs twice: with a triangle of 1e30 coordinates, which both engines skip
+/// (beyond `scene::MAX_COORDINATE` the f32 Möller–Trumbore overflows: before that rule the
+/// packet engine missed it and the f64 reference hit it, on 47 to 83 % of the pixels), and
+/// with one of 1e11 coordinates, within range, which both must hit alike.
 #[test]
 fn degenerate_input_gives_finite_pixels() {
     let base_tris = [
@@ -179,11 +180,16 @@ fn degenerate_input_gives_finite_pixels() {
             Vec3::new(1.0, 0.0, 1.0),
             Vec3::new(2.0, 0.0, 1.0),
         ],
-        // Huge coordinates.
+        // Huge coordinates: beyond the supported range, and within it.
         [
             Vec3::new(-1e30, -1e30, -5.0),
             Vec3::new(1e30, -1e30, -5.0),
             Vec3::new(0.0, 1e30, -5.0),
+        ],
+        [
+            Vec3::new(-1e11, -1e11, -5.0),
+            Vec3::new(1e11, -1e11, -5.0),
+            Vec3::new(0.0, 1e11, -5.0),
         ],
         // Seen exactly edge-on by the centre ray: the plane x = 0 through the camera axis.
         [
@@ -242,13 +248,13 @@ fn degenerate_input_gives_finite_pixels() {
             64,
         ),
     ];
-    let huge = 3;
+    let (beyond, within) = (3, 4);
     for (i, (name, cam, lights, ns, depth)) in cases.into_iter().enumerate() {
         for with_huge in [true, false] {
             let tris: Vec<_> = base_tris
                 .iter()
                 .enumerate()
-                .filter(|(k, _)| with_huge || *k != huge)
+                .filter(|(k, _)| *k != if with_huge { within } else { beyond })
                 .map(|(_, t)| *t)
                 .collect();
             let mut objects = vec![(tris, 0)];
@@ -290,20 +296,15 @@ fn degenerate_input_gives_finite_pixels() {
                 let out = lancer::render(&sc, engine, &|_| {}).unwrap();
                 let bad = out.image.pixels.iter().filter(|p| !p.is_finite()).count();
                 println!(
-                    "{name} (1e30 triangle: {with_huge}), {engine:?}: {bad} non-finite pixels, rays {:?}",
+                    "{name} (with_huge {with_huge}), {engine:?}: {bad} non-finite pixels, rays {:?}",
                     out.rays
                 );
                 assert_eq!(bad, 0, "{name}");
                 images.push(out.image);
             }
-            let label = format!("{name} (1e30 triangle: {with_huge})");
-            if with_huge {
-                let c = lancer::film::compare::compare(&images[0], &images[1]).unwrap();
-                println!(
-                    "{label}: engines differ on {:.3} % of pixels",
-                    c.percent_over_0
-                );
-            } else if depth < 64 {
+            let huge = if with_huge { "1e30, skipped" } else { "1e11" };
+            let label = format!("{name} ({huge} triangle)");
+            if depth < 64 {
                 assert_engines_agree(&label, &images);
             } else {
                 // 64 mirror bounces: f32 and f64 directions drift apart until some rays hit

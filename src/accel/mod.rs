@@ -57,21 +57,34 @@ pub struct Accel {
 }
 
 impl Accel {
+    /// The tree over `triangles` (with their material ids), leaving out those beyond
+    /// `scene::MAX_COORDINATE` (as the reference does); `TriangleSoa::source` keeps the
+    /// indices into `triangles`.
     pub fn build(triangles: &[[Vec3; 3]], materials: &[u32], options: AccelOptions) -> Self {
-        if triangles.len() <= options.flat_max || triangles.is_empty() {
-            let order: Vec<u32> = (0..triangles.len() as u32).collect();
+        let kept: Vec<u32> = (0..triangles.len() as u32)
+            .filter(|&i| crate::scene::in_range(&triangles[i as usize]))
+            .collect();
+        if kept.len() <= options.flat_max || kept.is_empty() {
             return Accel {
-                tris: TriangleSoa::gather(triangles, materials, &order),
+                tris: TriangleSoa::gather(triangles, materials, &kept),
                 nodes: Vec::new(),
                 depth: 0,
             };
         }
+        let subset: Vec<[Vec3; 3]>;
+        let build_over = if kept.len() == triangles.len() {
+            triangles
+        } else {
+            subset = kept.iter().map(|&i| triangles[i as usize]).collect();
+            &subset
+        };
         let (nodes, order, depth) = bvh::build(
-            triangles,
+            build_over,
             options.quality,
             options.max_leaf,
             options.pre_split,
         );
+        let order: Vec<u32> = order.iter().map(|&j| kept[j as usize]).collect();
         Accel {
             tris: TriangleSoa::gather(triangles, materials, &order),
             nodes,

@@ -42,6 +42,8 @@ const BOX_PADDING: f32 = 1e-5;
 struct Triangle {
     v: [DVec3; 3],
     normal: DVec3,
+    /// Within `scene::MAX_COORDINATE`: the engines skip triangles beyond it alike.
+    in_range: bool,
 }
 
 /// A ray set up for the watertight test: origin, the axis permutation that makes the largest
@@ -85,6 +87,9 @@ impl Triangle {
     /// them; Möller–Trumbore in f64 does not have that property, and let rays aimed exactly at
     /// the vertices of a closed mesh escape (`tests/watertight.rs`).
     fn intersect(&self, r: &ShearedRay, t_max: f64) -> Option<f64> {
+        if !self.in_range {
+            return None;
+        }
         let ([kx, ky, kz], [sx, sy, sz]) = (r.k, r.s);
         let [a, b, c] = self.v.map(|v| v - r.o);
         let shear = |p: DVec3| (p[kx] - sx * p[kz], p[ky] - sy * p[kz]);
@@ -130,6 +135,7 @@ impl<'s> Reference<'s> {
                 Triangle {
                     v,
                     normal: (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero(),
+                    in_range: crate::scene::in_range(t),
                 }
             })
             .collect();

@@ -278,14 +278,9 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     }
 
     let offset = super::place(&triangles);
-    let (triangles, triangle_material, dropped) =
+    let (triangles, triangle_material, dropped, too_far) =
         super::round_triangles(&triangles, &triangle_material, offset);
-    if dropped > 0 {
-        warnings.push(format!(
-            "{}: skipped {dropped} triangle(s) that became zero-area in single precision",
-            path.display()
-        ));
-    }
+    warn_dropped(path, dropped, too_far, &mut warnings);
     let shift = |p: [f64; 3]| DVec3::from(p) - offset;
     let camera = Camera::new(shift(c.eye), shift(c.look_at), c.up.into(), c.vfov)
         .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
@@ -404,14 +399,9 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
     let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;
     let offset = super::place(&mesh.triangles);
-    let (triangles, triangle_material, dropped) =
+    let (triangles, triangle_material, dropped, too_far) =
         super::round_triangles(&mesh.triangles, &mesh.materials, offset);
-    if dropped > 0 {
-        warnings.push(format!(
-            "{}: skipped {dropped} triangle(s) that became zero-area in single precision",
-            path.display()
-        ));
-    }
+    warn_dropped(path, dropped, too_far, &mut warnings);
     let probe = Scene {
         triangles,
         triangle_material,
@@ -436,4 +426,21 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
         materials: table.list,
         ..probe
     })
+}
+
+/// The warnings for triangles [`super::round_triangles`] dropped.
+fn warn_dropped(path: &Path, dropped: usize, too_far: usize, warnings: &mut Vec<String>) {
+    if dropped > 0 {
+        warnings.push(format!(
+            "{}: skipped {dropped} triangle(s) that became zero-area in single precision",
+            path.display()
+        ));
+    }
+    if too_far > 0 {
+        warnings.push(format!(
+            "{}: skipped {too_far} triangle(s) of its meshes with a coordinate beyond ±{:e} (after centring the scene), which single-precision intersection cannot handle",
+            path.display(),
+            super::MAX_COORDINATE
+        ));
+    }
 }

@@ -72,6 +72,20 @@ pub struct RenderSettings {
     pub light_samples: u32,
 }
 
+/// Largest coordinate magnitude (after placement) a triangle may have to be rendered: the
+/// packet engine's Möller–Trumbore multiplies three coordinate differences (t·det =
+/// e2·(s × e1)), which for |x| ≤ 1e12 stays below 1e37, inside f32 (3.4e38). Triangles beyond
+/// are skipped by the loader with a warning, and by both engines for scenes built in code, so
+/// that the engines agree (before, a triangle at 1e30 was hit by the f64 reference and missed
+/// by the f32 packet engine).
+pub const MAX_COORDINATE: f32 = 1e12;
+
+/// Whether every vertex of `t` is finite and within [`MAX_COORDINATE`].
+pub fn in_range(t: &[Vec3; 3]) -> bool {
+    t.iter()
+        .all(|v| v.is_finite() && v.abs().max_element() <= MAX_COORDINATE)
+}
+
 /// From this level on, diffuse inter-reflection rays play Russian roulette.
 pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
 
@@ -270,17 +284,23 @@ pub fn place(triangles: &[[DVec3; 3]]) -> DVec3 {
 }
 
 /// Triangles moved by `-offset` and rounded to f32; triangles that rounding makes zero-area
-/// are dropped (with their material), and counted.
+/// are dropped (with their material) and counted (first count), and so are triangles beyond
+/// [`MAX_COORDINATE`] (second count).
 pub fn round_triangles(
     triangles: &[[DVec3; 3]],
     materials: &[u32],
     offset: DVec3,
-) -> (Vec<[Vec3; 3]>, Vec<u32>, usize) {
+) -> (Vec<[Vec3; 3]>, Vec<u32>, usize, usize) {
     let mut out = Vec::with_capacity(triangles.len());
     let mut mats = Vec::with_capacity(triangles.len());
     let mut dropped = 0;
+    let mut too_far = 0;
     for (t, &m) in triangles.iter().zip(materials) {
         let r = t.map(|v| (v - offset).as_vec3());
+        if !in_range(&r) {
+            too_far += 1;
+            continue;
+        }
         let [a, b, c] = r.map(|v| v.as_dvec3());
         if (b - a).cross(c - a) == DVec3::ZERO {
             dropped += 1;
@@ -289,7 +309,7 @@ pub fn round_triangles(
         out.push(r);
         mats.push(m);
     }
-    (out, mats, dropped)
+    (out, mats, dropped, too_far)
 }
 
 /// A camera framing `bounds` from the front (+z side), slightly above, with a 40 degree field of
