@@ -42,7 +42,9 @@ background = [1.0, 0.0, 1.0]\nambient = [0.1, 0.1, 0.1]\n\
 #[test]
 fn scaled_and_translated_seed_room_renders_like_the_original() {
     let dir = tempfile::tempdir().unwrap();
+    let mut by_engine: Vec<Vec<lancer::Image>> = Vec::new();
     for engine in [Engine::Packet, Engine::Reference] {
+        let mut images = Vec::new();
         let base = lancer::render(
             &seed_room_placed(dir.path(), 1.0, [0.0; 3]),
             engine,
@@ -60,6 +62,25 @@ fn scaled_and_translated_seed_room_renders_like_the_original() {
             );
             assert_eq!(out.background_pixels, 0);
             assert!(c.percent_over_2 <= 1.0, "{c:?}");
+            images.push(out.image);
         }
+        by_engine.push(images);
+    }
+    // And the engines agree on each placed room as on the original: pixels more than 2
+    // levels apart are those whose rays pass within rounding of an edge and hit different
+    // triangles (0.0006 % on the original, `packet_vs_reference.rs`); allow 0.05 %.
+    for (k, name) in ["scale 1e-3", "scale 1e3", "translate 1e4"]
+        .iter()
+        .enumerate()
+    {
+        let c = compare(&by_engine[0][k], &by_engine[1][k]).unwrap();
+        println!(
+            "{name}: engines differ on {:.4} % of pixels, {:.4} % by more than 2 levels",
+            c.percent_over_0, c.percent_over_2
+        );
+        assert!(
+            c.percent_over_0 <= 0.5 && c.percent_over_2 <= 0.05,
+            "{name}: {c:?}"
+        );
     }
 }

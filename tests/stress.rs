@@ -307,10 +307,14 @@ fn degenerate_input_gives_finite_pixels() {
             if depth < 64 {
                 assert_engines_agree(&label, &images);
             } else {
-                // 64 mirror bounces: f32 and f64 directions drift apart until some rays hit
-                // different triangles (the ones inside the cube). Those pixels are counted
-                // apart, as in `packet_vs_reference.rs`; every other pixel must agree within
-                // 2 levels.
+                // 64 mirror bounces: f32 and f64 directions drift apart (about 1e-7 per
+                // bounce, carried along the whole path) until rays pass on different sides of
+                // an edge — of the inner triangles or of the cube itself, whose mirror images
+                // fill the view (an empty mirror cube diverges alike: 2.4 % of pixels by more
+                // than 2 levels). Those pixels are counted apart, as in
+                // `packet_vs_reference.rs`, but there are about 4.5 % of them, above its
+                // 0.05 %, which f32 cannot reach here; every other pixel must agree within 2
+                // levels.
                 let o = lancer::render::wavefront::PacketOptions {
                     record_paths: true,
                     ..Default::default()
