@@ -499,6 +499,7 @@ fn closed_mirror_box_gives_no_more_than_its_light() {
         camera([0.3, -0.4, 1.5], [0.0, 0.0, -2.0], 70.0),
         settings(64, 64, 30),
     );
+    let mut images = Vec::new();
     for engine in ENGINES {
         let out = lancer::render(&sc, engine, &|_| {}).unwrap();
         assert_eq!(out.background_pixels, 0);
@@ -507,5 +508,9 @@ fn closed_mirror_box_gives_no_more_than_its_light() {
         println!("{engine:?}: brightest pixel {max} = {ratio:.3} x I (bound 2)");
         assert!(ratio <= 2.0 * (1.0 + 1e-5), "{ratio}");
         assert!(ratio > 0.5, "the test must see real light: {ratio}");
+        images.push(out.image);
     }
+    // 30 bounces, but each halves the weight: paths that part after ten bounces change a
+    // pixel by less than a level.
+    assert_engines_agree("closed half-mirror box, depth 30", &images);
 }
