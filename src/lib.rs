@@ -22,7 +22,7 @@
 //! ```
 //!
 //! Modules by responsibility: [`scene`] (files, camera, lights, materials), [`accel`] (SoA
-//! triangles, BVH, packet kernels), [`render`] (engines, shading, the self-intersection rule),
+//! triangles, BVH, packet kernels), [`mod@render`] (engines, shading, the self-intersection rule),
 //! [`film`] (pixels, colour, image I/O).
 
 pub mod accel;

@@ -1,7 +1,7 @@
 //! The reference renderer: the oracle every fast path is checked against.
 //!
 //! One ray at a time, plain recursion, f64 arithmetic, no SIMD and no tricks (the triangle
-//! test is the watertight one of Woop et al., see [`Triangle::intersect`]); it implements the
+//! test is the watertight one of Woop et al., see `Triangle::intersect`); it implements the
 //! shading of `../shared/docs/seed-room.md` line by line. Scenes of up to
 //! [`BRUTE_FORCE_MAX_TRIANGLES`] triangles are intersected by testing every triangle; larger ones
 //! use obvhs's own BVH2 and single-ray traversal (so the oracle shares no traversal code with the

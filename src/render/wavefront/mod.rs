@@ -2,14 +2,14 @@
 //!
 //! The image is cut into bands of `tile` rows (rayon runs bands in parallel; each band is a
 //! contiguous slice of the image, so no locking) and each band into `tile`-wide tiles. A tile
-//! is rendered level by level ([`render_tile`]):
+//! is rendered level by level (`render_tile`):
 //!
 //! 1. level 0 is the camera rays, in 4 x 4 (16 lanes), 4 x 2 or 2 x 2 pixel blocks so that
 //!    consecutive packets are coherent;
 //! 2. the whole batch is traced to nearest hits ([`trace_closest`]);
-//! 3. [`gather_surfaces`]: misses add the background, constant materials their colour, every
+//! 3. `gather_surfaces`: misses add the background, constant materials their colour, every
 //!    other hit its emitted and ambient terms and a surface record (`batches::SurfaceSoa`);
-//! 4. [`light_surfaces`]: for each point light a shadow batch holds the surfaces with N·L > 0;
+//! 4. `light_surfaces`: for each point light a shadow batch holds the surfaces with N·L > 0;
 //!    it is traced for occlusion from the light, through that light's occluder tree, and the
 //!    Phong terms (computed SIMD over the batch) of the unblocked ones are added; area-light
 //!    samples and occlusion rays follow (`sampled`);
