@@ -586,7 +586,7 @@ fn sampled_effect_settings_are_checked() {
         &branching,
         &[],
         1,
-        &["branch.toml", "[render] gi_samples", "64^5"],
+        &["branch.toml", "[render] gi_samples", "64^5 × 8^0"],
     );
     let distance = with("ao.toml", "ao_samples = 4\nao_distance = -1.0", "");
     expect_failure(

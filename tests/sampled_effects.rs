@@ -314,3 +314,24 @@ fn regrouping_does_not_change_the_image() {
     println!("regrouped vs spawn order: largest relative difference {worst:e}");
     assert!(worst < 1e-5, "{worst}");
 }
+
+/// Sampled children multiply: a render whose camera rays could branch into more than
+/// `MAX_BRANCHING` rays is refused with the key to lower; glossy samples count only when a
+/// glossy material exists.
+#[test]
+fn branching_beyond_the_limit_is_refused() {
+    let mut s = mirror_scene(true, 50.0);
+    s.settings.max_depth = 4;
+    s.settings.glossy_samples = 16;
+    s.settings.glossy_depth = 3; // 16^3 = 4096: allowed
+    assert!(lancer::render(&s, Engine::Packet, &|_| {}).is_ok());
+    s.settings.glossy_depth = 4; // 16^4
+    for engine in [Engine::Packet, Engine::Reference] {
+        let err = lancer::render(&s, engine, &|_| {}).unwrap_err().to_string();
+        assert!(err.contains("glossy_samples") && err.contains("16^4"), "{err}");
+    }
+    // Without a glossy material the same settings branch nowhere.
+    let mut plain = mirror_scene(false, 50.0);
+    plain.settings = s.settings;
+    assert!(lancer::render(&plain, Engine::Packet, &|_| {}).is_ok());
+}

@@ -152,6 +152,9 @@ pub fn render_with(
         .settings
         .validate()
         .map_err(|(key, message)| Error::setting(key, message))?;
+    scene
+        .check_branching()
+        .map_err(|(key, message)| Error::setting(key, message))?;
     Ok(match engine {
         Engine::Packet => wavefront::render(scene, options, progress),
         Engine::Reference => reference::render(scene, options.record_paths, progress),

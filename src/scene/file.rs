@@ -301,7 +301,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
             radiance,
         })
         .collect();
-    Ok(Scene {
+    let scene = Scene {
         triangles,
         triangle_material,
         materials: table.list,
@@ -311,7 +311,11 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         settings,
         warnings,
         world_offset: offset,
-    })
+    };
+    scene
+        .check_branching()
+        .map_err(|(key, msg)| invalid_setting(path, key, msg))?;
+    Ok(scene)
 }
 
 fn apply_material_table(

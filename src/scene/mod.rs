@@ -89,8 +89,11 @@ pub fn in_range(t: &[Vec3; 3]) -> bool {
 /// From this level on, diffuse inter-reflection rays play Russian roulette.
 pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
 
-/// Most inter-reflection rays one camera ray may branch into (gi_samples^gi_depth).
-pub const MAX_BRANCHING: f64 = 1e6;
+/// Most rays one camera ray may branch into through sampled children:
+/// gi_samples^gi_depth × glossy_samples^glossy_depth (depths capped by max_depth). The packet
+/// engine holds a tile's whole level in memory, so this bounds its batches: 256 camera rays
+/// per tile times this, about 100 bytes a ray, is some 100 MB per thread.
+pub const MAX_BRANCHING: f64 = 4096.0;
 
 /// Most sampled rays of one kind per hit (glossy, diffuse, occlusion, area-light shadow).
 pub const MAX_RAYS_PER_HIT: u32 = 4096;
@@ -191,17 +194,6 @@ impl RenderSettings {
                 return Err((key, format!("must be at most {MAX_DEPTH_LIMIT}, got {v}")));
             }
         }
-        // Inter-reflection branches: gi_samples rays at every level below gi_depth.
-        let levels = self.gi_depth.min(self.max_depth) as i32;
-        if self.gi_samples > 1 && (self.gi_samples as f64).powi(levels) > MAX_BRANCHING {
-            return Err((
-                "gi_samples",
-                format!(
-                    "gi_samples^gi_depth = {}^{levels} rays per camera ray is more than {MAX_BRANCHING:e}: lower gi_depth (or use gi_samples = 1 and more spp, which is path tracing)",
-                    self.gi_samples
-                ),
-            ));
-        }
         if !self.ao_distance.is_finite() || self.ao_distance <= 0.0 {
             return Err((
                 "ao_distance",
@@ -254,6 +246,37 @@ impl Scene {
         let mut it = self.triangles.iter().flatten();
         let first = *it.next()?;
         Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
+    }
+
+    /// How many rays one camera ray can branch into through sampled children, and whether
+    /// that is within [`MAX_BRANCHING`]; the error names the key to lower. Glossy samples
+    /// count only where some reflecting material is glossy.
+    pub fn check_branching(&self) -> std::result::Result<(), (&'static str, String)> {
+        let s = &self.settings;
+        let glossy = self.materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let gi_levels = s.gi_depth.min(s.max_depth) as i32;
+        let glossy_levels = if glossy {
+            s.glossy_depth.min(s.max_depth) as i32
+        } else {
+            0
+        };
+        let branching = (s.gi_samples.max(1) as f64).powi(gi_levels)
+            * (s.glossy_samples as f64).powi(glossy_levels);
+        if branching <= MAX_BRANCHING {
+            return Ok(());
+        }
+        let key = if s.gi_samples > 1 {
+            "gi_samples"
+        } else {
+            "glossy_samples"
+        };
+        Err((
+            key,
+            format!(
+                "gi_samples^gi_depth × glossy_samples^glossy_depth = {}^{gi_levels} × {}^{glossy_levels} rays per camera ray is more than {MAX_BRANCHING}: lower the depths or the samples (gi_samples = 1 with more spp is path tracing)",
+                s.gi_samples, s.glossy_samples
+            ),
+        ))
     }
 
     /// Whether any material spawns secondary (reflected or refracted) rays, or diffuse
