@@ -328,7 +328,10 @@ fn branching_beyond_the_limit_is_refused() {
     s.settings.glossy_depth = 4; // 16^4
     for engine in [Engine::Packet, Engine::Reference] {
         let err = lancer::render(&s, engine, &|_| {}).unwrap_err().to_string();
-        assert!(err.contains("glossy_samples") && err.contains("16^4"), "{err}");
+        assert!(
+            err.contains("glossy_samples") && err.contains("16^4"),
+            "{err}"
+        );
     }
     // Without a glossy material the same settings branch nowhere.
     let mut plain = mirror_scene(false, 50.0);
