@@ -44,11 +44,33 @@ pub(super) const AO_EVENT: u32 = u32::MAX;
 /// Marks a ray that ended on an area light in `HitSoa::tri`.
 pub(super) const EMITTER_HIT: u32 = NO_HIT - 1;
 
+/// Most scattered shadow rays traced at once: the surfaces of a level are taken in chunks that
+/// stay below this (a level of a million surfaces with 16 light samples would otherwise hold
+/// 16 million rays).
+const SCATTERED_CHUNK_RAYS: usize = 1 << 16;
+
 /// Ambient occlusion and area-light shadow rays of the current level's surfaces: generated
 /// one surface at a time by the same keyed functions as the reference's
 /// (`render::effects`), traced as packets through the scene's tree, and the unblocked ones'
-/// contributions added.
+/// contributions added; in chunks of surfaces of at most [`SCATTERED_CHUNK_RAYS`] rays.
 pub(super) fn scattered_shadows<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+    let s = &prep.scene.settings;
+    let ao = if prep.occlusion { s.ao_samples } else { 0 };
+    let per_surface = ao as usize + prep.scene.area_lights.len() * s.light_samples as usize;
+    let chunk = (SCATTERED_CHUNK_RAYS / per_surface.max(1)).max(1);
+    let count = sc.surfaces.len();
+    for first in (0..count).step_by(chunk) {
+        scattered_chunk::<L>(prep, sc, level, first..(first + chunk).min(count));
+    }
+}
+
+/// [`scattered_shadows`] for the surfaces `range`.
+fn scattered_chunk<L: Lanes>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    level: u32,
+    range: std::ops::Range<usize>,
+) {
     let s = &prep.scene.settings;
     let sf = &sc.surfaces;
     let batch = &sc.current;
@@ -56,11 +78,15 @@ pub(super) fn scattered_shadows<L: Lanes>(prep: &Prepared, sc: &mut Scratch, lev
     ex.clear();
     let ao = if prep.occlusion { s.ao_samples } else { 0 };
     let per_surface = ao as usize + prep.scene.area_lights.len() * s.light_samples as usize;
-    ex.rays.reset(sf.len() * per_surface, L::N);
+    ex.rays.reset(range.len() * per_surface, L::N);
     {
         let mut rays = ex.rays.slices();
         let mut k = 0;
-        for (j, si) in sf.info[..sf.len()].iter().enumerate() {
+        for (j, si) in sf.info[range.clone()]
+            .iter()
+            .enumerate()
+            .map(|(j, si)| (j + range.start, si))
+        {
             if si.material == NO_MATERIAL {
                 continue;
             }
