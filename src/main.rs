@@ -117,6 +117,10 @@ struct RenderArgs {
     /// number of threads.
     #[arg(long)]
     seed: Option<u64>,
+    /// Render only the window X,Y,W,H of the image (columns X..X+W, rows Y..Y+H); the output
+    /// is W x H and every pixel equals the full render's.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_crop)]
+    crop: Option<lancer::scene::Crop>,
     /// Worker threads; 0 means one per core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -159,6 +163,9 @@ struct Stats {
     height: u32,
     max_depth: u32,
     spp: u32,
+    /// The window rendered, [x, y, width, height], when not the whole image.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    crop: Option<[u32; 4]>,
     triangles: usize,
     load_ms: f64,
     build_ms: f64,
@@ -232,6 +239,9 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     s.max_depth = args.max_depth.unwrap_or(s.max_depth);
     s.spp = args.spp.unwrap_or(s.spp);
     s.seed = args.seed.unwrap_or(s.seed);
+    if args.crop.is_some() {
+        s.crop = args.crop;
+    }
     let settings = *s;
     let load_ms = ms(start);
 
@@ -241,7 +251,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         .map_err(|e| Error::setting("--threads", e.to_string()))?;
     let threads = pool.current_num_threads();
     let bar = ProgressBar::with_draw_target(
-        Some(settings.width as u64 * settings.height as u64),
+        Some(settings.window().width as u64 * settings.window().height as u64),
         ProgressDrawTarget::stderr(),
     );
     bar.set_style(
@@ -279,6 +289,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         height: settings.height,
         max_depth: settings.max_depth,
         spp: settings.spp,
+        crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
         triangles: scene.triangles.len(),
         load_ms,
         build_ms: output.build_ms,
@@ -428,6 +439,26 @@ fn run_compare(args: CompareArgs) -> Result<(), Error> {
         );
     }
     Ok(())
+}
+
+fn parse_crop(s: &str) -> Result<lancer::scene::Crop, String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected X,Y,W,H (four whole numbers): {e}"))?;
+    match v[..] {
+        [x, y, width, height] => Ok(lancer::scene::Crop {
+            x,
+            y,
+            width,
+            height,
+        }),
+        _ => Err(format!(
+            "expected X,Y,W,H (four whole numbers), got {} values",
+            v.len()
+        )),
+    }
 }
 
 fn parse_weight(s: &str) -> Result<f32, String> {

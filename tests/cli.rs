@@ -691,3 +691,32 @@ fn triangles_beyond_the_coordinate_range_are_skipped_with_a_warning() {
     std::fs::remove_file(&out).unwrap();
     expect_failure(&d, &scene, &["--strict"], 1, &["beyond"]);
 }
+
+#[test]
+fn crop_windows_are_checked() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let scene = d.file("crop.toml", &scene_text("tri.obj", "crop = [10, 0, 8, 4]"));
+    // The scene's image is 16 x 12: a window reaching column 18 is outside it.
+    expect_failure(
+        &d,
+        &scene,
+        &[],
+        1,
+        &["crop.toml", "[render] crop", "inside the 16x12"],
+    );
+    let ok = d.file("ok.toml", &scene_text("tri.obj", ""));
+    expect_failure(&d, &ok, &["--crop", "1,2,3"], 2, &["X,Y,W,H"]);
+    let out = d.path("window.png");
+    let o = lancer(&[
+        "render",
+        ok.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--crop",
+        "4,2,8,6",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = lancer::film::read_image(&out).unwrap();
+    assert_eq!((img.width, img.height), (8, 6));
+}

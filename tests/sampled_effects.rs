@@ -338,3 +338,46 @@ fn branching_beyond_the_limit_is_refused() {
     plain.settings = s.settings;
     assert!(lancer::render(&plain, Engine::Packet, &|_| {}).is_ok());
 }
+
+/// A crop window renders exactly the pixels of the full image it covers, in both engines
+/// (random numbers keyed on the pixel, not on the order of work), whatever the tile size.
+#[test]
+fn a_crop_window_matches_the_full_render() {
+    use lancer::render::wavefront::PacketOptions;
+    use lancer::scene::Crop;
+    let mut s = Scene::load(&common::repo("scenes/cornell-box-physical.toml")).unwrap();
+    s.settings.width = 64;
+    s.settings.height = 64;
+    s.settings.spp = 4;
+    let window = Crop {
+        x: 10,
+        y: 21,
+        width: 30,
+        height: 17,
+    };
+    for engine in [Engine::Packet, Engine::Reference] {
+        let full = render(&s, engine).image;
+        let mut cropped = s.clone();
+        cropped.settings.crop = Some(window);
+        for tile in [16, 7] {
+            let options = PacketOptions {
+                tile,
+                ..PacketOptions::default()
+            };
+            let part = lancer::render_with(&cropped, engine, options, &|_| {})
+                .unwrap()
+                .image;
+            assert_eq!((part.width, part.height), (30, 17));
+            for y in 0..17 {
+                for x in 0..30 {
+                    let expected = full.pixels[((y + 21) * 64 + x + 10) as usize];
+                    assert_eq!(
+                        part.pixels[(y * 30 + x) as usize],
+                        expected,
+                        "{engine:?} ({x}, {y})"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -449,15 +449,17 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
     let render_start = Instant::now();
     let s = &scene.settings;
     let (w, h) = (s.width, s.height);
+    let window = s.window();
     let eye = scene.camera.eye;
     type Row = (Vec<glam::Vec3>, Vec<u64>, RayCounts, u64);
-    let rows: Vec<Row> = (0..h)
+    let rows: Vec<Row> = (window.y..window.y + window.height)
         .into_par_iter()
         .map(|y| {
             let mut rays = RayCounts::default();
             let mut background = 0;
-            let mut sigs = Vec::with_capacity(if record_paths { w as usize } else { 0 });
-            let row = (0..w)
+            let cols = window.x..window.x + window.width;
+            let mut sigs = Vec::with_capacity(if record_paths { cols.len() } else { 0 });
+            let row = cols
                 .map(|x| {
                     let mut sig = 0u64;
                     let mut sum = DVec3::ZERO;
@@ -483,16 +485,17 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
                     (sum / s.spp as f64).as_vec3()
                 })
                 .collect();
-            progress(w as u64);
+            progress(window.width as u64);
             (row, sigs, rays, background)
         })
         .collect();
-    let mut image = Image::new(w, h);
+    let cw = window.width as usize;
+    let mut image = Image::new(window.width, window.height);
     let mut rays = RayCounts::default();
     let mut background_pixels = 0;
     let mut signatures = Vec::new();
     for (y, (row, sigs, r, b)) in rows.into_iter().enumerate() {
-        image.pixels[y * w as usize..(y + 1) * w as usize].copy_from_slice(&row);
+        image.pixels[y * cw..(y + 1) * cw].copy_from_slice(&row);
         signatures.extend(sigs);
         rays += r;
         background_pixels += b;

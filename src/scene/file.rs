@@ -64,6 +64,8 @@ struct RenderTable {
     ao_samples: Option<u32>,
     ao_distance: Option<f32>,
     light_samples: Option<u32>,
+    /// [x, y, width, height]
+    crop: Option<[u32; 4]>,
 }
 
 #[derive(Deserialize)]
@@ -172,6 +174,12 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         ao_samples: r.ao_samples.unwrap_or(d.ao_samples),
         ao_distance: r.ao_distance.unwrap_or(d.ao_distance),
         light_samples: r.light_samples.unwrap_or(d.light_samples),
+        crop: r.crop.map(|[x, y, width, height]| super::Crop {
+            x,
+            y,
+            width,
+            height,
+        }),
     };
     settings
         .validate()

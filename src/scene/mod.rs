@@ -70,6 +70,30 @@ pub struct RenderSettings {
     pub ao_distance: f32,
     /// Shadow rays per hit and area light, stratified over the quad.
     pub light_samples: u32,
+    /// Render only this window of the image (the output is the window's size); every pixel
+    /// is the same as in the full render.
+    pub crop: Option<Crop>,
+}
+
+/// A window of the image: columns `x..x + width`, rows `y..y + height`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl RenderSettings {
+    /// The window rendered: the crop, or the whole image.
+    pub fn window(&self) -> Crop {
+        self.crop.unwrap_or(Crop {
+            x: 0,
+            y: 0,
+            width: self.width,
+            height: self.height,
+        })
+    }
 }
 
 /// Largest coordinate magnitude (after placement) a triangle may have to be rendered: the
@@ -137,6 +161,7 @@ impl Default for RenderSettings {
             ao_samples: 0,
             ao_distance: 1.0,
             light_samples: 16,
+            crop: None,
         }
     }
 }
@@ -192,6 +217,21 @@ impl RenderSettings {
         ] {
             if v > MAX_DEPTH_LIMIT {
                 return Err((key, format!("must be at most {MAX_DEPTH_LIMIT}, got {v}")));
+            }
+        }
+        if let Some(c) = self.crop {
+            let inside = c.width > 0
+                && c.height > 0
+                && c.x as u64 + c.width as u64 <= self.width as u64
+                && c.y as u64 + c.height as u64 <= self.height as u64;
+            if !inside {
+                return Err((
+                    "crop",
+                    format!(
+                        "the window {}x{} at ({}, {}) must be non-empty and inside the {}x{} image",
+                        c.width, c.height, c.x, c.y, self.width, self.height
+                    ),
+                ));
             }
         }
         if !self.ao_distance.is_finite() || self.ao_distance <= 0.0 {

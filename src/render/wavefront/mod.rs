@@ -153,7 +153,8 @@ pub type Rendered = (Image, RayCounts, u64, Option<Vec<u64>>);
 /// Renders a prepared scene with `L`-lane packets.
 pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendered {
     let s = &prep.scene.settings;
-    let (w, h, tile) = (s.width, s.height, prep.options.tile.max(1));
+    let window = s.window();
+    let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
     let mut image = Image::new(w, h);
     let band_len = (w * tile) as usize;
     let totals = image
@@ -163,7 +164,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
         .map_init(Scratch::default, |scratch, (band, pixels)| {
             scratch.rays = RayCounts::default();
             scratch.background = 0;
-            let y0 = band as u32 * tile;
+            let y0 = window.y + band as u32 * tile;
             let th = (pixels.len() / w as usize) as u32;
             let mut band_path = vec![
                 0u64;
@@ -173,11 +174,12 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
                     0
                 }
             ];
-            for x0 in (0..w).step_by(tile as usize) {
-                let tw = tile.min(w - x0);
+            let x_end = window.x + w;
+            for x0 in (window.x..x_end).step_by(tile as usize) {
+                let tw = tile.min(x_end - x0);
                 render_tile::<L>(prep, scratch, x0, y0, tw, th);
                 for yy in 0..th {
-                    let (dst, src) = ((yy * w + x0) as usize, (yy * tw) as usize);
+                    let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
                     pixels[dst..dst + tw as usize]
                         .copy_from_slice(&scratch.accum[src..src + tw as usize]);
                     if prep.options.record_paths {
