@@ -16,6 +16,13 @@ fn render(scene: &Scene, engine: Engine) -> lancer::RenderOutput {
     lancer::render(scene, engine, &|_| {}).unwrap()
 }
 
+/// The physical Cornell box at 64 x 64, 4 samples per pixel.
+fn small_cornell() -> Scene {
+    let mut s = Scene::load(&common::repo("scenes/cornell-box-physical.toml")).unwrap();
+    (s.settings.width, s.settings.height, s.settings.spp) = (64, 64, 4);
+    s
+}
+
 fn mean(image: &Image) -> Vec3 {
     image.pixels.iter().copied().sum::<Vec3>() / image.pixels.len() as f32
 }
@@ -266,10 +273,7 @@ fn occlusion_darkens_corners_only() {
 /// Sampled images do not depend on the thread count (keyed random numbers), in either engine.
 #[test]
 fn sampled_renders_are_thread_count_invariant() {
-    let mut s = Scene::load(&common::repo("scenes/cornell-box-physical.toml")).unwrap();
-    s.settings.width = 64;
-    s.settings.height = 64;
-    s.settings.spp = 4;
+    let s = small_cornell();
     for engine in [Engine::Packet, Engine::Reference] {
         let images: Vec<Image> = [1, 2]
             .iter()
@@ -291,8 +295,7 @@ fn sampled_renders_are_thread_count_invariant() {
 fn regrouping_does_not_change_the_image() {
     use lancer::render::wavefront::PacketOptions;
     let mut s = Scene::load(&common::repo("scenes/seed-room-glossy.toml")).unwrap();
-    s.settings.width = 96;
-    s.settings.height = 96;
+    (s.settings.width, s.settings.height) = (96, 96);
     s.settings.gi_samples = 2;
     s.settings.gi_depth = 2;
     let run = |regroup| {
@@ -345,10 +348,7 @@ fn branching_beyond_the_limit_is_refused() {
 fn a_crop_window_matches_the_full_render() {
     use lancer::render::wavefront::PacketOptions;
     use lancer::scene::Crop;
-    let mut s = Scene::load(&common::repo("scenes/cornell-box-physical.toml")).unwrap();
-    s.settings.width = 64;
-    s.settings.height = 64;
-    s.settings.spp = 4;
+    let s = small_cornell();
     let window = Crop {
         x: 10,
         y: 21,
