@@ -11,7 +11,9 @@
 use glam::Vec3;
 
 use super::lanes::{Lanes, arr3};
-use super::packet::{ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, safe_inverse};
+use super::packet::{
+    ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketQuery, safe_inverse, traverse,
+};
 use super::{Accel, Node, RaySoa};
 
 /// Rays from one point: per-lane direction and inverse, the active lanes.
@@ -75,63 +77,50 @@ fn intersect<L: Lanes>(
     mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(a + tol) & t.gt(t_min * a) & t.lt(t_max * a)
 }
 
-fn occluded_packet<L: Lanes, S: NodeStack>(
-    accel: &Accel,
-    p: &FromPoint<L>,
+/// Which lanes of a common-origin packet are blocked at `t_min` < t < `t_max`: a lane retires
+/// at its first hit, the packet when every lane has. Children are visited in stored order
+/// (all rays leave one point, so no lane's direction speaks for the packet).
+struct OccludedFrom<'a, L: Lanes> {
+    p: &'a FromPoint<L>,
+    accel: &'a Accel,
     t_min: L,
     t_max: L,
-    stack: &mut S,
-) -> L {
-    let mut remaining = p.active;
-    let mut blocked = L::splat(0.0).gt(L::splat(1.0)); // all false
-    let mut leaf = |first: usize, count: usize, mask: L, remaining: &mut L| {
+    remaining: L,
+    blocked: L,
+}
+
+impl<L: Lanes> PacketQuery<L> for OccludedFrom<'_, L> {
+    #[inline(always)]
+    fn live(&self) -> L {
+        self.remaining
+    }
+    #[inline(always)]
+    fn enter(&self, node: &Node, live: L) -> L {
+        box_hit(self.p, node, self.t_min, self.t_max, live)
+    }
+    #[inline(always)]
+    fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
         for i in first..first + count {
-            let hit = intersect(p, accel, i, mask, t_min, t_max);
+            let hit = intersect(self.p, self.accel, i, mask, self.t_min, self.t_max);
             if hit.any() {
-                blocked = blocked | hit;
-                *remaining = *remaining & !hit;
+                self.blocked = self.blocked | hit;
+                self.remaining = self.remaining & !hit;
                 mask = mask & !hit;
                 if mask.none() {
                     break;
                 }
             }
         }
-    };
-    if accel.nodes.is_empty() {
-        leaf(0, accel.tris.len(), remaining, &mut remaining);
-        return blocked;
     }
-    stack.clear();
-    stack.push(0);
-    while let Some(ni) = stack.pop() {
-        let node = &accel.nodes[ni as usize];
-        let mask = if node.same_box_as_parent {
-            remaining
-        } else {
-            box_hit(p, node, t_min, t_max, remaining)
-        };
-        #[cfg(feature = "lane-stats")]
-        super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
-        if mask.none() {
-            continue;
-        }
-        if node.count > 0 {
-            leaf(
-                node.first as usize,
-                node.count as usize,
-                mask,
-                &mut remaining,
-            );
-            if remaining.none() {
-                break;
-            }
-        } else {
-            stack.push(node.first + 1);
-            stack.push(node.first);
-        }
+    #[inline(always)]
+    fn first_child_first(&self, _axis: u8) -> bool {
+        true
     }
-    blocked
+    #[inline(always)]
+    fn done(&self) -> bool {
+        self.remaining.none()
+    }
 }
 
 /// For every ray of `rays` (directions and `t_max`; the origins are ignored: every ray starts
@@ -191,7 +180,16 @@ fn batch<L: Lanes, S: NodeStack>(
         let bits = if p.active.none() {
             0
         } else {
-            occluded_packet(accel, &p, L::load(&t_min[start..]), t_max, stack).bitmask()
+            let mut q = OccludedFrom {
+                p: &p,
+                accel,
+                t_min: L::load(&t_min[start..]),
+                t_max,
+                remaining: p.active,
+                blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
+            };
+            traverse(accel, &mut q, stack);
+            q.blocked.bitmask()
         };
         for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;

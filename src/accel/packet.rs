@@ -210,41 +210,44 @@ fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
     active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
 }
 
-/// Nearest hits of one packet: updates `t_best` and `id_best` (leaf-order triangle ids as
-/// lane bits) where a lane finds a closer triangle.
-///
-/// Depth first; an inner node's children are visited in the order the first active lane's
-/// direction gives along the axis that separates them.
+/// What a depth-first packet traversal asks at each node: the closest-hit and occlusion
+/// queries here and the common-origin occlusion query of `from_point` share [`traverse`].
+pub(crate) trait PacketQuery<L: Lanes> {
+    /// Lanes still looking for a hit.
+    fn live(&self) -> L;
+    /// The lanes of `live` whose ray enters `node`'s box within their current range.
+    fn enter(&self, node: &Node, live: L) -> L;
+    /// Tests triangles `first..first + count` against the lanes of `mask`.
+    fn leaf(&mut self, first: usize, count: usize, mask: L);
+    /// Whether a node's first child is visited first when the children split along `axis`.
+    fn first_child_first(&self, axis: u8) -> bool;
+    /// Whether the query is answered for every lane (the traversal stops).
+    fn done(&self) -> bool;
+}
+
+/// Depth first over the flattened tree (or a sweep of every triangle when there is none): a
+/// popped node's box is tested against the live lanes (unless it equals its parent's) and
+/// skipped when none enters it.
 #[inline(always)]
-pub fn closest_packet<L: Lanes, S: NodeStack>(
+pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
     accel: &Accel,
-    p: &Packet<L>,
-    t_best: &mut L,
-    id_best: &mut L,
+    q: &mut Q,
     stack: &mut S,
 ) {
-    let tris = &accel.tris;
-    let leaf = |first: usize, count: usize, mask: L, t_best: &mut L, id_best: &mut L| {
-        for i in first..first + count {
-            let (hit, t) = intersect(p, tris, i, mask, *t_best);
-            if hit.any() {
-                *t_best = hit.select(t, *t_best);
-                *id_best = hit.select(L::splat_bits(i as u32), *id_best);
-            }
-        }
-    };
     if accel.nodes.is_empty() {
-        leaf(0, tris.len(), p.active, t_best, id_best);
+        let live = q.live();
+        q.leaf(0, accel.tris.len(), live);
         return;
     }
     stack.clear();
     stack.push(0);
     while let Some(ni) = stack.pop() {
         let node = &accel.nodes[ni as usize];
+        let live = q.live();
         let mask = if node.same_box_as_parent {
-            p.active
+            live
         } else {
-            box_hit(p, node, *t_best, p.active)
+            q.enter(node, live)
         };
         #[cfg(feature = "lane-stats")]
         super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
@@ -252,14 +255,11 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
             continue;
         }
         if node.count > 0 {
-            leaf(
-                node.first as usize,
-                node.count as usize,
-                mask,
-                t_best,
-                id_best,
-            );
-        } else if p.positive[node.axis as usize] {
+            q.leaf(node.first as usize, node.count as usize, mask);
+            if q.done() {
+                break;
+            }
+        } else if q.first_child_first(node.axis) {
             stack.push(node.first + 1);
             stack.push(node.first);
         } else {
@@ -269,69 +269,87 @@ pub fn closest_packet<L: Lanes, S: NodeStack>(
     }
 }
 
-/// Which lanes of `p` are blocked strictly between 0 and `t_max`.
-#[inline(always)]
-pub fn occluded_packet<L: Lanes, S: NodeStack>(
-    accel: &Accel,
-    p: &Packet<L>,
+/// Nearest hits of one packet: `t_best` and `id_best` (leaf-order triangle ids as lane bits)
+/// are updated where a lane finds a closer triangle. Children are visited in the order the
+/// first active lane's direction gives along the axis that separates them.
+struct Closest<'a, L: Lanes> {
+    p: &'a Packet<L>,
+    tris: &'a TriangleSoa,
+    t_best: L,
+    id_best: L,
+}
+
+impl<L: Lanes> PacketQuery<L> for Closest<'_, L> {
+    #[inline(always)]
+    fn live(&self) -> L {
+        self.p.active
+    }
+    #[inline(always)]
+    fn enter(&self, node: &Node, live: L) -> L {
+        box_hit(self.p, node, self.t_best, live)
+    }
+    #[inline(always)]
+    fn leaf(&mut self, first: usize, count: usize, mask: L) {
+        for i in first..first + count {
+            let (hit, t) = intersect(self.p, self.tris, i, mask, self.t_best);
+            if hit.any() {
+                self.t_best = hit.select(t, self.t_best);
+                self.id_best = hit.select(L::splat_bits(i as u32), self.id_best);
+            }
+        }
+    }
+    #[inline(always)]
+    fn first_child_first(&self, axis: u8) -> bool {
+        self.p.positive[axis as usize]
+    }
+    #[inline(always)]
+    fn done(&self) -> bool {
+        false
+    }
+}
+
+/// Which lanes of a packet are blocked strictly between 0 and `t_max`: a lane retires at its
+/// first hit, the packet when every lane has.
+struct Occluded<'a, L: Lanes> {
+    p: &'a Packet<L>,
+    tris: &'a TriangleSoa,
     t_max: L,
-    stack: &mut S,
-) -> L {
-    let tris = &accel.tris;
-    let mut remaining = p.active;
-    let mut blocked = L::splat(0.0).gt(L::splat(1.0)); // all false
-    let leaf = |first: usize, count: usize, mask: L, remaining: &mut L, blocked: &mut L| {
+    remaining: L,
+    blocked: L,
+}
+
+impl<L: Lanes> PacketQuery<L> for Occluded<'_, L> {
+    #[inline(always)]
+    fn live(&self) -> L {
+        self.remaining
+    }
+    #[inline(always)]
+    fn enter(&self, node: &Node, live: L) -> L {
+        box_hit(self.p, node, self.t_max, live)
+    }
+    #[inline(always)]
+    fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
         for i in first..first + count {
-            let (hit, _) = intersect(p, tris, i, mask, t_max);
+            let (hit, _) = intersect(self.p, self.tris, i, mask, self.t_max);
             if hit.any() {
-                *blocked = *blocked | hit;
-                *remaining = *remaining & !hit;
+                self.blocked = self.blocked | hit;
+                self.remaining = self.remaining & !hit;
                 mask = mask & !hit;
                 if mask.none() {
                     break;
                 }
             }
         }
-    };
-    if accel.nodes.is_empty() {
-        leaf(0, tris.len(), remaining, &mut remaining, &mut blocked);
-        return blocked;
     }
-    stack.clear();
-    stack.push(0);
-    while let Some(ni) = stack.pop() {
-        let node = &accel.nodes[ni as usize];
-        let mask = if node.same_box_as_parent {
-            remaining
-        } else {
-            box_hit(p, node, t_max, remaining)
-        };
-        #[cfg(feature = "lane-stats")]
-        super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
-        if mask.none() {
-            continue;
-        }
-        if node.count > 0 {
-            leaf(
-                node.first as usize,
-                node.count as usize,
-                mask,
-                &mut remaining,
-                &mut blocked,
-            );
-            if remaining.none() {
-                break;
-            }
-        } else if p.positive[node.axis as usize] {
-            stack.push(node.first + 1);
-            stack.push(node.first);
-        } else {
-            stack.push(node.first);
-            stack.push(node.first + 1);
-        }
+    #[inline(always)]
+    fn first_child_first(&self, axis: u8) -> bool {
+        self.p.positive[axis as usize]
     }
-    blocked
+    #[inline(always)]
+    fn done(&self) -> bool {
+        self.remaining.none()
+    }
 }
 
 /// Nearest hit of every ray of `rays` (padded to a multiple of `L::N`) into `hits`.
@@ -380,11 +398,15 @@ fn closest_batch<L: Lanes, S: NodeStack>(
 ) {
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
-        let mut t = L::load(&rays.t_max[start..]);
-        let mut id = L::splat_bits(NO_HIT);
-        closest_packet(accel, &p, &mut t, &mut id, stack);
-        t.store(&mut hits.t[start..]);
-        id.store_bits(&mut hits.tri[start..]);
+        let mut q = Closest {
+            p: &p,
+            tris: &accel.tris,
+            t_best: L::load(&rays.t_max[start..]),
+            id_best: L::splat_bits(NO_HIT),
+        };
+        traverse(accel, &mut q, stack);
+        q.t_best.store(&mut hits.t[start..]);
+        q.id_best.store_bits(&mut hits.tri[start..]);
     }
 }
 
@@ -398,7 +420,15 @@ fn occluded_batch<L: Lanes, S: NodeStack>(
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let t_max = L::load(&rays.t_max[start..]);
-        let bits = occluded_packet(accel, &p, t_max, stack).bitmask();
+        let mut q = Occluded {
+            p: &p,
+            tris: &accel.tris,
+            t_max,
+            remaining: p.active,
+            blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
+        };
+        traverse(accel, &mut q, stack);
+        let bits = q.blocked.bitmask();
         for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
         }
