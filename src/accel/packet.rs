@@ -5,7 +5,8 @@
 //! tested against every active lane whose current nearest hit lies beyond the box's entry, and
 //! the node is skipped when no lane is left. In a leaf each triangle is broadcast to all lanes
 //! and Möller–Trumbore runs on all of them at once. Shadow packets retire a lane at its first
-//! hit and stop when every lane is retired.
+//! hit and stop when every lane is retired. One loop, `traverse`, serves every query: what
+//! differs (box test, leaf test, child order, when to stop) is a `PacketQuery`.
 //!
 //! Numerics: a zero direction component is replaced by ±1e-30 before inverting, so the slab
 //! test never computes 0 × ∞ (a ray starting on a slab plane counts as inside it); the exit
