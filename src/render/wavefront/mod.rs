@@ -352,7 +352,9 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
         (true, false) => spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays),
         (true, true) => {
             let len = spawn_sampled(prep, sc, level);
-            if prep.options.regroup {
+            // Only batches that can hold glossy or inter-reflection rays: mirror and glass
+            // rays alone measured slower regrouped (PERF.md).
+            if prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0) {
                 regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
             }
             len
