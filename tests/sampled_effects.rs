@@ -23,6 +23,17 @@ fn small_cornell() -> Scene {
     s
 }
 
+/// A diffuse grey of albedo 0.5.
+fn grey() -> lancer::scene::Material {
+    material(
+        "grey",
+        MaterialKind::Diffuse,
+        Vec3::splat(0.5),
+        Vec3::ZERO,
+        1.0,
+    )
+}
+
 fn mean(image: &Image) -> Vec3 {
     image.pixels.iter().copied().sum::<Vec3>() / image.pixels.len() as f32
 }
@@ -155,13 +166,7 @@ fn glossy_converges_to_the_mirror() {
 /// area light of side `side` at the same place facing down, with radiance I / area.
 fn lit_floor(area: Option<f32>, physical: bool) -> Scene {
     let floor = quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::Z * 2.0, Vec3::X * 2.0);
-    let grey = material(
-        "grey",
-        MaterialKind::Diffuse,
-        Vec3::splat(0.5),
-        Vec3::ZERO,
-        1.0,
-    );
+    let grey = grey();
     let (height, intensity) = (20.0, 400.0);
     let mut s = scene(
         vec![(floor.to_vec(), 0)],
@@ -234,13 +239,7 @@ fn area_lights_are_visible_from_the_front() {
 fn occlusion_darkens_corners_only() {
     let floor = quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::Z * 10.0, Vec3::X * 10.0);
     let wall = quad(Vec3::new(-5.0, 0.0, 0.0), Vec3::Y * 5.0, Vec3::X * 10.0);
-    let grey = material(
-        "grey",
-        MaterialKind::Diffuse,
-        Vec3::splat(0.5),
-        Vec3::ZERO,
-        1.0,
-    );
+    let grey = grey();
     let mut s = scene(
         vec![(floor.to_vec(), 0), (wall.to_vec(), 0)],
         vec![grey],
