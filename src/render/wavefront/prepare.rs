@@ -57,6 +57,9 @@ impl ShadowAccel {
     /// Leaves out the triangles that cannot block `light`'s shadow rays, when the scene is
     /// small enough to check and that leaves out any.
     pub(super) fn new(scene: &Scene, light: Vec3, options: AccelOptions) -> Self {
+        if scene.triangles.len() > crate::accel::occluders::MAX_CHECKED {
+            return ShadowAccel::Scene; // too large to check: skip the scan for the magnitude
+        }
         // Every coordinate a hit point or ray origin is computed from: the offset rule's
         // magnitude is at most this, and the offset at most twice its offset (slack).
         let magnitude = scene
