@@ -131,7 +131,7 @@ struct RenderArgs {
     /// else 8.
     #[arg(long, value_enum, default_value_t = PacketWidth::default())]
     lanes: PacketWidth,
-    /// Packet engine: BVH build preset of obvhs (faster builds give slower traversal).
+    /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.
     #[arg(long, value_enum, default_value_t = BuildQuality::default())]
     bvh_quality: BuildQuality,
     /// Packet engine: tile side in pixels (1 to 1024).

@@ -1,6 +1,7 @@
-//! The packet engine's BVH: built by obvhs (BVH2 with PLOC), then flattened into our own node
-//! array: depth-first, the two children of a node adjacent, leaves pointing at contiguous
-//! `TriangleSoa` ranges, and each inner node marked with the axis that orders its children.
+//! The packet engine's BVH nodes: depth-first, the two children of a node adjacent, leaves
+//! pointing at contiguous `TriangleSoa` ranges, and each inner node marked with the axis that
+//! orders its children. Built by our binned SAH builder ([`super::build`], the default), or
+//! for comparison by one of obvhs's PLOC presets and then flattened into this layout.
 
 use std::time::Duration;
 
@@ -25,13 +26,16 @@ pub struct Node {
     pub same_box_as_parent: bool,
 }
 
-/// Build quality presets of obvhs, chosen by measurement (PERF.md).
+/// Which builder: our binned SAH (the default: bounded cost on any input, PERF.md), or one of
+/// obvhs's PLOC presets, kept for comparison (their cost grows as n² on meshes of coincident
+/// triangles).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum BuildQuality {
+    #[default]
+    Sah,
     Fastest,
     VeryFast,
     Fast,
-    #[default]
     Medium,
     Slow,
 }
@@ -42,19 +46,23 @@ impl BuildQuality {
             BuildQuality::Fastest => BvhBuildParams::fastest_build(),
             BuildQuality::VeryFast => BvhBuildParams::very_fast_build(),
             BuildQuality::Fast => BvhBuildParams::fast_build(),
-            BuildQuality::Medium => BvhBuildParams::medium_build(),
+            BuildQuality::Medium | BuildQuality::Sah => BvhBuildParams::medium_build(),
             BuildQuality::Slow => BvhBuildParams::slow_build(),
         }
     }
 }
 
-/// Builds the tree; returns the nodes and the triangle order its leaves index.
+/// Builds the tree; returns the nodes, the triangle order its leaves index and the depth.
 pub fn build(
     triangles: &[[Vec3; 3]],
     quality: BuildQuality,
     max_leaf: u32,
     pre_split: bool,
 ) -> (Vec<Node>, Vec<u32>, usize) {
+    if quality == BuildQuality::Sah {
+        let built = super::build::build(triangles, max_leaf);
+        return (built.nodes, built.order, built.depth);
+    }
     let tris: Vec<Triangle> = triangles
         .iter()
         .map(|t| Triangle {

@@ -6,6 +6,7 @@
 //! enough (at most [`AccelOptions::flat_max`] triangles) gets no tree: every packet sweeps the
 //! SoA arrays, which measures faster than descending a tree that size (PERF.md).
 
+pub mod build;
 pub mod bvh;
 pub mod from_point;
 pub mod lane_stats;

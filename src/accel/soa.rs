@@ -3,6 +3,7 @@
 //! triangle and broadcasts them to every lane of a packet.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
@@ -25,18 +26,58 @@ pub struct TriangleSoa {
 }
 
 impl TriangleSoa {
-    /// The scene's triangles in the order `order` gives (indices into `triangles`).
+    /// The scene's triangles in the order `order` gives (indices into `triangles`), gathered
+    /// in chunks on every core and joined in order.
     pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
+        const CHUNK: usize = 1 << 15;
+        if order.len() <= CHUNK {
+            return Self::gather_one(triangles, materials, order);
+        }
+        let parts: Vec<TriangleSoa> = order
+            .par_chunks(CHUNK)
+            .map(|c| Self::gather_one(triangles, materials, c))
+            .collect();
         let mut s = TriangleSoa::default();
-        let n = order.len();
-        for a in
-            s.v0.iter_mut()
-                .chain(s.e1.iter_mut())
-                .chain(s.e2.iter_mut())
-                .chain(s.normal.iter_mut())
-        {
+        s.reserve(order.len());
+        for p in parts {
+            for (a, b) in s.arrays_mut().into_iter().zip(p.arrays()) {
+                a.extend_from_slice(b);
+            }
+            s.edge_tol.extend_from_slice(&p.edge_tol);
+            s.material.extend_from_slice(&p.material);
+            s.source.extend_from_slice(&p.source);
+        }
+        s
+    }
+
+    fn arrays_mut(&mut self) -> [&mut Vec<f32>; 12] {
+        let [a, b, c] = &mut self.v0;
+        let [d, e, f] = &mut self.e1;
+        let [g, h, i] = &mut self.e2;
+        let [j, k, l] = &mut self.normal;
+        [a, b, c, d, e, f, g, h, i, j, k, l]
+    }
+
+    fn arrays(&self) -> [&Vec<f32>; 12] {
+        let [a, b, c] = &self.v0;
+        let [d, e, f] = &self.e1;
+        let [g, h, i] = &self.e2;
+        let [j, k, l] = &self.normal;
+        [a, b, c, d, e, f, g, h, i, j, k, l]
+    }
+
+    fn reserve(&mut self, n: usize) {
+        for a in self.arrays_mut() {
             a.reserve_exact(n);
         }
+        self.edge_tol.reserve_exact(n);
+        self.material.reserve_exact(n);
+        self.source.reserve_exact(n);
+    }
+
+    fn gather_one(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
+        let mut s = TriangleSoa::default();
+        s.reserve(order.len());
         for &i in order {
             let [a, b, c] = triangles[i as usize];
             // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.

@@ -7,6 +7,7 @@
 pub mod effects;
 pub mod offset;
 pub mod reference;
+pub mod reference_tree;
 pub mod sampling;
 pub mod shading;
 pub mod wavefront;

@@ -4,17 +4,17 @@
 //! test is the watertight one of Woop et al., see `Triangle::intersect`); it implements the
 //! shading of `../shared/docs/seed-room.md` line by line. Scenes of up to
 //! [`BRUTE_FORCE_MAX_TRIANGLES`] triangles are intersected by testing every triangle; larger ones
-//! use obvhs's own BVH2 and single-ray traversal (so the oracle shares no traversal code with the
+//! use obvhs's single-ray BVH2 traversal over a median-split tree of our own
+//! ([`super::reference_tree`]; so the oracle shares neither traversal nor build code with the
 //! packet engine), built over triangle boxes padded enough that f32 box tests can never reject
 //! a triangle the f64 triangle test would hit. Self-intersection: [`super::offset`].
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
 use obvhs::{
-    Boundable, BvhBuildParams,
     aabb::Aabb,
-    bvh2::{Bvh2, builder::build_bvh2},
+    bvh2::Bvh2,
     ray::{Ray, RayHit},
 };
 use rayon::prelude::*;
@@ -24,6 +24,7 @@ use super::effects::{
     glossy_direction, occlusion_direction, phong_term,
 };
 use super::offset::{shadow_segment, spawn_origin};
+use super::reference_tree::median_split_tree;
 use super::sampling::{child_key, pixel_sample, root_key, slot};
 use super::shading::{reflect, refract};
 use super::{Progress, RayCounts, RenderOutput, path};
@@ -109,14 +110,6 @@ impl Triangle {
     }
 }
 
-struct PaddedBox(Aabb);
-
-impl Boundable for PaddedBox {
-    fn aabb(&self) -> Aabb {
-        self.0
-    }
-}
-
 /// The scene prepared for the reference renderer.
 pub struct Reference<'s> {
     scene: &'s Scene,
@@ -147,20 +140,16 @@ impl<'s> Reference<'s> {
                 .max_element()
                 .max(scene.camera.eye.abs().max_element() as f32);
             let pad = Vec3A::splat(magnitude * BOX_PADDING);
-            let boxes: Vec<PaddedBox> = scene
+            let boxes: Vec<Aabb> = scene
                 .triangles
                 .iter()
                 .map(|t| {
                     let lo = Vec3A::from(t[0].min(t[1]).min(t[2]));
                     let hi = Vec3A::from(t[0].max(t[1]).max(t[2]));
-                    PaddedBox(Aabb::new(lo - pad, hi + pad))
+                    Aabb::new(lo - pad, hi + pad)
                 })
                 .collect();
-            build_bvh2(
-                &boxes,
-                BvhBuildParams::fast_build(),
-                &mut Duration::default(),
-            )
+            median_split_tree(&boxes)
         });
         Reference {
             scene,

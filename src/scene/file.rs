@@ -132,13 +132,13 @@ fn line_col(text: &str, at: usize) -> (usize, usize) {
 }
 
 pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read scene file: {e}")))?;
+    let text = super::input::read_text_checked(path, "scene file", super::input::MAX_TEXT_BYTES)?;
     let parsed: SceneFile = toml::from_str(&text).map_err(|e| {
         let (location, quoted) = match e.span() {
             Some(span) => {
                 let (l, c) = line_col(&text, span.start);
-                let line_text = text.lines().nth(l - 1).unwrap_or("").trim();
+                let line_text =
+                    super::obj_parse::quote(text.lines().nth(l - 1).unwrap_or("").trim());
                 (
                     Some(format!("line {l}, column {c}")),
                     format!(" (in `{line_text}`)"),
@@ -227,8 +227,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
 
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
-    let mut triangles = Vec::new();
-    let mut triangle_material = Vec::new();
+    let mut all = obj::LoadedMesh::default();
     let mut overrides = Vec::new();
     if parsed.mesh.is_empty() {
         return Err(Error::input(path, None, "the scene has no [[mesh]]"));
@@ -263,11 +262,10 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
             ));
         }
         let mesh = obj::load_obj(&file, &transform, &mut table, &mut warnings)?;
-        let start = triangles.len();
-        triangles.extend(mesh.triangles);
-        triangle_material.extend(mesh.materials);
+        let start = all.triangles.len();
+        all.append(mesh);
         if let Some(name) = &m.material {
-            overrides.push((i, start..triangles.len(), name.clone()));
+            overrides.push((i, start..all.triangles.len(), name.clone()));
         }
     }
 
@@ -282,12 +280,12 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
                 format!("no material named {name} in the mesh's MTL or a [material.{name}] table"),
             )
         })?;
-        triangle_material[range].fill(id);
+        all.materials[range].fill(id);
     }
 
-    let offset = super::place(&triangles);
-    let (triangles, triangle_material, dropped, too_far) =
-        super::round_triangles(&triangles, &triangle_material, offset);
+    let offset = super::place(&all);
+    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&all, offset);
+    drop(all);
     warn_dropped(path, dropped, too_far, &mut warnings);
     let shift = |p: [f64; 3]| DVec3::from(p) - offset;
     let camera = Camera::new(shift(c.eye), shift(c.look_at), c.up.into(), c.vfov)
@@ -410,9 +408,9 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
     let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;
-    let offset = super::place(&mesh.triangles);
-    let (triangles, triangle_material, dropped, too_far) =
-        super::round_triangles(&mesh.triangles, &mesh.materials, offset);
+    let offset = super::place(&mesh);
+    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&mesh, offset);
+    drop(mesh);
     warn_dropped(path, dropped, too_far, &mut warnings);
     let probe = Scene {
         triangles,

@@ -8,13 +8,16 @@
 
 pub mod camera;
 pub mod file;
+pub mod input;
 pub mod material;
 pub mod obj;
+pub mod obj_parse;
 pub mod procedural;
 
 use std::path::Path;
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 pub use camera::Camera;
 pub use material::{Material, MaterialKind};
@@ -331,12 +334,20 @@ impl Scene {
 /// translated far away (say by 1e4) renders like the original. Positions are translated in f64
 /// (exact for f32 inputs and moderate offsets), so the offset is zero unless the scene's centre
 /// lies farther from the origin than twice its half extent: then it is the bounds' centre.
-pub fn place(triangles: &[[DVec3; 3]]) -> DVec3 {
-    let mut it = triangles.iter().flatten();
-    let Some(&first) = it.next() else {
+pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
+    if mesh.triangles.is_empty() {
         return DVec3::ZERO;
+    }
+    // Bounds of the corners (not of every vertex: unused and skipped ones do not count).
+    let p = &mesh.positions;
+    let bounds = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| p[i as usize]);
+        (a.min(b).min(c), a.max(b).max(c))
     };
-    let (lo, hi) = it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let (lo, hi) = mesh.triangles.par_iter().map(bounds).reduce(
+        || (DVec3::INFINITY, DVec3::NEG_INFINITY),
+        |(a, b), (c, d)| (a.min(c), b.max(d)),
+    );
     let centre = (lo + hi) * 0.5;
     let half = ((hi - lo) * 0.5).max_element();
     if centre.abs().max_element() > 2.0 * half {
@@ -346,31 +357,46 @@ pub fn place(triangles: &[[DVec3; 3]]) -> DVec3 {
     }
 }
 
-/// Triangles moved by `-offset` and rounded to f32; triangles that rounding makes zero-area
-/// are dropped (with their material) and counted (first count), and so are triangles beyond
-/// [`MAX_COORDINATE`] (second count).
+/// The triangles moved by `-offset` and rounded to f32, with their materials (on every core);
+/// triangles that rounding makes zero-area are dropped and counted (first count), and so are
+/// triangles beyond [`MAX_COORDINATE`] (second count).
 pub fn round_triangles(
-    triangles: &[[DVec3; 3]],
-    materials: &[u32],
+    mesh: &obj::LoadedMesh,
     offset: DVec3,
 ) -> (Vec<[Vec3; 3]>, Vec<u32>, usize, usize) {
-    let mut out = Vec::with_capacity(triangles.len());
-    let mut mats = Vec::with_capacity(triangles.len());
-    let mut dropped = 0;
-    let mut too_far = 0;
-    for (t, &m) in triangles.iter().zip(materials) {
-        let r = t.map(|v| (v - offset).as_vec3());
-        if !in_range(&r) {
-            too_far += 1;
-            continue;
-        }
-        let [a, b, c] = r.map(|v| v.as_dvec3());
-        if (b - a).cross(c - a) == DVec3::ZERO {
-            dropped += 1;
-            continue;
-        }
-        out.push(r);
-        mats.push(m);
+    let rounded: Vec<Vec3> = mesh
+        .positions
+        .par_iter()
+        .map(|&v| (v - offset).as_vec3())
+        .collect();
+    // Indexed collects write in place; the rare dropped triangles are removed afterwards.
+    let mut out: Vec<[Vec3; 3]> = mesh
+        .triangles
+        .par_iter()
+        .map(|t| t.map(|i| rounded[i as usize]))
+        .collect();
+    drop(rounded);
+    let fate: Vec<u8> = out
+        .par_iter()
+        .map(|r| {
+            let [a, b, c] = r.map(|v| v.as_dvec3());
+            if !in_range(r) {
+                2
+            } else if (b - a).cross(c - a) == DVec3::ZERO {
+                1
+            } else {
+                0
+            }
+        })
+        .collect();
+    let dropped = fate.iter().filter(|&&f| f == 1).count();
+    let too_far = fate.iter().filter(|&&f| f == 2).count();
+    let mut mats = mesh.materials.clone();
+    if dropped + too_far > 0 {
+        let mut keep = fate.iter().map(|&f| f == 0);
+        out.retain(|_| keep.next().unwrap_or(false));
+        let mut keep = fate.iter().map(|&f| f == 0);
+        mats.retain(|_| keep.next().unwrap_or(false));
     }
     (out, mats, dropped, too_far)
 }

@@ -1,8 +1,10 @@
-//! OBJ and MTL input through tobj: triangles with their material ids, and the MTL parameters
-//! turned into [`Material`]s.
+//! OBJ and MTL input: triangles with their material ids, and the MTL parameters turned into
+//! [`Material`]s. OBJ text is parsed by our parallel parser ([`super::obj_parse`]), MTL text by
+//! tobj; [`load_obj_tobj`] reads OBJ through tobj too, as the reference the tests compare with.
 //!
-//! tobj reports *what* is wrong but not *where*; when it fails, [`locate_obj_problem`] re-reads
-//! the text to name the first offending line, so the user gets `file:line: message`.
+//! tobj reports *what* is wrong but not *where*; when it fails, [`locate_obj_problem`] and
+//! [`locate_mtl_problem`] re-read the text to name the first offending line, so the user gets
+//! `file:line: message`.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -10,8 +12,11 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
 
+use super::input;
 use super::material::{Material, MaterialKind};
+use super::obj_parse::{Statement, parse_obj};
 use crate::error::{Error, Result};
 
 /// All materials of a scene, looked up by name. The first definition of a name wins.
@@ -86,25 +91,263 @@ impl MeshTransform {
     }
 }
 
-/// Triangles of one OBJ after its transform, still in f64: the scene is placed (and rounded
-/// to f32) only once every mesh is known (see `scene::place`).
+/// One OBJ after its transform, still in f64 and indexed (a vertex shared by six triangles is
+/// stored once): the scene is placed (and rounded to f32) only once every mesh is known (see
+/// `scene::place`). Every triangle's corners are finite and within f32's range, and the
+/// triangle has a non-zero area in f64.
 #[derive(Debug, Default)]
 pub struct LoadedMesh {
-    pub triangles: Vec<[DVec3; 3]>,
+    pub positions: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
     pub materials: Vec<u32>,
+}
+
+impl LoadedMesh {
+    /// The corners of every triangle (for comparisons: the index layout may differ between
+    /// two loaders of the same file).
+    pub fn corners(&self) -> Vec<[DVec3; 3]> {
+        self.triangles
+            .iter()
+            .map(|t| t.map(|i| self.positions[i as usize]))
+            .collect()
+    }
+
+    /// Appends `other`, moving its indices past this mesh's positions.
+    pub fn append(&mut self, other: LoadedMesh) {
+        if self.positions.is_empty() && self.triangles.is_empty() {
+            *self = other;
+            return;
+        }
+        let base = self.positions.len() as u32;
+        self.positions.extend(other.positions);
+        self.triangles
+            .extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
+        self.materials.extend(other.materials);
+    }
 }
 
 /// Loads `path` (triangulating polygons, accepting negative indices, resolving `mtllib`
 /// relative to the OBJ), adding its materials to `table`. Problems that can be worked around
-/// are pushed to `warnings`; the rest are errors naming the file and line.
+/// are pushed to `warnings`; the rest are errors naming the file and line. The text is parsed
+/// on every core ([`super::obj_parse`]); [`load_obj_tobj`] reads the same files through tobj,
+/// the semantic reference the tests compare with.
 pub fn load_obj(
     path: &Path,
     transform: &MeshTransform,
     table: &mut MaterialTable,
     warnings: &mut Vec<String>,
 ) -> Result<LoadedMesh> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read OBJ file: {e}")))?;
+    let bytes = input::read_checked(path, "OBJ file", input::MAX_MESH_BYTES)?;
+    let parsed = parse_obj(&bytes)
+        .map_err(|e| Error::input(path, Some(format!("line {}", e.line)), e.message))?;
+    drop(bytes);
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+
+    // Material statements in file order, as one pass reads them: `usemtl` names a material of
+    // the libraries loaded before it (a later definition of a name replaces the earlier in
+    // that lookup, as in tobj; `MaterialTable` then keeps the first definition's values).
+    let mut mtl_materials: Vec<tobj::Material> = Vec::new();
+    let mut by_name: HashMap<String, usize> = HashMap::new();
+    let mut runs: Vec<(usize, Option<usize>)> = vec![(0, None)];
+    let mut used: Vec<&str> = Vec::new();
+    let mut mtl_missing = false;
+    for (first_triangle, statement) in &parsed.statements {
+        match statement {
+            Statement::MtlLib(name) => {
+                let full = dir.join(name);
+                match load_mtl_checked(&full)? {
+                    Some(materials) => {
+                        for m in materials {
+                            by_name.insert(m.name.clone(), mtl_materials.len());
+                            mtl_materials.push(m);
+                        }
+                    }
+                    None => {
+                        mtl_missing = true;
+                        warnings.push(format!(
+                            "{}: material library {} not found; its faces use the default grey material",
+                            path.display(),
+                            full.display()
+                        ));
+                    }
+                }
+            }
+            Statement::UseMtl(name) => {
+                runs.push((*first_triangle, by_name.get(name).copied()));
+                used.push(name);
+            }
+        }
+    }
+    let ids = add_materials(path, &mtl_materials, table, warnings);
+    warn_undefined(
+        path,
+        used.into_iter(),
+        mtl_missing,
+        &mtl_materials,
+        warnings,
+    );
+
+    // The material of every triangle, from the runs of `usemtl`.
+    let mut material_of = Vec::with_capacity(parsed.triangles.len());
+    for (k, &(start, mtl)) in runs.iter().enumerate() {
+        let end = runs.get(k + 1).map_or(parsed.triangles.len(), |r| r.0);
+        if end > start {
+            let id = match mtl {
+                Some(i) => ids[i],
+                None => table.default_id(),
+            };
+            material_of.resize(end, id);
+        }
+    }
+    Ok(transform_mesh(
+        path,
+        &parsed.positions,
+        parsed.triangles,
+        material_of,
+        transform,
+        warnings,
+    ))
+}
+
+/// The materials of an MTL file, `None` if it does not exist; other problems are errors naming
+/// the file and line.
+fn load_mtl_checked(path: &Path) -> Result<Option<Vec<tobj::Material>>> {
+    if matches!(std::fs::metadata(path), Err(e) if e.kind() == std::io::ErrorKind::NotFound) {
+        return Ok(None);
+    }
+    let text = input::read_text_checked(path, "material library", input::MAX_TEXT_BYTES)?;
+    match tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())) {
+        Ok((materials, _)) => Ok(Some(materials)),
+        Err(err) => {
+            let (line, message) = locate_mtl_problem(&text)
+                .map(|(l, m)| (Some(format!("line {l}")), m))
+                .unwrap_or((None, err.to_string()));
+            Err(Error::input(path, line, message))
+        }
+    }
+}
+
+/// Adds an OBJ's MTL materials to `table` (warning when a name comes back with other values);
+/// returns the table id of each.
+fn add_materials(
+    path: &Path,
+    materials: &[tobj::Material],
+    table: &mut MaterialTable,
+    warnings: &mut Vec<String>,
+) -> Vec<u32> {
+    let mut ids = Vec::with_capacity(materials.len());
+    for m in materials {
+        let converted = convert_mtl(path, m, warnings);
+        if table
+            .find(&m.name)
+            .is_some_and(|id| table.list[id as usize] != converted)
+        {
+            warnings.push(format!(
+                "{}: material {} is defined again with other values; the first definition is kept",
+                path.display(),
+                m.name
+            ));
+        }
+        ids.push(table.insert(converted));
+    }
+    ids
+}
+
+/// One warning per `usemtl` name no library defines (none when a library is missing: that
+/// has had its warning).
+fn warn_undefined<'a>(
+    path: &Path,
+    used: impl Iterator<Item = &'a str>,
+    mtl_missing: bool,
+    materials: &[tobj::Material],
+    warnings: &mut Vec<String>,
+) {
+    if mtl_missing {
+        return;
+    }
+    for name in used {
+        if !materials.iter().any(|m| m.name == name)
+            && !warnings
+                .iter()
+                .any(|w| w.contains(&format!("material {name} ")))
+        {
+            warnings.push(format!(
+                "{}: material {name} is not defined; its faces use the default grey material",
+                path.display()
+            ));
+        }
+    }
+}
+
+/// Applies `transform` in f64 to every vertex, and keeps the triangles whose corners are all
+/// finite (within f32's range) and whose area is not zero, counting those skipped (on every
+/// core).
+fn transform_mesh(
+    path: &Path,
+    positions: &[[f32; 3]],
+    mut triangles: Vec<[u32; 3]>,
+    mut materials: Vec<u32>,
+    transform: &MeshTransform,
+    warnings: &mut Vec<String>,
+) -> LoadedMesh {
+    let m = transform.matrix();
+    let positions: Vec<DVec3> = positions
+        .par_iter()
+        .map(|&p| m * DVec3::from(p.map(f64::from)) + transform.translate)
+        .collect();
+    // Beyond f32's range a coordinate cannot be rendered either.
+    let usable = |v: &DVec3| v.is_finite() && v.abs().max_element() <= f32::MAX as f64;
+    // 0: kept, 1: a corner not finite, 2: zero area. Indexed collects write in place; the
+    // rare skipped triangles are removed afterwards.
+    let fate: Vec<u8> = triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            if !(usable(&a) && usable(&b) && usable(&c)) {
+                1
+            } else if (b - a).cross(c - a) == DVec3::ZERO {
+                2
+            } else {
+                0
+            }
+        })
+        .collect();
+    let non_finite = fate.iter().filter(|&&f| f == 1).count();
+    let zero_area = fate.iter().filter(|&&f| f == 2).count();
+    if non_finite + zero_area > 0 {
+        let mut keep = fate.iter().map(|&f| f == 0);
+        triangles.retain(|_| keep.next().unwrap_or(false));
+        let mut keep = fate.iter().map(|&f| f == 0);
+        materials.retain(|_| keep.next().unwrap_or(false));
+    }
+    if non_finite > 0 {
+        warnings.push(format!(
+            "{}: skipped {non_finite} triangle(s) with NaN or infinite vertex coordinates",
+            path.display()
+        ));
+    }
+    if zero_area > 0 {
+        warnings.push(format!(
+            "{}: skipped {zero_area} zero-area triangle(s)",
+            path.display()
+        ));
+    }
+    LoadedMesh {
+        positions,
+        triangles,
+        materials,
+    }
+}
+
+/// [`load_obj`] through tobj, one thread: the semantic reference for the parallel parser
+/// (`tests/obj_loader.rs` requires the same triangles, materials and warnings from both).
+pub fn load_obj_tobj(
+    path: &Path,
+    transform: &MeshTransform,
+    table: &mut MaterialTable,
+    warnings: &mut Vec<String>,
+) -> Result<LoadedMesh> {
+    let text = input::read_text_checked(path, "OBJ file", input::MAX_MESH_BYTES)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_problems: RefCell<Vec<(PathBuf, tobj::LoadError)>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
@@ -148,92 +391,37 @@ pub fn load_obj(
         }
     }
     let materials = materials.unwrap_or_default();
-    let mut ids = Vec::with_capacity(materials.len());
-    for m in &materials {
-        let converted = convert_mtl(path, m, warnings);
-        if table
-            .find(&m.name)
-            .is_some_and(|id| table.list[id as usize] != converted)
-        {
-            warnings.push(format!(
-                "{}: material {} is defined again with other values; the first definition is kept",
-                path.display(),
-                m.name
-            ));
-        }
-        ids.push(table.insert(converted));
-    }
-    // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves
-    // (unless the library itself is missing, which has had its one warning).
-    for name in text
+    let ids = add_materials(path, &materials, table, warnings);
+    // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves.
+    let used = text
         .lines()
         .filter_map(|l| l.trim_start().strip_prefix("usemtl"))
         .map(str::trim)
-        .filter(|n| !n.is_empty())
-    {
-        if !mtl_missing
-            && !materials.iter().any(|m| m.name == name)
-            && !warnings
-                .iter()
-                .any(|w| w.contains(&format!("material {name} ")))
-        {
-            warnings.push(format!(
-                "{}: material {name} is not defined; its faces use the default grey material",
-                path.display()
-            ));
-        }
-    }
+        .filter(|n| !n.is_empty());
+    warn_undefined(path, used, mtl_missing, &materials, warnings);
 
-    let m = transform.matrix();
-    let mut out = LoadedMesh::default();
-    let (mut non_finite, mut zero_area) = (0usize, 0usize);
+    let (mut positions, mut triangles, mut material_of) = (Vec::new(), Vec::new(), Vec::new());
     for model in &models {
         let mesh = &model.mesh;
         let material = match mesh.material_id {
             Some(i) if i < ids.len() => ids[i],
             _ => table.default_id(),
         };
+        let base = positions.len() as u32;
+        positions.extend(mesh.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
         for tri in mesh.indices.chunks_exact(3) {
-            let p = |k: usize| {
-                let i = tri[k] as usize * 3;
-                let v = DVec3::new(
-                    mesh.positions[i] as f64,
-                    mesh.positions[i + 1] as f64,
-                    mesh.positions[i + 2] as f64,
-                );
-                m * v + transform.translate
-            };
-            let t = [p(0), p(1), p(2)];
-            // Beyond f32's range a coordinate cannot be rendered either.
-            if !t
-                .iter()
-                .all(|v| v.is_finite() && v.abs().max_element() <= f32::MAX as f64)
-            {
-                non_finite += 1;
-                continue;
-            }
-            let [a, b, c] = t;
-            if (b - a).cross(c - a) == DVec3::ZERO {
-                zero_area += 1;
-                continue;
-            }
-            out.triangles.push(t);
-            out.materials.push(material);
+            triangles.push([tri[0] + base, tri[1] + base, tri[2] + base]);
+            material_of.push(material);
         }
     }
-    if non_finite > 0 {
-        warnings.push(format!(
-            "{}: skipped {non_finite} triangle(s) with NaN or infinite vertex coordinates",
-            path.display()
-        ));
-    }
-    if zero_area > 0 {
-        warnings.push(format!(
-            "{}: skipped {zero_area} zero-area triangle(s)",
-            path.display()
-        ));
-    }
-    Ok(out)
+    Ok(transform_mesh(
+        path,
+        &positions,
+        triangles,
+        material_of,
+        transform,
+        warnings,
+    ))
 }
 
 /// The lancer material for an MTL entry. Missing values: Kd 0.6 grey, Ka = Kd, Ks 0, Ns 1,

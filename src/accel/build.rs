@@ -1,0 +1,646 @@
+//! The packet engine's BVH builder: top-down binned SAH over triangle boxes, written straight
+//! into the flattened [`Node`] layout (depth-first, the two children of a node adjacent, the
+//! child on the split axis' negative side first), with the leaves' triangles contiguous.
+//!
+//! Data enters as the triangle list and leaves as nodes plus the triangle order the leaves
+//! index. The build runs in two phases: the top of the tree is split on the calling thread
+//! (binning large ranges on every core) until each open range is small enough to be a task;
+//! the tasks then build their subtrees in parallel into their own node arrays, which are
+//! joined once at the end.
+//!
+//! Bounded cost whatever the input (hostile scenes included): every level of the tree costs at
+//! most one pass over its triangles, and the SAH is used only down to [`SAH_DEPTH_LIMIT`];
+//! deeper ranges are split at the median, so no input takes more than
+//! (`SAH_DEPTH_LIMIT` + log₂ n) passes. Triangles whose centroids coincide (a mesh of copies of
+//! one triangle) are split in halves by position. [`Built::work`] counts the triangles visited,
+//! so tests can check that bound without timing anything.
+
+use glam::{Vec3, Vec3A};
+use rayon::prelude::*;
+
+use super::bvh::Node;
+
+/// Bins per axis for the SAH sweep.
+const BINS: usize = 16;
+/// Below this depth the SAH chooses splits; from it on, the centroid median does (which
+/// bounds the depth by this plus log₂ n, and the work by as many passes over the input).
+pub const SAH_DEPTH_LIMIT: u32 = 48;
+/// Ranges of at least this many triangles are binned on every core.
+const PARALLEL_BINNING_MIN: usize = 1 << 16;
+/// Smallest range handed to a parallel task (larger scenes: n / 64).
+const TASK_MIN: usize = 4096;
+
+/// A triangle's box, as the builder moves it around.
+#[derive(Clone, Copy, Debug)]
+struct Prim {
+    lo: Vec3A,
+    hi: Vec3A,
+}
+
+impl Prim {
+    /// Twice the centroid (the builder only compares centroids).
+    #[inline(always)]
+    fn centroid2(&self) -> Vec3A {
+        self.lo + self.hi
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Bounds {
+    lo: Vec3A,
+    hi: Vec3A,
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds {
+        lo: Vec3A::splat(f32::INFINITY),
+        hi: Vec3A::splat(f32::NEG_INFINITY),
+    };
+
+    #[inline(always)]
+    fn grow(&mut self, lo: Vec3A, hi: Vec3A) {
+        self.lo = self.lo.min(lo);
+        self.hi = self.hi.max(hi);
+    }
+
+    #[inline(always)]
+    fn union(self, o: Bounds) -> Bounds {
+        Bounds {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
+    /// Half the surface area (0 for an empty box).
+    fn half_area(&self) -> f32 {
+        let e = (self.hi - self.lo).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+}
+
+/// What a range of triangles needs to be split: its box and its centroids' (doubled) box.
+#[derive(Clone, Copy, Debug)]
+struct RangeGeom {
+    bounds: Bounds,
+    centroids: Bounds,
+}
+
+fn geom_of(prims: &[Prim]) -> RangeGeom {
+    let fold = |prims: &[Prim]| {
+        let (mut bounds, mut centroids) = (Bounds::EMPTY, Bounds::EMPTY);
+        for p in prims {
+            bounds.grow(p.lo, p.hi);
+            let c = p.centroid2();
+            centroids.grow(c, c);
+        }
+        RangeGeom { bounds, centroids }
+    };
+    if prims.len() >= PARALLEL_BINNING_MIN {
+        prims.par_chunks(PARALLEL_BINNING_MIN / 4).map(fold).reduce(
+            || RangeGeom {
+                bounds: Bounds::EMPTY,
+                centroids: Bounds::EMPTY,
+            },
+            |a, b| RangeGeom {
+                bounds: a.bounds.union(b.bounds),
+                centroids: a.centroids.union(b.centroids),
+            },
+        )
+    } else {
+        fold(prims)
+    }
+}
+
+/// The tree: nodes in the layout of [`Node`], the triangle order its leaves index, the depth
+/// (for traversal stacks) and the triangles visited while building.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub nodes: Vec<Node>,
+    pub order: Vec<u32>,
+    pub depth: usize,
+    pub work: u64,
+}
+
+/// Builds the tree over `triangles` (finite coordinates, at least one triangle), with at most
+/// `max_leaf` triangles per leaf.
+pub fn build(triangles: &[[Vec3; 3]], max_leaf: u32) -> Built {
+    let n = triangles.len();
+    assert!(n > 0, "a tree needs a triangle");
+    let mut prims: Vec<Prim> = triangles
+        .par_iter()
+        .map(|t| {
+            let (a, b, c) = (Vec3A::from(t[0]), Vec3A::from(t[1]), Vec3A::from(t[2]));
+            Prim {
+                lo: a.min(b).min(c),
+                hi: a.max(b).max(c),
+            }
+        })
+        .collect();
+    let mut ids: Vec<u32> = (0..n as u32).collect();
+    let geom = geom_of(&prims);
+    let ctx = Ctx {
+        max_leaf: max_leaf.clamp(1, u16::MAX as u32) as usize,
+        task_min: (n / 64).max(TASK_MIN),
+    };
+    let top = ctx.top(&mut prims, &mut ids, 0, geom, 1, false);
+    drop(prims);
+
+    // Each subtree's root goes into the slot the top left for it; its descendants follow the
+    // top nodes, their child indices moved by where they land.
+    let total = top.nodes.len()
+        + top
+            .chunks
+            .iter()
+            .map(|(_, w)| w.nodes.len() - 1)
+            .sum::<usize>();
+    let mut nodes = top.nodes;
+    nodes.reserve_exact(total - nodes.len());
+    let (mut depth, mut work) = (1, top.work);
+    for (slot, w) in top.chunks {
+        let shift = nodes.len() as u32 - 1;
+        nodes[slot] = shifted(w.nodes[0], shift);
+        nodes.extend(w.nodes[1..].iter().map(|&node| shifted(node, shift)));
+        depth = depth.max(w.depth);
+        work += w.work;
+    }
+    Built {
+        nodes,
+        order: ids,
+        depth: depth as usize,
+        work,
+    }
+}
+
+/// `node` with its child index moved by `shift` (leaves index triangles: unchanged).
+fn shifted(mut node: Node, shift: u32) -> Node {
+    if node.count == 0 {
+        node.first += shift;
+    }
+    node
+}
+
+struct Ctx {
+    max_leaf: usize,
+    /// Ranges of at most this many triangles are built by one thread.
+    task_min: usize,
+}
+
+/// The top of the tree over one range: its nodes (root first, child indices local), and the
+/// subtrees built below it, each with the index in `nodes` its root belongs at.
+struct Top {
+    nodes: Vec<Node>,
+    chunks: Vec<(usize, Writer)>,
+    work: u64,
+}
+
+impl Ctx {
+    /// Splits ranges larger than `task_min`, the two halves in parallel, and builds smaller
+    /// ones on one thread. `start` is the range's place in the whole triangle order.
+    fn top(
+        &self,
+        prims: &mut [Prim],
+        ids: &mut [u32],
+        start: usize,
+        geom: RangeGeom,
+        depth: u32,
+        same_box_as_parent: bool,
+    ) -> Top {
+        let n = prims.len();
+        if n <= self.task_min {
+            let mut w = Writer {
+                max_leaf: self.max_leaf,
+                start,
+                nodes: vec![placeholder()],
+                depth: 0,
+                work: 0,
+            };
+            w.nodes[0].same_box_as_parent = same_box_as_parent;
+            w.subtree(prims, ids, geom, 0, depth);
+            return Top {
+                nodes: vec![placeholder()],
+                chunks: vec![(0, w)],
+                work: 0,
+            };
+        }
+        let (mid, axis, left, right) = split(prims, ids, geom, depth);
+        let (pl, pr) = prims.split_at_mut(mid);
+        let (il, ir) = ids.split_at_mut(mid);
+        let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
+        let (l, r) = rayon::join(
+            || self.top(pl, il, start, left, depth + 1, same(&left)),
+            || self.top(pr, ir, start + mid, right, depth + 1, same(&right)),
+        );
+        // Layout: root, the two children, the left child's descendants, the right's.
+        let l_base = 3;
+        let r_base = l_base + l.nodes.len() - 1;
+        let mut nodes = Vec::with_capacity(1 + l.nodes.len() + r.nodes.len());
+        nodes.push(Node {
+            min: geom.bounds.lo.into(),
+            first: 1,
+            max: geom.bounds.hi.into(),
+            count: 0,
+            axis: axis as u8,
+            same_box_as_parent,
+        });
+        nodes.extend([placeholder(), placeholder()]);
+        let mut chunks = Vec::with_capacity(l.chunks.len() + r.chunks.len());
+        let work = n as u64 + l.work + r.work;
+        for (side, base, child) in [(l, l_base, 1), (r, r_base, 2)] {
+            let at = |k: usize| if k == 0 { child } else { base + k - 1 };
+            for (k, mut node) in side.nodes.into_iter().enumerate() {
+                // Inner nodes of the top (chunk roots are filled in later).
+                if node.count == 0 && node.first != 0 {
+                    node.first = at(node.first as usize) as u32;
+                }
+                if k == 0 {
+                    nodes[child] = node;
+                } else {
+                    nodes.push(node);
+                }
+            }
+            chunks.extend(side.chunks.into_iter().map(|(slot, w)| (at(slot), w)));
+        }
+        Top {
+            nodes,
+            chunks,
+            work,
+        }
+    }
+}
+
+/// One thread's subtree, in its own node array (root first, child indices local).
+struct Writer {
+    max_leaf: usize,
+    /// Where its triangles start in the whole order (leaves index the whole order).
+    start: usize,
+    nodes: Vec<Node>,
+    depth: u32,
+    work: u64,
+}
+
+impl Writer {
+    /// Writes the subtree over `prims` (at `self.start` + their offset in the order) with its
+    /// root at `nodes[slot]`, whose `same_box_as_parent` is already set.
+    fn subtree(
+        &mut self,
+        prims: &mut [Prim],
+        ids: &mut [u32],
+        geom: RangeGeom,
+        slot: usize,
+        depth: u32,
+    ) {
+        self.subtree_at(prims, ids, 0, geom, slot, depth);
+    }
+
+    fn subtree_at(
+        &mut self,
+        prims: &mut [Prim],
+        ids: &mut [u32],
+        offset: usize,
+        geom: RangeGeom,
+        slot: usize,
+        depth: u32,
+    ) {
+        self.depth = self.depth.max(depth);
+        let n = prims.len();
+        let parent_same = self.nodes[slot].same_box_as_parent;
+        if n <= self.max_leaf {
+            self.nodes[slot] = leaf(geom.bounds, self.start + offset, n, parent_same);
+            return;
+        }
+        self.work += n as u64;
+        let (mid, axis, left, right) = split(prims, ids, geom, depth);
+        let first = self.nodes.len();
+        self.nodes[slot] = Node {
+            min: geom.bounds.lo.into(),
+            first: first as u32,
+            max: geom.bounds.hi.into(),
+            count: 0,
+            axis: axis as u8,
+            same_box_as_parent: parent_same,
+        };
+        let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
+        let mut child = placeholder();
+        child.same_box_as_parent = same(&left);
+        self.nodes.push(child);
+        child.same_box_as_parent = same(&right);
+        self.nodes.push(child);
+        let (pl, pr) = prims.split_at_mut(mid);
+        let (il, ir) = ids.split_at_mut(mid);
+        self.subtree_at(pl, il, offset, left, first, depth + 1);
+        self.subtree_at(pr, ir, offset + mid, right, first + 1, depth + 1);
+    }
+}
+
+fn leaf(bounds: Bounds, first: usize, count: usize, same_box_as_parent: bool) -> Node {
+    Node {
+        min: bounds.lo.into(),
+        first: first as u32,
+        max: bounds.hi.into(),
+        count: count as u16,
+        axis: 0,
+        same_box_as_parent,
+    }
+}
+
+fn placeholder() -> Node {
+    Node {
+        min: [0.0; 3],
+        first: 0,
+        max: [0.0; 3],
+        count: 0,
+        axis: 0,
+        same_box_as_parent: false,
+    }
+}
+
+/// Splits a range of more than one triangle in two non-empty parts, reordering it so the
+/// first part comes first; returns the first part's length, the split axis and both parts'
+/// geometry.
+fn split(
+    prims: &mut [Prim],
+    ids: &mut [u32],
+    geom: RangeGeom,
+    depth: u32,
+) -> (usize, usize, RangeGeom, RangeGeom) {
+    let n = prims.len();
+    let extent = geom.centroids.hi - geom.centroids.lo;
+    let axis = extent.max_position();
+    if extent[axis] <= 0.0 {
+        // Every centroid equal: halves by position (any split is as good as another).
+        let mid = n / 2;
+        return (mid, axis, geom_of(&prims[..mid]), geom_of(&prims[mid..]));
+    }
+    if depth < SAH_DEPTH_LIMIT
+        && let Some((axis, bin)) = best_sah_split(prims, geom)
+    {
+        let scale = BINS as f32 * (1.0 - 1e-6) / extent[axis];
+        let lo = geom.centroids.lo[axis];
+        let (mid, left, right) = partition_with_geom(prims, ids, |p| {
+            bin_of(p.centroid2()[axis], lo, scale) <= bin
+        });
+        if mid > 0 && mid < n {
+            return (mid, axis, left, right);
+        }
+    }
+    // The median centroid on the widest axis; ties are dealt out so both halves are equal.
+    let mut keys: Vec<f32> = prims.iter().map(|p| p.centroid2()[axis]).collect();
+    let half = n / 2;
+    let (_, &mut median, _) = keys.select_nth_unstable_by(half, f32::total_cmp);
+    let below = partition(prims, ids, |p| p.centroid2()[axis] < median);
+    let equal = partition(&mut prims[below..], &mut ids[below..], |p| {
+        p.centroid2()[axis] == median
+    });
+    // `below` keys are smaller than the median and `equal` equal to it, so the split at
+    // `half` (≥ 1, ≤ n − 1) falls inside the run of equal keys: both halves are ordered.
+    debug_assert!(below <= half && half < below + equal);
+    let mid = half;
+    (mid, axis, geom_of(&prims[..mid]), geom_of(&prims[mid..]))
+}
+
+#[inline(always)]
+fn bin_of(c: f32, lo: f32, scale: f32) -> usize {
+    (((c - lo) * scale) as usize).min(BINS - 1)
+}
+
+#[derive(Clone, Copy)]
+struct Bin {
+    bounds: Bounds,
+    count: u32,
+}
+
+type Bins = [[Bin; BINS]; 3];
+
+const EMPTY_BINS: Bins = [[Bin {
+    bounds: Bounds::EMPTY,
+    count: 0,
+}; BINS]; 3];
+
+/// The SAH's best (axis, last bin of the first part), or `None` if no bin boundary separates
+/// the triangles.
+fn best_sah_split(prims: &[Prim], geom: RangeGeom) -> Option<(usize, usize)> {
+    let extent = geom.centroids.hi - geom.centroids.lo;
+    let scale = Vec3A::select(
+        extent.cmpgt(Vec3A::ZERO),
+        Vec3A::splat(BINS as f32 * (1.0 - 1e-6)) / extent,
+        Vec3A::ZERO,
+    );
+    let lo = geom.centroids.lo;
+    let merge = |mut a: Bins, b: Bins| {
+        for (x, y) in a.iter_mut().flatten().zip(b.iter().flatten()) {
+            x.bounds = x.bounds.union(y.bounds);
+            x.count += y.count;
+        }
+        a
+    };
+    // Bins are filled in place (folding them by value would copy 2 KB per triangle), in two
+    // sets taking alternate triangles: neighbours in the order usually fall into the same
+    // bin, and one set would make each update wait for the one before.
+    let fill = |prims: &[Prim]| {
+        let mut sets = [EMPTY_BINS; 2];
+        let add = |bins: &mut Bins, p: &Prim| {
+            let k = ((p.centroid2() - lo) * scale).as_uvec3();
+            for (a, axis_bins) in bins.iter_mut().enumerate() {
+                let b = &mut axis_bins[(k[a] as usize).min(BINS - 1)];
+                b.bounds.grow(p.lo, p.hi);
+                b.count += 1;
+            }
+        };
+        let [even, odd] = &mut sets;
+        let mut pairs = prims.chunks_exact(2);
+        for pair in &mut pairs {
+            add(even, &pair[0]);
+            add(odd, &pair[1]);
+        }
+        if let [p] = pairs.remainder() {
+            add(even, p);
+        }
+        merge(sets[0], sets[1])
+    };
+    let bins = if prims.len() >= PARALLEL_BINNING_MIN {
+        prims
+            .par_chunks(PARALLEL_BINNING_MIN / 4)
+            .map(fill)
+            .reduce(|| EMPTY_BINS, merge)
+    } else {
+        fill(prims)
+    };
+    let mut best: Option<(f32, usize, usize)> = None;
+    for (axis, bins) in bins.iter().enumerate() {
+        if extent[axis] <= 0.0 {
+            continue;
+        }
+        // Cost of the first part for every boundary, then sweep the second part back.
+        let mut left_cost = [0.0f32; BINS];
+        let (mut acc, mut count) = (Bounds::EMPTY, 0u32);
+        for b in 0..BINS - 1 {
+            acc = acc.union(bins[b].bounds);
+            count += bins[b].count;
+            left_cost[b] = if count == 0 {
+                f32::INFINITY
+            } else {
+                acc.half_area() * count as f32
+            };
+        }
+        let (mut acc, mut count) = (Bounds::EMPTY, 0u32);
+        for b in (0..BINS - 1).rev() {
+            acc = acc.union(bins[b + 1].bounds);
+            count += bins[b + 1].count;
+            if count == 0 {
+                continue;
+            }
+            let cost = left_cost[b] + acc.half_area() * count as f32;
+            if cost.is_finite() && best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, b));
+            }
+        }
+    }
+    best.map(|(_, axis, bin)| (axis, bin))
+}
+
+/// Moves the triangles for which `first` holds to the front (keeping `ids` in step); returns
+/// how many there are.
+fn partition(prims: &mut [Prim], ids: &mut [u32], first: impl Fn(&Prim) -> bool) -> usize {
+    partition_with_geom(prims, ids, first).0
+}
+
+/// [`partition`], also returning both parts' geometry (gathered as each triangle is placed,
+/// which saves a pass over the range).
+fn partition_with_geom(
+    prims: &mut [Prim],
+    ids: &mut [u32],
+    first: impl Fn(&Prim) -> bool,
+) -> (usize, RangeGeom, RangeGeom) {
+    let empty = RangeGeom {
+        bounds: Bounds::EMPTY,
+        centroids: Bounds::EMPTY,
+    };
+    let (mut left, mut right) = (empty, empty);
+    let add = |g: &mut RangeGeom, p: &Prim| {
+        g.bounds.grow(p.lo, p.hi);
+        let c = p.centroid2();
+        g.centroids.grow(c, c);
+    };
+    let (mut i, mut j) = (0, prims.len());
+    loop {
+        while i < j && first(&prims[i]) {
+            add(&mut left, &prims[i]);
+            i += 1;
+        }
+        while i < j && !first(&prims[j - 1]) {
+            add(&mut right, &prims[j - 1]);
+            j -= 1;
+        }
+        if i >= j {
+            return (i, left, right);
+        }
+        prims.swap(i, j - 1);
+        ids.swap(i, j - 1);
+        add(&mut left, &prims[i]);
+        add(&mut right, &prims[j - 1]);
+        i += 1;
+        j -= 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every triangle in exactly one leaf, every box holding its children and triangles,
+    /// children adjacent and after their parent.
+    fn check_tree(triangles: &[[Vec3; 3]], built: &Built) {
+        let mut seen = vec![false; triangles.len()];
+        let mut stack = vec![(0usize, 1usize)];
+        let contains = |outer: &Node, lo: Vec3, hi: Vec3| {
+            Vec3::from(outer.min).cmple(lo).all() && Vec3::from(outer.max).cmpge(hi).all()
+        };
+        while let Some((i, d)) = stack.pop() {
+            assert!(d <= built.depth, "depth {d} beyond {}", built.depth);
+            let node = &built.nodes[i];
+            if node.count > 0 {
+                for k in node.first..node.first + node.count as u32 {
+                    let t = built.order[k as usize] as usize;
+                    assert!(!seen[t], "triangle {t} in two leaves");
+                    seen[t] = true;
+                    let tri = triangles[t];
+                    let (lo, hi) = (
+                        tri[0].min(tri[1]).min(tri[2]),
+                        tri[0].max(tri[1]).max(tri[2]),
+                    );
+                    assert!(
+                        contains(node, lo, hi),
+                        "leaf {i} does not hold triangle {t}"
+                    );
+                }
+            } else {
+                let c = node.first as usize;
+                assert!(c > i && c + 1 < built.nodes.len());
+                for child in [c, c + 1] {
+                    let b = &built.nodes[child];
+                    assert!(contains(node, b.min.into(), b.max.into()));
+                    assert_eq!(b.same_box_as_parent, b.min == node.min && b.max == node.max);
+                    stack.push((child, d + 1));
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "a triangle is in no leaf");
+    }
+
+    fn grid(n: usize) -> Vec<[Vec3; 3]> {
+        (0..n)
+            .map(|i| {
+                let p = Vec3::new((i % 97) as f32, (i / 97 % 89) as f32, (i / 8633) as f32);
+                [p, p + Vec3::X * 0.5, p + Vec3::Y * 0.5]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn trees_are_valid_sequential_and_parallel() {
+        for n in [1, 2, 3, 5, 100, 5000, 300_000] {
+            let tris = grid(n);
+            let built = build(&tris, 2);
+            check_tree(&tris, &built);
+        }
+    }
+
+    #[test]
+    fn copies_of_one_triangle_cost_n_log_n() {
+        let t = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        for n in [20_000usize, 200_000] {
+            let tris = vec![t; n];
+            let built = build(&tris, 2);
+            check_tree(&tris, &built);
+            let bound = n as f64 * (n as f64).log2();
+            // Each level halves the copies: the work is n·log₂(n/2) exactly.
+            assert!(
+                (built.work as f64) <= bound,
+                "{n}: work {} > {bound}",
+                built.work
+            );
+            assert!(built.depth <= 2 + (n as f64).log2() as usize);
+        }
+    }
+
+    #[test]
+    fn geometric_centroids_stay_within_the_depth_limit() {
+        // Centroids at 1.5^k: each SAH split can peel off only the farthest few, so the SAH
+        // alone would go n deep; the median below SAH_DEPTH_LIMIT bounds it.
+        let tris: Vec<[Vec3; 3]> = (0..200)
+            .map(|k| {
+                let x = 1.5f32.powi(k - 100);
+                let p = Vec3::new(x, 0.0, 0.0);
+                [p, p + Vec3::Y * 1e-30, p + Vec3::Z * 1e-30]
+            })
+            .collect();
+        let built = build(&tris, 1);
+        check_tree(&tris, &built);
+        assert!(
+            built.depth <= SAH_DEPTH_LIMIT as usize + 10,
+            "depth {}",
+            built.depth
+        );
+        assert!(built.work <= (SAH_DEPTH_LIMIT as u64 + 10) * 200);
+    }
+}

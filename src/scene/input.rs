@@ -1,0 +1,77 @@
+//! Reading input files (scene files, meshes, material libraries) safely: only regular files,
+//! each kind under a size cap, so a device (`/dev/zero`), a FIFO with no writer or a huge file
+//! named by mistake gives a clear error instead of reading without end or blocking.
+
+use std::io::Read;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// Largest mesh file read (OBJ): 4 GiB, some 90 M triangles of text.
+pub const MAX_MESH_BYTES: u64 = 4 << 30;
+/// Largest scene file or material library read.
+pub const MAX_TEXT_BYTES: u64 = 256 << 20;
+
+/// The bytes of `path`, a regular file (or a link to one) of at most `max` bytes; `what` names
+/// the kind of file in errors ("OBJ file", "scene file", ...).
+pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
+    let meta = std::fs::metadata(path).map_err(|e| {
+        let why = match e.kind() {
+            std::io::ErrorKind::NotFound => "does not exist".to_string(),
+            _ => e.to_string(),
+        };
+        Error::input(path, None, format!("cannot read {what}: {why}"))
+    })?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a device, FIFO or socket)"
+        };
+        return Err(Error::input(
+            path,
+            None,
+            format!("cannot read {what}: it is {kind}"),
+        ));
+    }
+    if meta.len() > max {
+        return Err(Error::input(
+            path,
+            None,
+            format!(
+                "cannot read {what}: {} bytes is more than the {} bytes lancer reads",
+                meta.len(),
+                max
+            ),
+        ));
+    }
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    // The cap holds even if the file grows while it is read.
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(max + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    if bytes.len() as u64 > max {
+        return Err(Error::input(
+            path,
+            None,
+            format!("cannot read {what}: it grew past {max} bytes while being read"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// [`read_checked`] as UTF-8 text; the error names the line where the text stops being UTF-8.
+pub fn read_text_checked(path: &Path, what: &str, max: u64) -> Result<String> {
+    let bytes = read_checked(path, what, max)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let line = 1 + good.iter().filter(|&&b| b == b'\n').count();
+        Error::input(
+            path,
+            Some(format!("line {line}")),
+            format!("{what} is not valid UTF-8"),
+        )
+    })
+}

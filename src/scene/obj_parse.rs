@@ -1,0 +1,672 @@
+//! The OBJ text parser: positions and triangles of a whole file, parsed on every core.
+//!
+//! The text is cut into chunks at line ends. A first parallel pass checks each chunk's UTF-8
+//! and counts its lines and its `v`, `vt` and `vn` statements, so that every chunk knows how
+//! many of each come before it: line numbers for errors and relative (negative) indices then
+//! resolve exactly as in one pass. A second parallel pass parses the chunks; joining them in
+//! order keeps positions, triangles and the `mtllib` / `usemtl` statements in file order.
+//!
+//! The meaning of every statement follows tobj (the semantic reference, checked against it by
+//! `tests/obj_loader.rs`): `v x y z [w]` (divided by w) or `v x y z r g b` (colour ignored),
+//! `vt` with at least 2 numbers, `vn` with 3, faces fan-triangulated from their first corner,
+//! `v/vt/vn` corners with 1-based or negative (relative) indices, which may refer to vertices
+//! defined later in the file; lines, points, groups and unknown statements are ignored. Unlike
+//! tobj, a face of one or two corners is an error, not silently dropped.
+
+use rayon::prelude::*;
+
+/// A statement that changes how the triangles after it are read.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Statement {
+    /// `mtllib`: the rest of the line, as tobj takes it (one path, spaces included).
+    MtlLib(String),
+    /// `usemtl NAME`.
+    UseMtl(String),
+}
+
+/// A parsed OBJ: positions, triangles as position indices (checked to be in range), and the
+/// material statements with the number of triangles read before each.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjText {
+    pub positions: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    pub statements: Vec<(usize, Statement)>,
+}
+
+/// A problem with the text: the 1-based line and what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParseError {
+    pub line: usize,
+    pub message: String,
+}
+
+/// Target chunk size: big enough to amortise a task, small enough to spread over the cores.
+const CHUNK_BYTES: usize = 1 << 19;
+
+/// How many lines and `v`, `vt`, `vn` statements a chunk has (or come before it).
+#[derive(Clone, Copy, Debug, Default)]
+struct Counts {
+    lines: usize,
+    v: usize,
+    vt: usize,
+    vn: usize,
+}
+
+/// Parses a whole OBJ text.
+pub fn parse_obj(bytes: &[u8]) -> Result<ObjText, ParseError> {
+    parse_obj_in_chunks(bytes, CHUNK_BYTES)
+}
+
+/// One parsed chunk: its part of the result, its counts, and the largest 0-based `v`, `vt`
+/// and `vn` index its faces use (−1 for none).
+struct Chunk {
+    text: ObjText,
+    counts: Counts,
+    max_index: [i64; 3],
+}
+
+/// Why a chunk could not be parsed on its own.
+enum ChunkFail {
+    /// An error at a line of the chunk (1-based, counted from the chunk's start).
+    At(ParseError),
+    /// A relative or out-of-range index: the chunk needs to know what comes before it.
+    NeedsCounts,
+}
+
+/// Most files are parsed in one parallel pass, every chunk on its own (1-based indices need
+/// nothing from the chunks before). A file with relative (negative) indices, or an index out
+/// of range (whose error names its line), is parsed again in two passes: counts first, then
+/// every chunk knowing what comes before it.
+fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, ParseError> {
+    let chunks = split_at_lines(bytes, chunk_bytes);
+    let parsed: Vec<Result<Chunk, ChunkFail>> = chunks
+        .par_iter()
+        .map(|c| parse_chunk(utf8(c)?, None))
+        .collect();
+    let mut lines = 0;
+    let mut total = Counts::default();
+    let mut max_index = [-1i64; 3];
+    let mut parts = Vec::with_capacity(parsed.len());
+    for p in parsed {
+        match p {
+            Ok(c) => {
+                lines += c.counts.lines;
+                total.v += c.counts.v;
+                total.vt += c.counts.vt;
+                total.vn += c.counts.vn;
+                for (m, c) in max_index.iter_mut().zip(c.max_index) {
+                    *m = (*m).max(c);
+                }
+                parts.push(c.text);
+            }
+            Err(ChunkFail::At(e)) => {
+                return Err(ParseError {
+                    line: lines + e.line,
+                    message: e.message,
+                });
+            }
+            Err(ChunkFail::NeedsCounts) => return parse_with_counts(&chunks),
+        }
+    }
+    // tobj checks texture and normal indices only when the file has some.
+    let in_range = max_index[0] < total.v as i64
+        && (total.vt == 0 || max_index[1] < total.vt as i64)
+        && (total.vn == 0 || max_index[2] < total.vn as i64);
+    if !in_range {
+        return parse_with_counts(&chunks);
+    }
+    Ok(join(parts))
+}
+
+/// The two-pass parse: counts of every chunk, then each chunk with what comes before it.
+fn parse_with_counts(chunks: &[&[u8]]) -> Result<ObjText, ParseError> {
+    let counted: Vec<Result<(&str, Counts), ParseError>> =
+        chunks.par_iter().map(|c| count(c)).collect();
+    let mut bases = Vec::with_capacity(chunks.len());
+    let mut texts = Vec::with_capacity(chunks.len());
+    let mut total = Counts::default();
+    for c in counted {
+        match c {
+            Ok((text, n)) => {
+                bases.push(total);
+                texts.push(text);
+                total.lines += n.lines;
+                total.v += n.v;
+                total.vt += n.vt;
+                total.vn += n.vn;
+            }
+            Err(e) => {
+                return Err(ParseError {
+                    line: total.lines + e.line,
+                    message: e.message,
+                });
+            }
+        }
+    }
+    let parsed: Vec<Result<Chunk, ChunkFail>> = texts
+        .par_iter()
+        .zip(&bases)
+        .map(|(text, base)| parse_chunk(text, Some((*base, total))))
+        .collect();
+    let mut parts = Vec::with_capacity(parsed.len());
+    for (p, base) in parsed.into_iter().zip(&bases) {
+        match p {
+            Ok(c) => parts.push(c.text),
+            Err(ChunkFail::At(e)) => {
+                return Err(ParseError {
+                    line: base.lines + e.line,
+                    message: e.message,
+                });
+            }
+            Err(ChunkFail::NeedsCounts) => unreachable!("a chunk with counts needs nothing else"),
+        }
+    }
+    Ok(join(parts))
+}
+
+/// The chunks' results in order, triangle numbers in statements moved by what comes before.
+fn join(parts: Vec<ObjText>) -> ObjText {
+    let mut out = ObjText::default();
+    out.positions
+        .reserve_exact(parts.iter().map(|p| p.positions.len()).sum());
+    out.triangles
+        .reserve_exact(parts.iter().map(|p| p.triangles.len()).sum());
+    for p in parts {
+        let before = out.triangles.len();
+        out.positions.extend_from_slice(&p.positions);
+        out.triangles.extend_from_slice(&p.triangles);
+        out.statements
+            .extend(p.statements.into_iter().map(|(t, s)| (before + t, s)));
+    }
+    out
+}
+
+/// Cuts `bytes` into pieces of about `size` bytes, each ending just after a `\n` (the last
+/// one at the end of the text).
+fn split_at_lines(bytes: &[u8], size: usize) -> Vec<&[u8]> {
+    let mut chunks = Vec::with_capacity(bytes.len() / size + 1);
+    let mut rest = bytes;
+    while rest.len() > size {
+        let end = match rest[size..].iter().position(|&b| b == b'\n') {
+            Some(i) => size + i + 1,
+            None => rest.len(),
+        };
+        let (chunk, tail) = rest.split_at(end);
+        chunks.push(chunk);
+        rest = tail;
+    }
+    if !rest.is_empty() || chunks.is_empty() {
+        chunks.push(rest);
+    }
+    chunks
+}
+
+/// The lines of a chunk as tobj reads them: split at `\n`, a trailing `\r` removed, and no
+/// empty line after a final `\n`.
+fn lines(text: &str) -> impl Iterator<Item = &str> {
+    let text = text.strip_suffix('\n').unwrap_or(text);
+    text.split('\n')
+        .filter(move |_| !text.is_empty())
+        .map(|l| l.strip_suffix('\r').unwrap_or(l))
+}
+
+/// The first pass over a chunk: its UTF-8 (the error names the chunk-relative line) and its
+/// counts.
+fn count(bytes: &[u8]) -> Result<(&str, Counts), ParseError> {
+    let text = utf8(bytes).map_err(|f| match f {
+        ChunkFail::At(e) => e,
+        ChunkFail::NeedsCounts => unreachable!(),
+    })?;
+    let mut n = Counts::default();
+    for line in lines(text) {
+        n.lines += 1;
+        match words(line).next() {
+            Some("v") => n.v += 1,
+            Some("vt") => n.vt += 1,
+            Some("vn") => n.vn += 1,
+            _ => {}
+        }
+    }
+    Ok((text, n))
+}
+
+/// The words of a line, split at white space exactly as `str::split_whitespace` splits them
+/// (Unicode white space), with a fast path for ASCII bytes.
+fn words(line: &str) -> Words<'_> {
+    Words { s: line, at: 0 }
+}
+
+struct Words<'a> {
+    s: &'a str,
+    at: usize,
+}
+
+impl Words<'_> {
+    /// Whether a white-space character starts at byte `i`, and its length.
+    #[inline(always)]
+    fn space_at(&self, i: usize) -> Option<usize> {
+        let b = self.s.as_bytes()[i];
+        if b < 0x80 {
+            // The ASCII characters with Unicode's White_Space property.
+            matches!(b, b' ' | b'\t' | b'\n' | 0x0b | 0x0c | b'\r').then_some(1)
+        } else {
+            let c = self.s[i..].chars().next().expect("i is a char boundary");
+            c.is_whitespace().then_some(c.len_utf8())
+        }
+    }
+}
+
+impl<'a> Iterator for Words<'a> {
+    type Item = &'a str;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a str> {
+        let len = self.s.len();
+        while self.at < len {
+            match self.space_at(self.at) {
+                Some(n) => self.at += n,
+                None => break,
+            }
+        }
+        if self.at >= len {
+            return None;
+        }
+        let start = self.at;
+        while self.at < len && self.space_at(self.at).is_none() {
+            // Step over a whole character (a non-ASCII byte starts a multi-byte one).
+            let b = self.s.as_bytes()[self.at];
+            self.at += if b < 0x80 {
+                1
+            } else {
+                self.s[self.at..].chars().next().map_or(1, char::len_utf8)
+            };
+        }
+        Some(&self.s[start..self.at])
+    }
+}
+
+/// A decimal number as `str::parse::<f32>` reads it, bit for bit. Plain decimals of at most
+/// 7 significant digits and 10 fractional digits (what OBJ exporters write) take Clinger's
+/// fast path: the digits as an integer below 2²⁴ and the power of ten are both exact in f32,
+/// so one correctly rounded division gives the correctly rounded value. Anything else
+/// (exponents, long mantissas, `inf`, bad text) goes to the standard parser.
+#[inline]
+pub fn parse_f32(s: &str) -> Option<f32> {
+    const POW10: [f32; 11] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10];
+    let b = s.as_bytes();
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        Some(b'+') => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let (mut m, mut frac, mut dot, mut any) = (0u32, 0usize, false, false);
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                m = m * 10 + (c - b'0') as u32;
+                any = true;
+                if dot {
+                    frac += 1;
+                }
+                if m >= 1 << 24 || frac > 10 {
+                    return s.parse().ok();
+                }
+            }
+            b'.' if !dot => dot = true,
+            _ => return s.parse().ok(),
+        }
+    }
+    if !any {
+        return s.parse().ok();
+    }
+    let x = m as f32 / POW10[frac];
+    Some(if neg { -x } else { x })
+}
+
+/// A chunk as text; the error names the chunk-relative line where it stops being UTF-8.
+fn utf8(bytes: &[u8]) -> Result<&str, ChunkFail> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        ChunkFail::At(ParseError {
+            line: 1 + bytes[..e.valid_up_to()]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count(),
+            message: "the text is not valid UTF-8".to_string(),
+        })
+    })
+}
+
+/// At most this many characters of a line are quoted in an error.
+const QUOTE_MAX: usize = 120;
+
+/// A line for an error message: at most [`QUOTE_MAX`] characters, control characters escaped.
+pub fn quote(line: &str) -> String {
+    let mut q: String = line
+        .chars()
+        .take(QUOTE_MAX)
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect();
+    if line.chars().nth(QUOTE_MAX).is_some() {
+        q.push('…');
+    }
+    q
+}
+
+/// One chunk's statements. With `known` (what comes before the chunk, and the file's totals)
+/// every index is resolved and checked here; without, the chunk is parsed on its own and
+/// gives up on the first relative or invalid index ([`ChunkFail::NeedsCounts`]), leaving the
+/// range check of the others to the caller. Error lines count from the chunk's start.
+fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, ChunkFail> {
+    let mut out = ObjText::default();
+    let base = known.map_or(Counts::default(), |k| k.0);
+    let (mut v, mut vt, mut vn) = (base.v, base.vt, base.vn);
+    let mut max_index = [-1i64; 3];
+    let mut corners: Vec<u32> = Vec::new();
+    let mut line_count = 0;
+    for (k, line) in lines(text).enumerate() {
+        line_count = k + 1;
+        let fail = |message: String| {
+            ChunkFail::At(ParseError {
+                line: k + 1,
+                message,
+            })
+        };
+        let mut words = words(line);
+        match words.next() {
+            Some("v") => {
+                let mut p = [0.0f32; 3];
+                for c in &mut p {
+                    *c = match words.next().map(parse_f32) {
+                        Some(Some(x)) => x,
+                        _ => {
+                            return Err(fail(format!(
+                                "bad vertex `{}`: expected 3 numbers",
+                                quote(line)
+                            )));
+                        }
+                    };
+                }
+                let extra = [words.next(), words.next(), words.next(), words.next()];
+                match extra {
+                    [None, ..] | [Some(_), Some(_), Some(_), None] => {} // no w, or a colour
+                    [Some(w), None, ..] => match parse_f32(w) {
+                        Some(w) if w != 0.0 => p = p.map(|c| c / w),
+                        _ => {
+                            return Err(fail(format!(
+                                "bad vertex `{}`: the 4th number (w) must be a non-zero number",
+                                quote(line)
+                            )));
+                        }
+                    },
+                    _ => {
+                        return Err(fail(format!(
+                            "bad vertex `{}`: expected 3 numbers, 4 (x y z w) or 6 (x y z r g b)",
+                            quote(line)
+                        )));
+                    }
+                }
+                out.positions.push(p);
+                v += 1;
+            }
+            Some(key @ ("vt" | "vn")) => {
+                let need = if key == "vt" { 2 } else { 3 };
+                let ok = words.take(need).filter(|w| parse_f32(w).is_some()).count() == need;
+                if !ok {
+                    let what = if key == "vt" {
+                        "texture coordinate"
+                    } else {
+                        "normal"
+                    };
+                    return Err(fail(format!(
+                        "bad {what} `{}`: expected {need} numbers",
+                        quote(line)
+                    )));
+                }
+                if key == "vt" {
+                    vt += 1;
+                } else {
+                    vn += 1;
+                }
+            }
+            Some("f") => {
+                corners.clear();
+                for word in words {
+                    let mut parts = word.split('/');
+                    let mut index = |slot: usize, seen: usize| -> Result<Option<u32>, ChunkFail> {
+                        let Some(part) = parts.next() else {
+                            return Ok(None);
+                        };
+                        if part.is_empty() && slot > 0 {
+                            return Ok(None);
+                        }
+                        let Ok(x) = part.parse::<i64>() else {
+                            return Err(fail(format!(
+                                "bad face index `{}` in `{}`",
+                                quote(word),
+                                quote(line)
+                            )));
+                        };
+                        let Some((_, total)) = known else {
+                            if x <= 0 || x > u32::MAX as i64 {
+                                return Err(ChunkFail::NeedsCounts);
+                            }
+                            max_index[slot] = max_index[slot].max(x - 1);
+                            return Ok(Some((x - 1) as u32));
+                        };
+                        let count = [total.v, total.vt, total.vn][slot];
+                        let what = ["vertices", "texture coordinates", "normals"][slot];
+                        let i = if x < 0 { seen as i64 + x } else { x - 1 };
+                        // tobj checks texture and normal indices only when the file has some.
+                        if (i < 0 || i >= count as i64) && (slot == 0 || count > 0) {
+                            return Err(fail(format!(
+                                "face index {x} is out of range: the file defines {count} {what}{}",
+                                if x < 0 {
+                                    format!(" ({seen} before this line)")
+                                } else {
+                                    String::new()
+                                }
+                            )));
+                        }
+                        Ok(Some(i as u32))
+                    };
+                    let Some(p) = index(0, v)? else {
+                        unreachable!("split yields at least one part")
+                    };
+                    index(1, vt)?;
+                    index(2, vn)?;
+                    if parts.next().is_some() {
+                        return Err(fail(format!(
+                            "bad face corner `{}` in `{}`: at most v/vt/vn",
+                            quote(word),
+                            quote(line)
+                        )));
+                    }
+                    corners.push(p);
+                }
+                if corners.len() < 3 {
+                    return Err(fail(format!(
+                        "face `{}` has fewer than 3 vertices",
+                        quote(line)
+                    )));
+                }
+                for k in 1..corners.len() - 1 {
+                    out.triangles.push([corners[0], corners[k], corners[k + 1]]);
+                }
+            }
+            Some("mtllib") => {
+                let rest = line.split_once(' ').unwrap_or_default().1.trim();
+                out.statements
+                    .push((out.triangles.len(), Statement::MtlLib(rest.to_string())));
+            }
+            Some("usemtl") => {
+                let name = line.split_once(' ').unwrap_or_default().1.trim();
+                if name.is_empty() {
+                    return Err(fail("`usemtl` needs a material name".to_string()));
+                }
+                out.statements
+                    .push((out.triangles.len(), Statement::UseMtl(name.to_string())));
+            }
+            _ => {}
+        }
+    }
+    Ok(Chunk {
+        text: out,
+        counts: Counts {
+            lines: line_count,
+            v: v - base.v,
+            vt: vt - base.vt,
+            vn: vn - base.vn,
+        },
+        max_index,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_end_at_lines_and_cover_the_text() {
+        let text = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+        for size in 1..text.len() + 2 {
+            let chunks = split_at_lines(text, size);
+            assert_eq!(chunks.concat(), text.to_vec());
+            for c in &chunks[..chunks.len() - 1] {
+                assert_eq!(c.last(), Some(&b'\n'));
+            }
+        }
+    }
+
+    #[test]
+    fn relative_and_forward_indices_resolve_across_chunks() {
+        let text = "v 0 0 0\nv 1 0 0\nf -2 -1 3\nv 0 1 0\nf 1/1 2/1 -1\nvt 0 0\n";
+        let whole = parse_obj(text.as_bytes()).unwrap();
+        assert_eq!(whole.triangles, vec![[0, 1, 2], [0, 1, 2]]);
+        // Every chunk size gives the same result, errors included.
+        for size in 1..text.len() {
+            assert_eq!(parse_obj_in_chunks(text.as_bytes(), size).unwrap(), whole);
+        }
+        let bad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nf -4 1 2\n";
+        for size in 1..bad.len() {
+            let e = parse_obj_in_chunks(bad.as_bytes(), size).unwrap_err();
+            assert_eq!(e.line, 6, "{size}: {e:?}");
+        }
+        // One-pass files (no relative index) too, an out-of-range index included.
+        let plain = "v 0 0 0\nf 1 2 3\nv 1 0 0\nusemtl b\nv 0 1 0\nf 3 2 1\nf 1 2 3 2\n";
+        let whole = parse_obj(plain.as_bytes()).unwrap();
+        assert_eq!(whole.triangles.len(), 4);
+        let far = format!("{plain}f 1 2 4\n");
+        for size in 1..far.len() {
+            assert_eq!(parse_obj_in_chunks(plain.as_bytes(), size).unwrap(), whole);
+            let e = parse_obj_in_chunks(far.as_bytes(), size).unwrap_err();
+            assert_eq!(e.line, 8, "{size}: {e:?}");
+        }
+        let ok = parse_obj(&bad.as_bytes()[..bad.len() - 9]).unwrap();
+        assert_eq!(ok.statements, vec![(0, Statement::UseMtl("a".into()))]);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n").unwrap_err();
+        assert_eq!(e.line, 5);
+        assert!(e.message.contains("out of range"), "{}", e.message);
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap_err();
+        assert_eq!(e.line, 3);
+        let e = parse_obj(b"v 0 0 0 1 2 3 4\n").unwrap_err();
+        assert_eq!(e.line, 1);
+        let e = parse_obj(b"# x\nv 0 0 \xff\n").unwrap_err();
+        assert_eq!((e.line, e.message.contains("UTF-8")), (2, true));
+    }
+
+    #[test]
+    fn fast_floats_equal_the_standard_parser() {
+        let mut cases: Vec<String> = [
+            "0",
+            "-0",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            "0.0062831",
+            "-0.0000395",
+            "16777215",
+            "16777216",
+            "1234567.8",
+            "0.1234567891",
+            "0.12345678901",
+            "1e3",
+            "1.5E-3",
+            "inf",
+            "-nan",
+            "",
+            "-",
+            ".",
+            "1..2",
+            "1.2.3",
+            "0x10",
+            "12a",
+            "00000000000000000001.5",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        // Random decimals of every shape the fast path takes, and just past it.
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let digits = (x % 12) as usize + 1;
+            let dot = (x >> 8) as usize % (digits + 1);
+            let mut t = String::new();
+            if x >> 20 & 1 == 1 {
+                t.push('-');
+            }
+            for k in 0..digits {
+                if k == dot {
+                    t.push('.');
+                }
+                t.push((b'0' + (x >> (24 + 3 * k) & 7) as u8 + (x >> 60 & 1) as u8 * 2) as char);
+            }
+            cases.push(t);
+        }
+        for c in &cases {
+            let want: Option<f32> = c.parse().ok();
+            assert_eq!(
+                parse_f32(c).map(f32::to_bits),
+                want.map(f32::to_bits),
+                "{c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn words_split_like_split_whitespace() {
+        for line in [
+            "v 1 2 3",
+            "  v\t1\x0b2\x0c3\r",
+            "f 1/2/3  4//5",
+            "v 1\u{a0}2\u{2003}3",
+            "usemtl caf\u{e9} x",
+            "",
+            "   ",
+        ] {
+            let a: Vec<&str> = words(line).collect();
+            let b: Vec<&str> = line.split_whitespace().collect();
+            assert_eq!(a, b, "{line:?}");
+        }
+    }
+
+    #[test]
+    fn quotes_are_short_and_escaped() {
+        let q = quote(&format!("\x1b[31m{}", "x".repeat(1000)));
+        assert!(q.chars().count() <= QUOTE_MAX + 8, "{q}");
+        assert!(!q.contains('\x1b'));
+    }
+}

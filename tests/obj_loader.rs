@@ -1,0 +1,141 @@
+//! The parallel OBJ parser against tobj, the semantic reference: every OBJ that ships with the
+//! project (and, when present, the models in `../shared/models`), plus small texts that
+//! exercise each statement, must give the same triangles (bit for bit), materials and warnings
+//! both ways.
+
+use std::path::{Path, PathBuf};
+
+use lancer::scene::obj::{MaterialTable, MeshTransform, load_obj, load_obj_tobj};
+
+fn both_ways(path: &Path) {
+    let transform = MeshTransform::default();
+    let (mut t1, mut w1) = (MaterialTable::default(), Vec::new());
+    let (mut t2, mut w2) = (MaterialTable::default(), Vec::new());
+    let fast = load_obj(path, &transform, &mut t1, &mut w1);
+    let slow = load_obj_tobj(path, &transform, &mut t2, &mut w2);
+    let (fast, slow) = match (fast, slow) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => panic!(
+            "{}: {:?} against tobj's {:?}",
+            path.display(),
+            a.err(),
+            b.err()
+        ),
+    };
+    assert_eq!(
+        fast.triangles.len(),
+        slow.triangles.len(),
+        "{}",
+        path.display()
+    );
+    assert!(
+        fast.corners() == slow.corners(),
+        "{}: the triangles differ",
+        path.display()
+    );
+    assert_eq!(fast.materials, slow.materials, "{}", path.display());
+    assert_eq!(t1.list, t2.list, "{}", path.display());
+    assert_eq!(w1, w2, "{}", path.display());
+}
+
+fn obj_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            obj_files(&p, out);
+        } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("obj")) {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn shipped_and_shared_models_load_as_with_tobj() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["scenes", "tests", "benches", "../shared/models"] {
+        obj_files(&root.join(dir), &mut files);
+    }
+    assert!(files.len() >= 4, "{files:?}");
+    for f in &files {
+        both_ways(f);
+    }
+    println!("{} OBJ files compared", files.len());
+}
+
+#[test]
+fn every_statement_loads_as_with_tobj() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.mtl"),
+        "newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\nKs 0.5 0.5 0.5\nillum 3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("other.mtl"), "newmtl red\nKd 0 1 0\n").unwrap();
+    let cases = [
+        // plain, quads, polygons, relative and forward indices
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 2 3 4\nf -4 -3 -2 -1\n",
+        "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n",
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 2 0\nf 1 2 3 5 4\n",
+        // w, colours, CRLF, comments, tabs, groups, lines and points
+        "v 0 0 0 2\r\nv 2 0 0 2\r\nv 0 2 0 0.5\r\n# c\r\nf\t1 2 3\r\n",
+        "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\ng a\nf 1 2 3\no b\nl 1 2\np 1\nf 3 2 1\n",
+        // texture coordinates and normals in corners
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvn 0 0 1\nf 1/1/1 2/2/1 3/1/1\nf 1//1 2//1 3//1\nf 1/2 2/1 3/2\n",
+        // materials: switching, unknown, before the library, a missing library, two libraries
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\nusemtl blue\nf 1 3 2\nusemtl nope\nf 2 1 3\nusemtl red\nf 3 1 2\n",
+        "usemtl red\nmtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\n",
+        "mtllib missing.mtl\nusemtl red\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        "mtllib m.mtl\nmtllib other.mtl\nusemtl red\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        // skipped triangles: zero area, non-finite
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nv inf 0 0\nf 1 2 3\nf 1 2 4\nf 5 2 4\n",
+    ];
+    for (i, text) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("case{i}.obj"));
+        std::fs::write(&path, text).unwrap();
+        both_ways(&path);
+    }
+}
+
+#[test]
+fn parser_errors_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            "line 4",
+            "out of range",
+        ),
+        ("v 0 0 0\nv 1 0 0\nf 1 2\n", "line 3", "fewer than 3"),
+        ("v 0 0 0\nf 1 1 1\nv 1 x 0\n", "line 3", "bad vertex"),
+        ("v 0 0 0 1 2 3 4\n", "line 1", "bad vertex"),
+        (
+            "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 0\n",
+            "line 4",
+            "out of range",
+        ),
+        (
+            "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 -4\n",
+            "line 4",
+            "out of range",
+        ),
+        ("v 0 0 0\nvt 0\n", "line 2", "texture coordinate"),
+        ("usemtl\n", "line 1", "material name"),
+    ];
+    for (text, line, what) in cases {
+        let path = dir.path().join("bad.obj");
+        std::fs::write(&path, text).unwrap();
+        let err = load_obj(
+            &path,
+            &MeshTransform::default(),
+            &mut MaterialTable::default(),
+            &mut Vec::new(),
+        )
+        .expect_err(text)
+        .to_string();
+        assert!(err.contains(line) && err.contains(what), "{text:?}: {err}");
+    }
+}
