@@ -61,3 +61,49 @@ pub fn simd_features() -> Vec<&'static str> {
 pub fn has_tuned_simd() -> bool {
     !cfg!(target_arch = "x86_64") || (cfg!(target_feature = "avx2") && cfg!(target_feature = "fma"))
 }
+
+/// The process's peak resident memory so far (`VmHWM` in `/proc/self/status`), where the
+/// system reports it (Linux); `None` elsewhere.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Below this size glibc's malloc serves allocations from its heaps; above, by `mmap`.
+const MMAP_THRESHOLD: i32 = 128 << 10;
+
+/// Keeps the allocator from holding on to freed memory: glibc raises its mmap threshold each
+/// time a large block is freed (up to 32 MiB), after which the builder's and loader's
+/// temporaries of a few MiB come from heaps that keep their pages when freed; on the
+/// million-triangle scene that held some 40 MiB more at the peak (PERF.md). Fixing the
+/// threshold at its initial value returns every large block to the system when it is freed.
+/// Returns whether the setting was applied (only with glibc). Call it before other threads
+/// start.
+pub fn release_freed_memory() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: `mallopt` only changes glibc's allocator parameters; it takes two plain
+        // integers, dereferences no pointer of ours and is documented as safe to call at any
+        // time (it takes the allocator's lock). M_MMAP_THRESHOLD with a value below
+        // HEAP_MAX / 2 (32 MiB) is accepted. Exercised by `tests::allocator_setting_applies`.
+        unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1 }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn allocator_setting_applies() {
+        let applied = super::release_freed_memory();
+        assert_eq!(applied, cfg!(all(target_os = "linux", target_env = "gnu")));
+        // Allocating and freeing a large block afterwards still works.
+        let v = vec![1u8; 64 << 20];
+        assert_eq!(v.iter().map(|&b| b as usize).sum::<usize>(), 64 << 20);
+    }
+}

@@ -178,6 +178,9 @@ struct Stats {
     rays_total: u64,
     mrays_per_s: f64,
     accel_bytes: usize,
+    /// Peak resident memory of the process once the scene was loaded, and at the end (Linux).
+    peak_rss_load_bytes: Option<u64>,
+    peak_rss_bytes: Option<u64>,
     background_pixels: u64,
     simd: Vec<&'static str>,
     /// Builds with the `lane-stats` feature: per level, the fraction of packet lanes that
@@ -194,6 +197,7 @@ struct LevelUtilisation {
 }
 
 fn main() -> ExitCode {
+    lancer::release_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => run_render(args),
@@ -244,6 +248,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     }
     let settings = *s;
     let load_ms = ms(start);
+    let peak_rss_load_bytes = lancer::peak_rss_bytes();
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
@@ -301,6 +306,8 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         rays_total,
         mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
         accel_bytes: output.accel_bytes,
+        peak_rss_load_bytes,
+        peak_rss_bytes: lancer::peak_rss_bytes(),
         background_pixels: output.background_pixels,
         simd: lancer::simd_features(),
         lane_utilisation: lancer::accel::lane_stats::take()

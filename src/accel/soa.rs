@@ -3,7 +3,6 @@
 //! triangle and broadcasts them to every lane of a packet.
 
 use glam::Vec3;
-use rayon::prelude::*;
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
@@ -27,74 +26,28 @@ pub struct TriangleSoa {
 
 impl TriangleSoa {
     /// The scene's triangles in the order `order` gives (indices into `triangles`), gathered
-    /// in chunks on every core and joined in order.
+    /// on every core straight into the final arrays (each task fills the same range of every
+    /// array, so nothing is copied twice and no array exists twice).
     pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
-        const CHUNK: usize = 1 << 15;
-        if order.len() <= CHUNK {
-            return Self::gather_one(triangles, materials, order);
-        }
-        let parts: Vec<TriangleSoa> = order
-            .par_chunks(CHUNK)
-            .map(|c| Self::gather_one(triangles, materials, c))
-            .collect();
-        let mut s = TriangleSoa::default();
-        s.reserve(order.len());
-        for p in parts {
-            for (a, b) in s.arrays_mut().into_iter().zip(p.arrays()) {
-                a.extend_from_slice(b);
-            }
-            s.edge_tol.extend_from_slice(&p.edge_tol);
-            s.material.extend_from_slice(&p.material);
-            s.source.extend_from_slice(&p.source);
-        }
-        s
-    }
-
-    fn arrays_mut(&mut self) -> [&mut Vec<f32>; 12] {
-        let [a, b, c] = &mut self.v0;
-        let [d, e, f] = &mut self.e1;
-        let [g, h, i] = &mut self.e2;
-        let [j, k, l] = &mut self.normal;
-        [a, b, c, d, e, f, g, h, i, j, k, l]
-    }
-
-    fn arrays(&self) -> [&Vec<f32>; 12] {
-        let [a, b, c] = &self.v0;
-        let [d, e, f] = &self.e1;
-        let [g, h, i] = &self.e2;
-        let [j, k, l] = &self.normal;
-        [a, b, c, d, e, f, g, h, i, j, k, l]
-    }
-
-    fn reserve(&mut self, n: usize) {
-        for a in self.arrays_mut() {
-            a.reserve_exact(n);
-        }
-        self.edge_tol.reserve_exact(n);
-        self.material.reserve_exact(n);
-        self.source.reserve_exact(n);
-    }
-
-    fn gather_one(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
-        let mut s = TriangleSoa::default();
-        s.reserve(order.len());
-        for &i in order {
-            let [a, b, c] = triangles[i as usize];
-            // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
-            let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
-            let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
-            let normal = (b64 - a64).cross(c64 - a64).normalize_or_zero().as_vec3();
-            for k in 0..3 {
-                s.v0[k].push(a[k]);
-                s.e1[k].push(e1[k]);
-                s.e2[k].push(e2[k]);
-                s.normal[k].push(normal[k]);
-            }
-            s.edge_tol
-                .push(EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length()));
-            s.material.push(materials[i as usize]);
-            s.source.push(i);
-        }
+        let n = order.len();
+        let mut s = TriangleSoa {
+            v0: std::array::from_fn(|_| vec![0.0; n]),
+            e1: std::array::from_fn(|_| vec![0.0; n]),
+            e2: std::array::from_fn(|_| vec![0.0; n]),
+            normal: std::array::from_fn(|_| vec![0.0; n]),
+            edge_tol: vec![0.0; n],
+            material: vec![0; n],
+            source: order.to_vec(),
+        };
+        let [a, b, c] = &mut s.v0;
+        let [d, e, f] = &mut s.e1;
+        let [g, h, i] = &mut s.e2;
+        let [j, k, l] = &mut s.normal;
+        let dst = SoaMut {
+            floats: [a, b, c, d, e, f, g, h, i, j, k, l, &mut s.edge_tol],
+            material: &mut s.material,
+        };
+        fill(dst, triangles, materials, order);
         s
     }
 
@@ -113,5 +66,65 @@ impl TriangleSoa {
     /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
     pub fn bytes(&self) -> usize {
         self.len() * (13 * 4 + 2 * 4)
+    }
+}
+
+/// The arrays of a [`TriangleSoa`] (v0, e1, e2, normal by coordinate, then the edge
+/// tolerance; and the material) over one range of triangles.
+struct SoaMut<'a> {
+    floats: [&'a mut [f32]; 13],
+    material: &'a mut [u32],
+}
+
+impl<'a> SoaMut<'a> {
+    fn split_at(self, mid: usize) -> (SoaMut<'a>, SoaMut<'a>) {
+        let mut left: [&'a mut [f32]; 13] = Default::default();
+        let mut right: [&'a mut [f32]; 13] = Default::default();
+        for (k, a) in self.floats.into_iter().enumerate() {
+            (left[k], right[k]) = a.split_at_mut(mid);
+        }
+        let (ml, mr) = self.material.split_at_mut(mid);
+        (
+            SoaMut {
+                floats: left,
+                material: ml,
+            },
+            SoaMut {
+                floats: right,
+                material: mr,
+            },
+        )
+    }
+}
+
+/// Writes triangles `order` into `dst`, halving the range onto both threads of a join while
+/// it is large.
+fn fill(dst: SoaMut<'_>, triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) {
+    const SEQUENTIAL: usize = 1 << 14;
+    if order.len() > SEQUENTIAL {
+        let mid = order.len() / 2;
+        let (l, r) = dst.split_at(mid);
+        let (ol, or) = order.split_at(mid);
+        rayon::join(
+            || fill(l, triangles, materials, ol),
+            || fill(r, triangles, materials, or),
+        );
+        return;
+    }
+    let SoaMut { floats, material } = dst;
+    for (slot, &i) in order.iter().enumerate() {
+        let [a, b, c] = triangles[i as usize];
+        // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
+        let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+        let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
+        let normal = (b64 - a64).cross(c64 - a64).normalize_or_zero().as_vec3();
+        for k in 0..3 {
+            floats[k][slot] = a[k];
+            floats[3 + k][slot] = e1[k];
+            floats[6 + k][slot] = e2[k];
+            floats[9 + k][slot] = normal[k];
+        }
+        floats[12][slot] = EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length());
+        material[slot] = materials[i as usize];
     }
 }
