@@ -68,13 +68,13 @@ struct BenchArgs {
     /// `--values`, against a render with `--converged` samples.
     #[arg(long, value_enum, value_name = "COUNT")]
     sampling: Option<lancer::accuracy::SampleCount>,
-    /// Sample counts for `--sampling` (1 to 4096 each).
-    #[arg(long, value_delimiter = ',', default_values_t = [1u32, 4, 16, 64, 256],
+    /// Sample counts for `--sampling` (1 to 4096 each; default 1,4,16,64,256).
+    #[arg(long, value_delimiter = ',', requires = "sampling",
           value_parser = clap::value_parser!(u32).range(1..=4096))]
-    values: Vec<u32>,
-    /// Sample count of the converged render for `--sampling` (1 to 65536).
-    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=65536))]
-    converged: u32,
+    values: Option<Vec<u32>>,
+    /// Sample count of the converged render for `--sampling` (1 to 65536; default 1024).
+    #[arg(long, requires = "sampling", value_parser = clap::value_parser!(u32).range(1..=65536))]
+    converged: Option<u32>,
 }
 
 #[derive(clap::Args)]
@@ -198,6 +198,11 @@ struct LevelUtilisation {
 
 fn main() -> ExitCode {
     lancer::release_freed_memory();
+    // SIGINT or SIGTERM: remove the temporary file being written, exit 130 (interrupted).
+    let _ = ctrlc::set_handler(|| {
+        lancer::film::cleanup::remove_all();
+        std::process::exit(130);
+    });
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => run_render(args),
@@ -213,6 +218,21 @@ fn main() -> ExitCode {
     }
 }
 
+/// Writes `text` to standard output. A reader that has gone away (`lancer compare A B | head`)
+/// ends the program quietly with success, as ripgrep does, instead of a panic.
+fn print_out(text: &str) -> Result<(), Error> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        Err(e) => Err(Error::output(
+            Path::new("<standard output>"),
+            format!("cannot write: {e}"),
+        )),
+    }
+}
+
 fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
@@ -221,7 +241,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     let start = Instant::now();
     film::check_output_path(&args.output)?;
     if let Some(stats) = &args.stats {
-        check_stats_path(stats)?;
+        check_report_path(stats, "json", &[&args.scene, &args.output])?;
     }
     if !lancer::has_tuned_simd() {
         eprintln!(
@@ -360,7 +380,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
 
 fn run_bench(args: BenchArgs) -> Result<(), Error> {
     if let Some(plot) = &args.plot {
-        check_stats_path(plot)?;
+        check_report_path(plot, "svg", &[&args.scene])?;
     }
     let mut scene = Scene::load(&args.scene)?;
     scene.settings.width = args.width.unwrap_or(scene.settings.width);
@@ -368,29 +388,25 @@ fn run_bench(args: BenchArgs) -> Result<(), Error> {
     let rows = match args.sampling {
         None => lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?,
         Some(count) => {
-            for n in args.values.iter().chain([&args.converged]) {
+            let values = args.values.clone().unwrap_or(vec![1, 4, 16, 64, 256]);
+            let converged = args.converged.unwrap_or(1024);
+            for n in values.iter().chain([&converged]) {
                 let mut s = scene.settings;
                 count.set(&mut s, *n);
                 s.validate().map_err(|(key, message)| {
                     Error::setting(format!("--sampling {key}"), message)
                 })?;
             }
-            lancer::accuracy::sampling_rows(
-                &scene,
-                count,
-                &args.values,
-                args.converged,
-                args.runs as usize,
-            )?
+            lancer::accuracy::sampling_rows(&scene, count, &values, converged, args.runs as usize)?
         }
     };
     if args.json {
-        println!(
-            "{}",
+        print_out(&format!(
+            "{}\n",
             serde_json::to_string_pretty(&rows).expect("rows serialise")
-        );
+        ))?;
     } else {
-        print!("{}", lancer::accuracy::markdown_table(&rows));
+        print_out(&lancer::accuracy::markdown_table(&rows))?;
     }
     if let Some(plot) = &args.plot {
         let title = format!(
@@ -408,6 +424,12 @@ fn run_bench(args: BenchArgs) -> Result<(), Error> {
 fn run_compare(args: CompareArgs) -> Result<(), Error> {
     if let Some(diff) = &args.diff {
         film::check_output_path(diff)?;
+        if same_file(diff, &args.a) || same_file(diff, &args.b) {
+            return Err(Error::output(
+                diff,
+                "is one of the images compared: choose another --diff path",
+            ));
+        }
     }
     let a = film::read_image(&args.a)?;
     let b = film::read_image(&args.b)?;
@@ -423,13 +445,13 @@ fn run_compare(args: CompareArgs) -> Result<(), Error> {
         film::write_image(&film::compare::difference_image(&a, &b)?, diff)?;
     }
     if args.json {
-        println!(
-            "{}",
+        print_out(&format!(
+            "{}\n",
             serde_json::to_string_pretty(&c).expect("figures serialise")
-        );
+        ))?;
     } else {
-        println!(
-            "{}x{}: RMSE {:.3e}, PSNR {:.2} dB, max abs {:.3e}, mean abs {:.3e}; pixels differing by > 0 levels: {} ({:.4} %), > 1: {} ({:.4} %), > 2: {} ({:.4} %); largest difference {} levels",
+        print_out(&format!(
+            "{}x{}: RMSE {:.3e}, PSNR {:.2} dB, max abs {:.3e}, mean abs {:.3e}; pixels differing by > 0 levels: {} ({:.4} %), > 1: {} ({:.4} %), > 2: {} ({:.4} %); largest difference {} levels\n",
             c.width,
             c.height,
             c.rmse,
@@ -443,7 +465,7 @@ fn run_compare(args: CompareArgs) -> Result<(), Error> {
             c.pixels_over_2,
             c.percent_over_2,
             c.max_levels
-        );
+        ))?;
     }
     Ok(())
 }
@@ -477,31 +499,54 @@ fn parse_weight(s: &str) -> Result<f32, String> {
     }
 }
 
-fn check_stats_path(path: &Path) -> Result<(), Error> {
+/// A report (`--stats`, `--plot`) must have the extension `ext`, an existing directory, and
+/// must not be one of `inputs` (or the image): a report never overwrites what it reports on.
+fn check_report_path(path: &Path, ext: &str, inputs: &[&Path]) -> Result<(), Error> {
+    if !path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+    {
+        return Err(Error::output(
+            path,
+            format!("a report is written as .{ext}: give a path ending in .{ext}"),
+        ));
+    }
+    if path.is_dir() {
+        return Err(Error::output(path, "is a directory"));
+    }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    if dir.is_dir() {
-        Ok(())
-    } else {
-        Err(Error::output(
+    if !dir.is_dir() {
+        return Err(Error::output(
             path,
-            format!("stats directory {} does not exist", dir.display()),
-        ))
+            format!("output directory {} does not exist", dir.display()),
+        ));
+    }
+    if let Some(input) = inputs.iter().find(|i| same_file(path, i)) {
+        return Err(Error::output(
+            path,
+            format!(
+                "is also {}: a report never overwrites an input or the image",
+                input.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same file (after links), or the same path if neither exists.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
     }
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            Error::output(path, format!("cannot write: {e}"))
-        })
+    film::check_writable(path)?;
+    film::write_atomically(path, |tmp| {
+        std::fs::write(tmp, bytes).map_err(|e| Error::output(path, format!("cannot write: {e}")))
+    })
 }

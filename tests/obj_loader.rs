@@ -139,3 +139,47 @@ fn parser_errors_name_the_line() {
         assert!(err.contains(line) && err.contains(what), "{text:?}: {err}");
     }
 }
+
+#[test]
+fn invalid_mtl_values_are_ignored_with_a_warning_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad.mtl"),
+        "newmtl a\nKd nan 0 0\nKs 1e39 0 0\nNs -1\nNi 0\nTf -5 1 1\nnewmtl b\nKa -1 0 0\nNi -1.5\nNs nan\nKe 1 1 inf\n",
+    )
+    .unwrap();
+    let obj = dir.path().join("m.obj");
+    std::fs::write(
+        &obj,
+        "mtllib bad.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n",
+    )
+    .unwrap();
+    both_ways(&obj);
+    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
+    load_obj(&obj, &MeshTransform::default(), &mut table, &mut warnings).unwrap();
+    for (line, text) in [
+        (2, "Kd nan 0 0"),
+        (3, "Ks 1e39 0 0"),
+        (4, "Ns -1"),
+        (5, "Ni 0"),
+        (6, "Tf -5 1 1"),
+        (8, "Ka -1 0 0"),
+        (9, "Ni -1.5"),
+        (10, "Ns nan"),
+        (11, "Ke 1 1 inf"),
+    ] {
+        assert!(
+            warnings.iter().any(|w| w.contains("bad.mtl")
+                && w.contains(&format!("line {line}:"))
+                && w.contains(text)),
+            "no warning for line {line} `{text}` in {warnings:#?}"
+        );
+    }
+    // The defaults stand in: every value finite, non-negative, Ni positive.
+    for m in &table.list {
+        for c in [m.ka, m.kd, m.ks, m.ke, m.tf] {
+            assert!(c.is_finite() && c.min_element() >= 0.0, "{m:?}");
+        }
+        assert!(m.ns.is_finite() && m.ns >= 0.0 && m.ni > 0.0, "{m:?}");
+    }
+}

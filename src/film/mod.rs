@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+pub mod cleanup;
 pub mod compare;
 pub mod srgb_table;
 
@@ -83,8 +84,9 @@ pub enum OutputFormat {
     Exr,
 }
 
-/// The format for `path`, or an error naming the extension; also checks the directory exists,
-/// so a render is not wasted on an output that cannot be written.
+/// The format for `path`, or an error naming the extension; also checks that the file can be
+/// written (its directory exists and takes a new file; it is not a directory), so a render is
+/// not wasted on an output that cannot be written.
 pub fn check_output_path(path: &Path) -> Result<OutputFormat> {
     let ext = path
         .extension()
@@ -103,7 +105,18 @@ pub fn check_output_path(path: &Path) -> Result<OutputFormat> {
             ));
         }
     };
-    let dir = match path.parent() {
+    check_writable(path)?;
+    Ok(format)
+}
+
+/// Whether `path` can be replaced by a new file: not a directory, in a directory that exists
+/// and takes a new file (probed by creating and removing the temporary file).
+pub fn check_writable(path: &Path) -> Result<()> {
+    let target = write_target(path);
+    if target.is_dir() {
+        return Err(Error::output(path, "is a directory"));
+    }
+    let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
@@ -113,20 +126,65 @@ pub fn check_output_path(path: &Path) -> Result<OutputFormat> {
             format!("output directory {} does not exist", dir.display()),
         ));
     }
-    Ok(format)
+    let probe = temporary_path(&target);
+    match File::create_new(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Error::output(
+            path,
+            format!("cannot write in {}: {e}", dir.display()),
+        )),
+    }
 }
 
-/// Writes `image` to `path` through a temporary file in the same directory and a rename.
-pub fn write_image(image: &Image, path: &Path) -> Result<()> {
-    let format = check_output_path(path)?;
-    let tmp = temporary_path(path);
-    let result = write_format(image, &tmp, format).and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|e| Error::output(path, format!("cannot rename: {e}")))
+/// The file a write to `path` replaces: the target of a symbolic link (followed to the end),
+/// else `path` itself. Writing through a link keeps the link, as editors do.
+fn write_target(path: &Path) -> PathBuf {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::read_link(&p) {
+            Ok(next) => {
+                p = match p.parent() {
+                    Some(dir) if next.is_relative() => dir.join(next),
+                    _ => next,
+                }
+            }
+            Err(_) => break,
+        }
+    }
+    p
+}
+
+/// Writes a file atomically: `write` fills a temporary file beside the target, which is then
+/// renamed over it. The target is the end of a symbolic link `path` may be (the link stays);
+/// an existing target's permissions are kept. A failure removes the temporary file and is
+/// reported against `path`. (A rename gives the file a new inode, so other hard links to the
+/// old file keep the old content.)
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let target = write_target(path);
+    let tmp = temporary_path(&target);
+    let _guard = crate::film::cleanup::register(&tmp);
+    let result = write(&tmp).and_then(|()| {
+        crate::film::cleanup::test_hold();
+        if let Ok(meta) = std::fs::metadata(&target) {
+            std::fs::set_permissions(&tmp, meta.permissions())
+                .map_err(|e| Error::output(path, format!("cannot keep its permissions: {e}")))?;
+        }
+        std::fs::rename(&tmp, &target)
+            .map_err(|e| Error::output(path, format!("cannot rename the temporary file: {e}")))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Writes `image` to `path` (format by extension) atomically ([`write_atomically`]).
+pub fn write_image(image: &Image, path: &Path) -> Result<()> {
+    let format = check_output_path(path)?;
+    write_atomically(path, |tmp| write_format(image, tmp, path, format))
 }
 
 fn temporary_path(path: &Path) -> PathBuf {
@@ -137,8 +195,8 @@ fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
-fn write_format(image: &Image, tmp: &Path, format: OutputFormat) -> Result<()> {
-    let err = |e: &dyn std::fmt::Display| Error::output(tmp, format!("cannot write: {e}"));
+fn write_format(image: &Image, tmp: &Path, path: &Path, format: OutputFormat) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| Error::output(path, format!("cannot write: {e}"));
     let file = File::create(tmp).map_err(|e| err(&e))?;
     let mut out = BufWriter::new(file);
     match format {

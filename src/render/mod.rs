@@ -156,6 +156,16 @@ pub fn render_with(
     scene
         .check_branching()
         .map_err(|(key, message)| Error::setting(key, message))?;
+    if scene.area_lights.len() > crate::scene::MAX_AREA_LIGHTS {
+        return Err(Error::setting(
+            "area_light",
+            format!(
+                "{} area lights: at most {} are supported",
+                scene.area_lights.len(),
+                crate::scene::MAX_AREA_LIGHTS
+            ),
+        ));
+    }
     Ok(match engine {
         Engine::Packet => wavefront::render(scene, options, progress),
         Engine::Reference => reference::render(scene, options.record_paths, progress),

@@ -196,6 +196,17 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         }
     }
 
+    if parsed.area_light.len() > super::MAX_AREA_LIGHTS {
+        return Err(Error::input(
+            path,
+            Some("[[area_light]]".to_string()),
+            format!(
+                "{} area lights: at most {} are supported",
+                parsed.area_light.len(),
+                super::MAX_AREA_LIGHTS
+            ),
+        ));
+    }
     let mut area_lights = Vec::new();
     for (i, l) in parsed.area_light.iter().enumerate() {
         let err = |k: &str, m: &str| Error::input(path, Some(format!("area_light[{i}].{k}")), m);
@@ -235,11 +246,13 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     for (i, m) in parsed.mesh.iter().enumerate() {
         let key = |k: &str| Some(format!("mesh[{i}].{k}"));
         let file = dir.join(&m.file);
-        if !file.is_file() {
+        if let Err(Error::Input { message, .. }) =
+            super::input::check_regular(&file, "mesh file", super::input::MAX_MESH_BYTES)
+        {
             return Err(Error::input(
                 path,
                 key("file"),
-                format!("mesh file {} does not exist", file.display()),
+                format!("{}: {message}", file.display()),
             ));
         }
         let transform = MeshTransform {
@@ -287,6 +300,14 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&all, offset);
     drop(all);
     warn_dropped(path, dropped, too_far, &mut warnings);
+    if triangles.is_empty() {
+        // As for a bare OBJ: nothing to render is an error, not a background image.
+        return Err(Error::input(
+            path,
+            None,
+            "the scene has no usable triangles (its meshes' triangles were all skipped: see the warnings)",
+        ));
+    }
     let shift = |p: [f64; 3]| DVec3::from(p) - offset;
     let camera = Camera::new(shift(c.eye), shift(c.look_at), c.up.into(), c.vfov)
         .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
@@ -402,9 +423,6 @@ fn apply_material_table(
 
 /// A bare OBJ: default settings, a camera framing its bounds, one white light at the eye.
 pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
-    if !path.is_file() {
-        return Err(Error::input(path, None, "file does not exist"));
-    }
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
     let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;

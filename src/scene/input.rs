@@ -15,6 +15,27 @@ pub const MAX_TEXT_BYTES: u64 = 256 << 20;
 /// The bytes of `path`, a regular file (or a link to one) of at most `max` bytes; `what` names
 /// the kind of file in errors ("OBJ file", "scene file", ...).
 pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
+    let len = check_regular(path, what, max)?;
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    // The cap holds even if the file grows while it is read.
+    let mut bytes = Vec::with_capacity(len as usize);
+    file.take(max + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    if bytes.len() as u64 > max {
+        return Err(Error::input(
+            path,
+            None,
+            format!("cannot read {what}: it grew past {max} bytes while being read"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// Checks that `path` is a regular file (or a link to one) of at most `max` bytes; returns
+/// its size. The error says what it is instead (missing, a directory, a device...).
+pub fn check_regular(path: &Path, what: &str, max: u64) -> Result<u64> {
     let meta = std::fs::metadata(path).map_err(|e| {
         let why = match e.kind() {
             std::io::ErrorKind::NotFound => "does not exist".to_string(),
@@ -45,21 +66,7 @@ pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
             ),
         ));
     }
-    let file = std::fs::File::open(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
-    // The cap holds even if the file grows while it is read.
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(max + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
-    if bytes.len() as u64 > max {
-        return Err(Error::input(
-            path,
-            None,
-            format!("cannot read {what}: it grew past {max} bytes while being read"),
-        ));
-    }
-    Ok(bytes)
+    Ok(meta.len())
 }
 
 /// [`read_checked`] as UTF-8 text; the error names the line where the text stops being UTF-8.

@@ -122,6 +122,11 @@ pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
 /// per tile times this, about 100 bytes a ray, is some 100 MB per thread.
 pub const MAX_BRANCHING: f64 = 4096.0;
 
+/// Most area lights in a scene: their samples' random-number dimensions
+/// (`render::sampling::slot::LIGHT` + 2·(light·samples + j)) must stay distinct and within u32
+/// for up to [`MAX_RAYS_PER_HIT`] samples per light (65 536 · 4096 · 2 = 2²⁹).
+pub const MAX_AREA_LIGHTS: usize = 65536;
+
 /// Most sampled rays of one kind per hit (glossy, diffuse, occlusion, area-light shadow).
 pub const MAX_RAYS_PER_HIT: u32 = 4096;
 

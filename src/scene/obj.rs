@@ -148,6 +148,8 @@ pub fn load_obj(
     // that lookup, as in tobj; `MaterialTable` then keeps the first definition's values).
     let mut mtl_materials: Vec<tobj::Material> = Vec::new();
     let mut by_name: HashMap<String, usize> = HashMap::new();
+    // For each material, which library (in `sources_list`) defined it.
+    let (mut sources, mut sources_list): (Vec<usize>, Vec<MtlLines>) = (Vec::new(), Vec::new());
     let mut runs: Vec<(usize, Option<usize>)> = vec![(0, None)];
     let mut used: Vec<&str> = Vec::new();
     let mut mtl_missing = false;
@@ -156,11 +158,13 @@ pub fn load_obj(
             Statement::MtlLib(name) => {
                 let full = dir.join(name);
                 match load_mtl_checked(&full)? {
-                    Some(materials) => {
+                    Some((materials, lines)) => {
                         for m in materials {
                             by_name.insert(m.name.clone(), mtl_materials.len());
                             mtl_materials.push(m);
+                            sources.push(sources_list.len());
                         }
+                        sources_list.push(lines);
                     }
                     None => {
                         mtl_missing = true;
@@ -178,7 +182,8 @@ pub fn load_obj(
             }
         }
     }
-    let ids = add_materials(path, &mtl_materials, table, warnings);
+    let origins: Vec<&MtlLines> = sources.iter().map(|&k| &sources_list[k]).collect();
+    let ids = add_materials(path, &mtl_materials, &origins, table, warnings);
     warn_undefined(
         path,
         used.into_iter(),
@@ -211,13 +216,13 @@ pub fn load_obj(
 
 /// The materials of an MTL file, `None` if it does not exist; other problems are errors naming
 /// the file and line.
-fn load_mtl_checked(path: &Path) -> Result<Option<Vec<tobj::Material>>> {
+fn load_mtl_checked(path: &Path) -> Result<Option<(Vec<tobj::Material>, MtlLines)>> {
     if matches!(std::fs::metadata(path), Err(e) if e.kind() == std::io::ErrorKind::NotFound) {
         return Ok(None);
     }
     let text = input::read_text_checked(path, "material library", input::MAX_TEXT_BYTES)?;
     match tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())) {
-        Ok((materials, _)) => Ok(Some(materials)),
+        Ok((materials, _)) => Ok(Some((materials, MtlLines::scan(path, &text)))),
         Err(err) => {
             let (line, message) = locate_mtl_problem(&text)
                 .map(|(l, m)| (Some(format!("line {l}")), m))
@@ -232,12 +237,13 @@ fn load_mtl_checked(path: &Path) -> Result<Option<Vec<tobj::Material>>> {
 fn add_materials(
     path: &Path,
     materials: &[tobj::Material],
+    origins: &[&MtlLines],
     table: &mut MaterialTable,
     warnings: &mut Vec<String>,
 ) -> Vec<u32> {
     let mut ids = Vec::with_capacity(materials.len());
-    for m in materials {
-        let converted = convert_mtl(path, m, warnings);
+    for (m, origin) in materials.iter().zip(origins) {
+        let converted = convert_mtl(path, m, origin, warnings);
         if table
             .find(&m.name)
             .is_some_and(|id| table.list[id as usize] != converted)
@@ -350,6 +356,8 @@ pub fn load_obj_tobj(
     let text = input::read_text_checked(path, "OBJ file", input::MAX_MESH_BYTES)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_problems: RefCell<Vec<(PathBuf, tobj::LoadError)>> = RefCell::new(Vec::new());
+    // Libraries read, in order, with how many materials each defined.
+    let mtl_loaded: RefCell<Vec<(MtlLines, usize)>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: false,
@@ -359,8 +367,13 @@ pub fn load_obj_tobj(
     let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |mtl| {
         let full = dir.join(mtl);
         let result = tobj::load_mtl(&full);
-        if let Err(e) = &result {
-            mtl_problems.borrow_mut().push((full, *e));
+        match &result {
+            Err(e) => mtl_problems.borrow_mut().push((full, *e)),
+            Ok((materials, _)) => {
+                let text = std::fs::read_to_string(&full).unwrap_or_default();
+                let lines = MtlLines::scan(&full, &text);
+                mtl_loaded.borrow_mut().push((lines, materials.len()));
+            }
         }
         result
     });
@@ -391,7 +404,12 @@ pub fn load_obj_tobj(
         }
     }
     let materials = materials.unwrap_or_default();
-    let ids = add_materials(path, &materials, table, warnings);
+    let mtl_loaded = mtl_loaded.into_inner();
+    let origins: Vec<&MtlLines> = mtl_loaded
+        .iter()
+        .flat_map(|(lines, n)| std::iter::repeat_n(lines, *n))
+        .collect();
+    let ids = add_materials(path, &materials, &origins, table, warnings);
     // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves.
     let used = text
         .lines()
@@ -424,10 +442,98 @@ pub fn load_obj_tobj(
     ))
 }
 
+/// Where an MTL file's statements are, to name the line of a value that is ignored: for each
+/// material and key, the first statement's line number and text.
+#[derive(Debug, Default)]
+pub struct MtlLines {
+    path: PathBuf,
+    lines: HashMap<(String, String), (usize, String)>,
+}
+
+impl MtlLines {
+    pub fn scan(path: &Path, text: &str) -> Self {
+        let mut lines = HashMap::new();
+        let mut material = String::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.trim();
+            let (key, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+            if key == "newmtl" {
+                material = rest.trim().to_string();
+            } else if !key.is_empty() {
+                lines
+                    .entry((material.clone(), key.to_string()))
+                    .or_insert((i + 1, line.to_string()));
+            }
+        }
+        MtlLines {
+            path: path.to_path_buf(),
+            lines,
+        }
+    }
+
+    /// The warning for an invalid `key` of `material`: file, line, the statement, the rule.
+    fn invalid(&self, material: &str, key: &str, rule: &str) -> String {
+        match self.lines.get(&(material.to_string(), key.to_string())) {
+            Some((line, text)) => format!(
+                "{}: line {line}: material {material}: `{}` {rule}; ignored (the default is used)",
+                self.path.display(),
+                super::obj_parse::quote(text)
+            ),
+            None => format!(
+                "{}: material {material}: {key} {rule}; ignored (the default is used)",
+                self.path.display()
+            ),
+        }
+    }
+}
+
 /// The lancer material for an MTL entry. Missing values: Kd 0.6 grey, Ka = Kd, Ks 0, Ns 1,
 /// Ni 1, Tf 1, d 1 (or 1 − Tr), illum 2 when Ks > 0 else 1.
-fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> Material {
-    let v3 = |c: Option<[f32; 3]>| c.map(Vec3::from);
+fn convert_mtl(
+    path: &Path,
+    m: &tobj::Material,
+    origin: &MtlLines,
+    warnings: &mut Vec<String>,
+) -> Material {
+    // A value a material cannot have (NaN, infinite, negative, Ni ≤ 0) is ignored with a
+    // warning naming its line, as `[material]` tables in scene files refuse it.
+    let mut valid_colour = |key: &str, c: Option<[f32; 3]>| {
+        let c = c.map(Vec3::from)?;
+        if c.is_finite() && c.min_element() >= 0.0 {
+            Some(c)
+        } else {
+            warnings.push(origin.invalid(&m.name, key, "must be finite and non-negative"));
+            None
+        }
+    };
+    let kd = valid_colour("Kd", m.diffuse);
+    let ka = valid_colour("Ka", m.ambient);
+    let ks = valid_colour("Ks", m.specular);
+    let ke = valid_colour("Ke", m.emissive);
+    let param = |key: &str| m.unknown_param.get(key).map(|s| s.trim().to_string());
+    let tf = valid_colour(
+        "Tf",
+        param("Tf")
+            .and_then(|s| parse_color(&s))
+            .map(|c| c.to_array()),
+    );
+    let mut valid_number = |key: &str, v: Option<f32>, positive: bool| {
+        let v = v?;
+        if v.is_finite() && (v > 0.0 || (!positive && v == 0.0)) {
+            Some(v)
+        } else {
+            let rule = if positive {
+                "must be finite and positive"
+            } else {
+                "must be finite and non-negative"
+            };
+            warnings.push(origin.invalid(&m.name, key, rule));
+            None
+        }
+    };
+    let shininess = valid_number("Ns", m.shininess, false);
+    let optical_density = valid_number("Ni", m.optical_density, true);
+    let dissolve = valid_number("d", m.dissolve, false);
     let textured = [
         &m.ambient_texture,
         &m.diffuse_texture,
@@ -445,14 +551,10 @@ fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> M
             m.name
         ));
     }
-    let kd = v3(m.diffuse).unwrap_or(Vec3::splat(0.6));
-    let ks = v3(m.specular).unwrap_or(Vec3::ZERO);
-    let param = |key: &str| m.unknown_param.get(key).map(|s| s.trim().to_string());
-    let tf = param("Tf")
-        .and_then(|s| parse_color(&s))
-        .unwrap_or(Vec3::ONE);
-    let dissolve = m
-        .dissolve
+    let kd = kd.unwrap_or(Vec3::splat(0.6));
+    let ks = ks.unwrap_or(Vec3::ZERO);
+    let tf = tf.unwrap_or(Vec3::ONE);
+    let dissolve = dissolve
         .or_else(|| {
             param("Tr")
                 .and_then(|s| s.parse::<f32>().ok())
@@ -470,7 +572,7 @@ fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> M
         illum = 2;
         MaterialKind::Phong
     });
-    let mut ns = m.shininess.unwrap_or(1.0);
+    let mut ns = shininess.unwrap_or(1.0);
     let mut glossy = false;
     let mut bad = |key: &str, v: &str| {
         warnings.push(format!(
@@ -495,16 +597,14 @@ fn convert_mtl(path: &Path, m: &tobj::Material, warnings: &mut Vec<String>) -> M
             _ => bad("roughness", &v),
         }
     }
-    let ke = v3(m.emissive)
-        .filter(|e| e.is_finite() && e.min_element() >= 0.0)
-        .unwrap_or(Vec3::ZERO);
+    let ke = ke.unwrap_or(Vec3::ZERO);
     Material {
         name: m.name.clone(),
-        ka: v3(m.ambient).unwrap_or(kd),
+        ka: ka.unwrap_or(kd),
         kd,
         ks,
         ns,
-        ni: m.optical_density.unwrap_or(1.0),
+        ni: optical_density.unwrap_or(1.0),
         tf,
         dissolve,
         illum,

@@ -1,0 +1,482 @@
+//! Hostile but realistic input (the hostile-input issue's table): each case must end quickly
+//! with the stated exit code and message, no panic, and no file touched but the output.
+//! Rows are numbered as in the issue.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn lancer() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lancer"))
+}
+
+fn run(args: &[&str]) -> Output {
+    lancer().args(args).output().expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const TRIANGLE_OBJ: &str = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+
+fn scene_text(mesh: &str) -> String {
+    format!(
+        "[camera]\neye = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nvfov = 60.0\n\n\
+[render]\nwidth = 8\nheight = 6\n\n[[light]]\nposition = [0.0, 0.0, 3.0]\n\
+color = [1.0, 1.0, 1.0]\n\n[[mesh]]\nfile = \"{mesh}\"\n"
+    )
+}
+
+struct Case {
+    row: u32,
+    args: Vec<String>,
+    code: i32,
+    fragments: Vec<&'static str>,
+}
+
+/// Every case: the exit code, each fragment in stderr, no panic, and the directory left with
+/// exactly the files it had (no output, no temporary).
+fn check(dir: &Path, cases: &[Case]) {
+    for c in cases {
+        let before = names(dir);
+        let args: Vec<&str> = c.args.iter().map(String::as_str).collect();
+        let o = run(&args);
+        let err = stderr(&o);
+        assert_eq!(
+            o.status.code(),
+            Some(c.code),
+            "row {}: {args:?}: {err}",
+            c.row
+        );
+        assert!(!err.contains("panicked"), "row {}: {err}", c.row);
+        for f in &c.fragments {
+            assert!(err.contains(f), "row {}: `{f}` not in: {err}", c.row);
+        }
+        assert_eq!(names(dir), before, "row {}: files changed", c.row);
+    }
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn s(p: &Path) -> String {
+    p.to_str().unwrap().to_string()
+}
+
+fn case(row: u32, args: &[&str], code: i32, fragments: &[&'static str]) -> Case {
+    Case {
+        row,
+        args: args.iter().map(|a| a.to_string()).collect(),
+        code,
+        fragments: fragments.to_vec(),
+    }
+}
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let out = s(&dir.join("out.png"));
+    std::fs::write(
+        dir.join("zero.obj"),
+        "mtllib /dev/zero\n".to_string() + TRIANGLE_OBJ,
+    )
+    .unwrap();
+    std::fs::create_dir(dir.join("adir.obj")).unwrap();
+    std::fs::write(dir.join("dir-mesh.toml"), scene_text("adir.obj")).unwrap();
+    let fifo = dir.join("fifo.toml");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    std::fs::write(
+        dir.join("fifo-mtl.obj"),
+        "mtllib fifo.toml\n".to_string() + TRIANGLE_OBJ,
+    )
+    .unwrap();
+    std::os::unix::fs::symlink("loop-b.obj", dir.join("loop-a.obj")).unwrap();
+    std::os::unix::fs::symlink("loop-a.obj", dir.join("loop-b.obj")).unwrap();
+    let started = Instant::now();
+    check(
+        dir,
+        &[
+            case(
+                1,
+                &["render", "/dev/zero", "-o", &out],
+                1,
+                &["/dev/zero", "not a regular file"],
+            ),
+            case(
+                1,
+                &["render", "/dev/urandom", "-o", &out],
+                1,
+                &["not a regular file"],
+            ),
+            case(
+                1,
+                &["render", &s(&dir.join("zero.obj")), "-o", &out],
+                1,
+                &["/dev/zero", "not a regular file"],
+            ),
+            case(
+                16,
+                &["render", &s(&fifo), "-o", &out],
+                1,
+                &["fifo.toml", "not a regular file"],
+            ),
+            case(
+                16,
+                &["render", &s(&dir.join("fifo-mtl.obj")), "-o", &out],
+                1,
+                &["fifo.toml", "not a regular file"],
+            ),
+            case(
+                14,
+                &["render", &s(&dir.join("dir-mesh.toml")), "-o", &out],
+                1,
+                &["adir.obj", "a directory"],
+            ),
+            case(
+                14,
+                &["render", &s(&dir.join("loop-a.obj")), "-o", &out],
+                1,
+                &["loop-a.obj", "symbolic links"],
+            ),
+        ],
+    );
+    // Not a bound on time, a check that nothing blocked or read without end (each case takes
+    // milliseconds; a FIFO with no writer would block forever).
+    assert!(started.elapsed() < Duration::from_secs(60));
+}
+
+#[test]
+fn faces_lines_and_values_are_checked() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let out = s(&dir.join("out.png"));
+    std::fs::write(dir.join("two.obj"), "v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap();
+    std::fs::write(dir.join("one.obj"), "v 0 0 0\nf 1\n").unwrap();
+    // A long line with terminal control bytes: the message quotes a short, escaped part.
+    let long = format!("v 0 0 \x1b]0;pwned\x07{}\n", "9".repeat(1 << 20));
+    std::fs::write(dir.join("long.obj"), long).unwrap();
+    std::fs::write(dir.join("bad.mtl"), "newmtl a\nKd nan 0 0\nNi -1.5\n").unwrap();
+    std::fs::write(
+        dir.join("bad-mtl.obj"),
+        "mtllib bad.mtl\nusemtl a\n".to_string() + TRIANGLE_OBJ,
+    )
+    .unwrap();
+    std::fs::write(dir.join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
+    std::fs::write(dir.join("flat.toml"), scene_text("flat.obj")).unwrap();
+    check(
+        dir,
+        &[
+            case(
+                15,
+                &["render", &s(&dir.join("two.obj")), "-o", &out],
+                1,
+                &["two.obj", "line 3", "fewer than 3"],
+            ),
+            case(
+                15,
+                &["render", &s(&dir.join("one.obj")), "-o", &out],
+                1,
+                &["line 2", "fewer than 3"],
+            ),
+            case(
+                9,
+                &[
+                    "render",
+                    &s(&dir.join("bad-mtl.obj")),
+                    "-o",
+                    &out,
+                    "--strict",
+                ],
+                1,
+                &["bad.mtl", "line 2", "Kd nan"],
+            ),
+            case(
+                19,
+                &["render", &s(&dir.join("flat.toml")), "-o", &out],
+                1,
+                &["flat.toml", "no usable triangles"],
+            ),
+        ],
+    );
+    let o = run(&["render", &s(&dir.join("long.obj")), "-o", &out]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("line 1"), "{err}");
+    assert!(
+        err.len() < 1000,
+        "row 11: the message is {} bytes",
+        err.len()
+    );
+    assert!(
+        !err.contains('\x1b') && !err.contains('\x07'),
+        "row 11: {err:?}"
+    );
+    // Row 9 without --strict: warnings naming the lines, and an image with finite pixels.
+    let exr = s(&dir.join("ok.exr"));
+    let o = run(&["render", &s(&dir.join("bad-mtl.obj")), "-o", &exr]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("line 2") && err.contains("line 3"), "{err}");
+    let img = lancer::film::read_image(Path::new(&exr)).unwrap();
+    assert!(
+        img.pixels
+            .iter()
+            .all(|p| p.is_finite() && p.min_element() >= 0.0)
+    );
+}
+
+#[test]
+fn reports_never_overwrite_inputs_or_the_image() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, scene_text("tri.obj")).unwrap();
+    let (sc, out) = (s(&scene), s(&dir.join("out.png")));
+    std::fs::create_dir(dir.join("sub")).unwrap();
+    check(
+        dir,
+        &[
+            case(
+                7,
+                &["render", &sc, "-o", &out, "--stats", &out],
+                1,
+                &["out.png", ".json"],
+            ),
+            case(
+                7,
+                &[
+                    "render",
+                    &sc,
+                    "-o",
+                    &out,
+                    "--stats",
+                    &s(&dir.join("tri.obj")),
+                ],
+                1,
+                &["tri.obj", ".json"],
+            ),
+            case(
+                7,
+                &["bench", &sc, "--plot", &sc, "--runs", "1"],
+                1,
+                &["scene.toml", ".svg"],
+            ),
+            case(
+                14,
+                &[
+                    "bench",
+                    &sc,
+                    "--plot",
+                    &s(&dir.join("nodir/x.svg")),
+                    "--runs",
+                    "1",
+                ],
+                1,
+                &["output directory"],
+            ),
+            case(
+                13,
+                &["render", &sc, "-o", &s(&dir.join("sub"))],
+                1,
+                &["sub", ".png"],
+            ),
+            case(
+                13,
+                &["render", &sc, "-o", &s(&dir.join("sub.png/x.png"))],
+                1,
+                &["does not exist"],
+            ),
+            case(
+                13,
+                &["render", &sc, "-o", "/proc/lancer-test.png"],
+                1,
+                &["/proc/lancer-test.png", "cannot write"],
+            ),
+            case(20, &["bench", &sc, "--values", "1,2"], 2, &["--sampling"]),
+        ],
+    );
+    // A stats file that is the scene under another name (a link) is refused too.
+    std::os::unix::fs::symlink(&scene, dir.join("scene-link.json")).unwrap();
+    let o = run(&[
+        "render",
+        &sc,
+        "-o",
+        &out,
+        "--stats",
+        &s(&dir.join("scene-link.json")),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .contains("[camera]")
+    );
+}
+
+#[test]
+fn a_closed_pipe_ends_compare_and_bench_quietly() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let scene = s(&dir.join("tri.obj"));
+    let img = s(&dir.join("a.png"));
+    assert!(
+        run(&[
+            "render", &scene, "-o", &img, "--width", "8", "--height", "8"
+        ])
+        .status
+        .success()
+    );
+    for args in [
+        vec!["compare", img.as_str(), img.as_str()],
+        vec![
+            "bench",
+            scene.as_str(),
+            "--runs",
+            "1",
+            "--width",
+            "8",
+            "--height",
+            "8",
+        ],
+    ] {
+        let mut child = lancer()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader goes away before anything is written
+        let o = child.wait_with_output().unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "row 6: {args:?}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "row 6: {err}"
+        );
+    }
+}
+
+#[test]
+fn replacing_an_output_keeps_its_mode_and_links() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let scene = s(&dir.join("tri.obj"));
+    let out = dir.join("out.png");
+    std::fs::write(&out, "old").unwrap();
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let o = run(&[
+        "render",
+        &scene,
+        "-o",
+        &s(&out),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o600, "row 12: the mode became {mode:o}");
+    // Through a symbolic link: the link stays, its target gets the image.
+    let target = dir.join("target.png");
+    std::fs::write(&target, "old").unwrap();
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink("target.png", &link).unwrap();
+    let o = run(&[
+        "render",
+        &scene,
+        "-o",
+        &s(&link),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        lancer::film::read_image(&target).is_ok(),
+        "row 12: the target was not written"
+    );
+}
+
+#[test]
+fn a_signal_while_writing_removes_the_temporary_file() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    for signal in ["TERM", "INT"] {
+        let out = dir.join("out.exr");
+        let child = lancer()
+            .args([
+                "render",
+                &s(&dir.join("tri.obj")),
+                "-o",
+                &s(&out),
+                "--width",
+                "8",
+                "--height",
+                "8",
+            ])
+            .env("LANCER_TEST_HOLD_TEMP_MS", "10000")
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait for the complete temporary file, then signal.
+        let started = Instant::now();
+        let tmp: PathBuf = loop {
+            let found = names(dir).into_iter().find(|n| n.ends_with(".tmp"));
+            if let Some(n) = found {
+                break dir.join(n);
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(30),
+                "no temporary file appeared"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let id = child.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args(["-s", signal, &id])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(130),
+            "row 8: SIG{signal}: {}",
+            stderr(&o)
+        );
+        assert!(!tmp.exists(), "row 8: SIG{signal} left {}", tmp.display());
+        assert!(
+            !out.exists(),
+            "row 8: SIG{signal} left a half-written output"
+        );
+    }
+}
