@@ -181,6 +181,8 @@ struct Stats {
     /// Peak resident memory of the process once the scene was loaded, and at the end (Linux).
     peak_rss_load_bytes: Option<u64>,
     peak_rss_bytes: Option<u64>,
+    /// Packet engine: the most rays one thread held in its level batches at once.
+    peak_level_rays: usize,
     background_pixels: u64,
     simd: Vec<&'static str>,
     /// Builds with the `lane-stats` feature: per level, the fraction of packet lanes that
@@ -328,6 +330,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         accel_bytes: output.accel_bytes,
         peak_rss_load_bytes,
         peak_rss_bytes: lancer::peak_rss_bytes(),
+        peak_level_rays: output.peak_level_rays,
         background_pixels: output.background_pixels,
         simd: lancer::simd_features(),
         lane_utilisation: lancer::accel::lane_stats::take()

@@ -480,3 +480,64 @@ fn a_signal_while_writing_removes_the_temporary_file() {
         );
     }
 }
+
+mod common;
+
+/// Row 4: a glass slab between two parallel mirrors: every pass through the slab splits a
+/// ray in two, so the rays of a level grow geometrically with the depth. The packet engine
+/// takes such levels in chunks: the rays one thread holds stay within the bound whatever
+/// the depth, and the image still matches the reference.
+#[test]
+fn levels_that_grow_with_depth_are_traced_in_bounded_chunks() {
+    use common::{cuboid, material, quad, scene, settings};
+    use glam::{DVec3, Vec3};
+    use lancer::scene::{Camera, MaterialKind};
+    let mirror = material(
+        "mirror",
+        MaterialKind::Mirror,
+        Vec3::ZERO,
+        Vec3::splat(0.9),
+        1.0,
+    );
+    let mut glass = material("glass", MaterialKind::Glass, Vec3::ZERO, Vec3::ZERO, 1.0);
+    glass.ni = 1.5;
+    let big = 100.0;
+    let left = quad(
+        Vec3::new(-2.0, -big, -big),
+        Vec3::Y * 2.0 * big,
+        Vec3::Z * 2.0 * big,
+    )
+    .to_vec();
+    let right = quad(
+        Vec3::new(2.0, -big, -big),
+        Vec3::Z * 2.0 * big,
+        Vec3::Y * 2.0 * big,
+    )
+    .to_vec();
+    let slab = cuboid(Vec3::new(-0.5, -big, -big), Vec3::new(0.5, big, big));
+    let eye = DVec3::new(1.5, 0.0, 0.0);
+    let depth = 24;
+    let s = scene(
+        vec![(left, 0), (right, 0), (slab, 1)],
+        vec![mirror, glass],
+        vec![],
+        Camera::new(eye, eye + DVec3::new(-1.0, 0.05, 0.02), DVec3::Y, 2.0).unwrap(),
+        settings(2, 2, depth),
+    );
+    let packet = lancer::render(&s, lancer::Engine::Packet, &|_| {}).unwrap();
+    let deepest_level = packet.rays.reflection + packet.rays.refraction;
+    let bound = (depth as usize + 1) * lancer::render::wavefront::LEVEL_RAYS;
+    assert!(
+        deepest_level as usize > 4 * lancer::render::wavefront::LEVEL_RAYS,
+        "the scene must outgrow one chunk to test anything: {deepest_level} rays"
+    );
+    assert!(
+        packet.peak_level_rays <= bound,
+        "a thread held {} rays (bound {bound})",
+        packet.peak_level_rays
+    );
+    let reference = common::render_reference(&s);
+    for (a, b) in packet.image.pixels.iter().zip(&reference.image.pixels) {
+        assert!((*a - *b).abs().max_element() < 1e-3, "{a} against {b}");
+    }
+}

@@ -86,6 +86,9 @@ pub struct RenderOutput {
     pub rays: RayCounts,
     /// Pixels whose primary ray (every sample's) hit nothing.
     pub background_pixels: u64,
+    /// Packet engine: the most rays one thread held in its level batches at once (bounded by
+    /// `wavefront::LEVEL_RAYS` per level); 0 for the reference, which holds one path.
+    pub peak_level_rays: usize,
     /// Time spent building acceleration structures, in milliseconds (part of `render`'s work).
     pub build_ms: f64,
     /// Time spent tracing and shading, in milliseconds.

@@ -493,6 +493,7 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
         image,
         rays,
         background_pixels,
+        peak_level_rays: 0,
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
         accel_bytes: 0,

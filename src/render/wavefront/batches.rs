@@ -40,6 +40,27 @@ impl RayBatch {
     pub(super) fn len(&self) -> usize {
         self.rays.len()
     }
+
+    /// Makes this batch a copy of rays `range` of `src` (one chunk of a level too large to
+    /// trace at once).
+    pub(super) fn copy_from(
+        &mut self,
+        src: &RayBatch,
+        range: std::ops::Range<usize>,
+        lanes: usize,
+    ) {
+        let n = range.len();
+        self.reset(n, lanes);
+        for k in 0..3 {
+            self.rays.o[k][..n].copy_from_slice(&src.rays.o[k][range.clone()]);
+            self.rays.d[k][..n].copy_from_slice(&src.rays.d[k][range.clone()]);
+        }
+        self.rays.t_max[..n].copy_from_slice(&src.rays.t_max[range.clone()]);
+        self.info[..n].copy_from_slice(&src.info[range.clone()]);
+        self.keys[..n].copy_from_slice(&src.keys[range.clone()]);
+        self.diffuse[..n].copy_from_slice(&src.diffuse[range]);
+        self.finish(n, lanes);
+    }
 }
 
 /// The current level's hits, in the rays' order (surface `j` is ray `j`), as arrays the SIMD
@@ -159,6 +180,12 @@ pub struct Scratch {
     pub(super) tile: (u32, u32, u32),
     pub(super) current: RayBatch,
     pub(super) next: RayBatch,
+    /// Per level, rays waiting to be traced, and how many of them are done: levels too large
+    /// to trace at once are taken in chunks, depth first (`trace_levels`).
+    pub(super) pending: Vec<RayBatch>,
+    pub(super) done: Vec<usize>,
+    /// The most rays held in `pending` (and the chunk being traced) at once.
+    pub(super) peak_held: usize,
     /// Where [`regroup_by_octant`] writes the next batch before swapping it in.
     pub(super) spare: RayBatch,
     pub(super) hits: HitSoa,

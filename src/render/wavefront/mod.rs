@@ -126,15 +126,16 @@ pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> Rend
     let prepared = Prepared::new(scene, options);
     let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
     let render_start = Instant::now();
-    let (image, rays, background_pixels, path) = match options.width {
+    let r = match options.width {
         PacketWidth::Four => render_prepared::<wide::f32x4>(&prepared, progress),
         PacketWidth::Eight => render_prepared::<wide::f32x8>(&prepared, progress),
         PacketWidth::Sixteen => render_prepared::<wide::f32x16>(&prepared, progress),
     };
     RenderOutput {
-        image,
-        rays,
-        background_pixels,
+        image: r.image,
+        rays: r.rays,
+        background_pixels: r.background_pixels,
+        peak_level_rays: r.peak_level_rays,
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
         accel_bytes: prepared.accel.bytes()
@@ -143,12 +144,20 @@ pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> Rend
                 .iter()
                 .map(ShadowAccel::bytes)
                 .sum::<usize>(),
-        path,
+        path: r.path,
     }
 }
 
-/// What [`render_prepared`] returns: image, ray counts, background pixels, path signatures.
-pub type Rendered = (Image, RayCounts, u64, Option<Vec<u64>>);
+/// What [`render_prepared`] returns.
+pub struct Rendered {
+    pub image: Image,
+    pub rays: RayCounts,
+    pub background_pixels: u64,
+    /// Per-pixel path signatures, when recorded.
+    pub path: Option<Vec<u64>>,
+    /// The most rays one thread held waiting in its level batches at once.
+    pub peak_level_rays: usize,
+}
 
 /// Renders a prepared scene with `L`-lane packets.
 pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendered {
@@ -189,23 +198,30 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
                 }
             }
             progress(pixels.len() as u64);
-            (scratch.rays, scratch.background, band_path)
+            (
+                scratch.rays,
+                scratch.background,
+                band_path,
+                scratch.peak_held,
+            )
         })
         .collect::<Vec<_>>();
     let mut rays = RayCounts::default();
-    let mut background = 0;
+    let (mut background, mut peak) = (0, 0);
     let mut path = Vec::new();
-    for (r, b, p) in totals {
+    for (r, b, p, held) in totals {
         rays += r;
         background += b;
         path.extend(p);
+        peak = peak.max(held);
     }
-    (
+    Rendered {
         image,
         rays,
-        background,
-        prep.options.record_paths.then_some(path),
-    )
+        background_pixels: background,
+        path: prep.options.record_paths.then_some(path),
+        peak_level_rays: peak,
+    }
 }
 
 /// Renders the `tw` x `th` tile at (`x0`, `y0`) into `scratch.accum` (row-major, `tw` wide).
@@ -292,28 +308,100 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
         }
         sc.current.finish(k, L::N);
         sc.rays.primary += sc.current.len() as u64;
-        let mut level = 0;
-        loop {
-            crate::accel::lane_stats::set_level(level);
-            trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
-            if !scene.area_lights.is_empty() {
-                see_emitters(prep, sc);
-            }
-            if level == 0 {
-                let n = sc.current.len();
-                for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
-                    sc.any_hit[info.pixel as usize] |= tri != NO_HIT;
-                }
-            }
-            shade_level::<L>(prep, sc, level, level < max_level);
-            if sc.next.len() == 0 {
-                break;
-            }
-            std::mem::swap(&mut sc.current, &mut sc.next);
-            level += 1;
-        }
+        trace_levels::<L>(prep, sc, max_level);
     }
     sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// Most rays a thread traces at once in one level, children included: a level with more is
+/// taken in chunks of `LEVEL_RAYS / children per ray` (at least one packet), the children of
+/// each chunk traced before the next chunk, so a thread holds at most one chunk's children
+/// per level whatever the depth or branching (a glass slab between two mirrors grows 1.6x a
+/// level). No scene of `scenes/` comes near it at the default tile size: their levels are
+/// traced whole, in the same order as without chunking.
+pub const LEVEL_RAYS: usize = 1 << 14;
+
+/// Traces the camera rays in `sc.current` and every level of children they spawn, below
+/// `max_level` (inclusive), depth first over chunks of at most [`LEVEL_RAYS`] rays.
+fn trace_levels<L: Lanes>(prep: &Prepared, sc: &mut Scratch, max_level: u32) {
+    if sc.pending.is_empty() {
+        sc.pending.push(RayBatch::default());
+        sc.done.push(0);
+    }
+    std::mem::swap(&mut sc.current, &mut sc.pending[0]);
+    sc.done[0] = 0;
+    let mut level = 0usize;
+    loop {
+        let total = sc.pending[level].len();
+        let start = sc.done[level];
+        if start >= total {
+            if level == 0 {
+                break;
+            }
+            level -= 1;
+            continue;
+        }
+        let spawn = (level as u32) < max_level;
+        let per_ray = if spawn {
+            children_per_surface(prep, level as u32)
+        } else {
+            1
+        };
+        let chunk = (LEVEL_RAYS / per_ray).max(L::N).next_multiple_of(L::N);
+        let end = (start + chunk).min(total);
+        if start == 0 && end == total {
+            // The whole level at once (the usual case): no copy. `pending[level]` now holds
+            // a spare buffer, and the level is marked done whatever that buffer's length.
+            std::mem::swap(&mut sc.current, &mut sc.pending[level]);
+            sc.done[level] = usize::MAX;
+        } else {
+            sc.current.copy_from(&sc.pending[level], start..end, L::N);
+            sc.done[level] = end;
+        }
+        trace_and_shade::<L>(prep, sc, level as u32, spawn);
+        if sc.next.len() > 0 {
+            level += 1;
+            if sc.pending.len() <= level {
+                sc.pending.push(RayBatch::default());
+                sc.done.push(0);
+            }
+            std::mem::swap(&mut sc.next, &mut sc.pending[level]);
+            sc.done[level] = 0;
+            let held: usize = (1..=level).map(|l| sc.pending[l].len()).sum();
+            sc.peak_held = sc.peak_held.max(held + sc.current.len());
+        }
+    }
+}
+
+/// Traces `sc.current` (rays of recursion `level`) to their nearest hits and shades them.
+fn trace_and_shade<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: bool) {
+    crate::accel::lane_stats::set_level(level);
+    trace_closest::<L>(&prep.accel, &sc.current.rays, &mut sc.hits);
+    if !prep.scene.area_lights.is_empty() {
+        see_emitters(prep, sc);
+    }
+    if level == 0 {
+        let n = sc.current.len();
+        for (info, &tri) in sc.current.info[..n].iter().zip(&sc.hits.tri) {
+            sc.any_hit[info.pixel as usize] |= tri != NO_HIT;
+        }
+    }
+    shade_level::<L>(prep, sc, level, spawn);
+}
+
+/// Children one surface can spawn at `level`: a reflection (or its glossy samples), a
+/// refraction, and its inter-reflection samples.
+fn children_per_surface(prep: &Prepared, level: u32) -> usize {
+    let s = &prep.scene.settings;
+    2 + if prep.glossy && level < s.glossy_depth {
+        s.glossy_samples as usize
+    } else {
+        0
+    } + if level < s.gi_depth {
+        s.gi_samples as usize
+    } else {
+        0
+    }
 }
 
 /// Shades the current batch's hits into the accumulators; spawns children into `sc.next`
@@ -328,17 +416,7 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
         scattered_shadows::<L>(prep, sc, level);
     }
     // Children one surface can spawn at this level (the reset sizes the next batch for all).
-    let s = &prep.scene.settings;
-    let per_surface =
-        2 + if prep.glossy && level < s.glossy_depth {
-            s.glossy_samples as usize
-        } else {
-            0
-        } + if level < s.gi_depth {
-            s.gi_samples as usize
-        } else {
-            0
-        };
+    let per_surface = children_per_surface(prep, level);
     let n = if spawn {
         sc.surfaces.len() * per_surface
     } else {
