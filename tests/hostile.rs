@@ -541,3 +541,49 @@ fn levels_that_grow_with_depth_are_traced_in_bounded_chunks() {
         assert!((*a - *b).abs().max_element() < 1e-3, "{a} against {b}");
     }
 }
+
+#[test]
+fn scales_and_counts_beyond_the_limits_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let out = s(&dir.join("out.png"));
+    let obj = common::repo("scenes/seed-room.obj");
+    // Row 10: the seed room at 1e-16 (both engines refuse it; 1e-13 still renders alike).
+    let tiny = format!(
+        "[camera]\neye = [0.0, 2.6e-16, 4.6e-16]\nlook_at = [0.0, 1.4e-16, -5.0e-16]\nvfov = 60.0\n\
+[render]\nwidth = 8\nheight = 8\n[[mesh]]\nfile = {:?}\nscale = 1e-16\n",
+        obj.display().to_string()
+    );
+    std::fs::write(dir.join("tiny.toml"), tiny).unwrap();
+    // Row 17: more point lights than the limit, refused before the TOML is parsed.
+    let mut many = scene_text("tri.obj");
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    for _ in 0..=lancer::scene::MAX_POINT_LIGHTS {
+        many.push_str("[[light]]\nposition = [0.0, 0.0, 3.0]\ncolor = [0.1, 0.1, 0.1]\n");
+    }
+    std::fs::write(dir.join("many.toml"), many).unwrap();
+    let tiny_path = s(&dir.join("tiny.toml"));
+    check(
+        dir,
+        &[
+            case(
+                10,
+                &["render", &tiny_path, "-o", &out],
+                1,
+                &["tiny.toml", "across"],
+            ),
+            case(
+                10,
+                &["render", &tiny_path, "-o", &out, "--engine", "reference"],
+                1,
+                &["across"],
+            ),
+            case(
+                17,
+                &["render", &s(&dir.join("many.toml")), "-o", &out],
+                1,
+                &["[[light]]", "at most 65536"],
+            ),
+        ],
+    );
+}

@@ -6,6 +6,8 @@
 
 use std::fs::File;
 use std::io::BufWriter;
+
+use image::ImageEncoder;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
@@ -207,10 +209,16 @@ fn write_format(image: &Image, tmp: &Path, path: &Path, format: OutputFormat) ->
                 .map_err(|e| err(&e))?;
         }
         OutputFormat::Exr => {
-            let data: Vec<f32> = image.pixels.iter().flat_map(|p| p.to_array()).collect();
-            let buf = image::Rgb32FImage::from_raw(image.width, image.height, data)
-                .expect("buffer size matches the image");
-            buf.write_to(&mut out, image::ImageFormat::OpenExr)
+            // The encoder reads the film's own bytes: no copy of a float image that may be
+            // gigabytes (16384² is 3.2 GB).
+            let bytes: &[u8] = bytemuck::cast_slice(&image.pixels);
+            image::codecs::openexr::OpenExrEncoder::new(&mut out)
+                .write_image(
+                    bytes,
+                    image.width,
+                    image.height,
+                    image::ExtendedColorType::Rgb32F,
+                )
                 .map_err(|e| err(&e))?;
         }
     }

@@ -159,15 +159,23 @@ pub fn render_with(
     scene
         .check_branching()
         .map_err(|(key, message)| Error::setting(key, message))?;
-    if scene.area_lights.len() > crate::scene::MAX_AREA_LIGHTS {
-        return Err(Error::setting(
+    scene
+        .check_extent()
+        .map_err(|message| Error::setting("scene", message))?;
+    for (key, count, limit) in [
+        ("light", scene.lights.len(), crate::scene::MAX_POINT_LIGHTS),
+        (
             "area_light",
-            format!(
-                "{} area lights: at most {} are supported",
-                scene.area_lights.len(),
-                crate::scene::MAX_AREA_LIGHTS
-            ),
-        ));
+            scene.area_lights.len(),
+            crate::scene::MAX_AREA_LIGHTS,
+        ),
+    ] {
+        if count > limit {
+            return Err(Error::setting(
+                key,
+                format!("{count} lights: at most {limit} are supported"),
+            ));
+        }
     }
     Ok(match engine {
         Engine::Packet => wavefront::render(scene, options, progress),

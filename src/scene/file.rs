@@ -133,6 +133,29 @@ fn line_col(text: &str, at: usize) -> (usize, usize) {
 
 pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let text = super::input::read_text_checked(path, "scene file", super::input::MAX_TEXT_BYTES)?;
+    // Counted before parsing: the TOML parser holds a tree of the whole file (some 35 bytes
+    // per byte of text), so a file of a million lights is refused before it is built.
+    for (header, limit) in [
+        ("light", super::MAX_POINT_LIGHTS),
+        ("area_light", super::MAX_AREA_LIGHTS),
+    ] {
+        let count = text
+            .lines()
+            .filter(|l| {
+                l.trim()
+                    .strip_prefix("[[")
+                    .and_then(|r| r.split_once("]]"))
+                    .is_some_and(|(name, _)| name.trim() == header)
+            })
+            .count();
+        if count > limit {
+            return Err(Error::input(
+                path,
+                Some(format!("[[{header}]]")),
+                format!("{count} tables: at most {limit} are supported"),
+            ));
+        }
+    }
     let parsed: SceneFile = toml::from_str(&text).map_err(|e| {
         let (location, quoted) = match e.span() {
             Some(span) => {
@@ -196,17 +219,6 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         }
     }
 
-    if parsed.area_light.len() > super::MAX_AREA_LIGHTS {
-        return Err(Error::input(
-            path,
-            Some("[[area_light]]".to_string()),
-            format!(
-                "{} area lights: at most {} are supported",
-                parsed.area_light.len(),
-                super::MAX_AREA_LIGHTS
-            ),
-        ));
-    }
     let mut area_lights = Vec::new();
     for (i, l) in parsed.area_light.iter().enumerate() {
         let err = |k: &str, m: &str| Error::input(path, Some(format!("area_light[{i}].{k}")), m);

@@ -9,8 +9,9 @@ use crate::error::{Error, Result};
 
 /// Largest mesh file read (OBJ): 4 GiB, some 90 M triangles of text.
 pub const MAX_MESH_BYTES: u64 = 4 << 30;
-/// Largest scene file or material library read.
-pub const MAX_TEXT_BYTES: u64 = 256 << 20;
+/// Largest scene file or material library read (the TOML parser holds some 35 bytes per byte
+/// of a scene file).
+pub const MAX_TEXT_BYTES: u64 = 64 << 20;
 
 /// The bytes of `path`, a regular file (or a link to one) of at most `max` bytes; `what` names
 /// the kind of file in errors ("OBJ file", "scene file", ...).

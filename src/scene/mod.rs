@@ -107,6 +107,13 @@ impl RenderSettings {
 /// by the f32 packet engine).
 pub const MAX_COORDINATE: f32 = 1e12;
 
+/// Smallest scene extent (the largest side of the triangles' bounds) rendered: below it the
+/// products of three coordinate differences in the packet engine's f32 Möller–Trumbore come
+/// near f32's smallest normal numbers (the seed room renders like the reference when scaled
+/// by 1e-13, extent 1e-12, and not at 1e-14). Both engines refuse smaller scenes, with a
+/// margin of a thousand.
+pub const MIN_EXTENT: f32 = 1e-9;
+
 /// Whether every vertex of `t` is finite and within [`MAX_COORDINATE`].
 pub fn in_range(t: &[Vec3; 3]) -> bool {
     t.iter()
@@ -121,6 +128,9 @@ pub const RUSSIAN_ROULETTE_LEVEL: u32 = 3;
 /// engine holds a tile's whole level in memory, so this bounds its batches: 256 camera rays
 /// per tile times this, about 100 bytes a ray, is some 100 MB per thread.
 pub const MAX_BRANCHING: f64 = 4096.0;
+
+/// Most point lights in a scene (each costs a pass over the level's surfaces per level).
+pub const MAX_POINT_LIGHTS: usize = 65536;
 
 /// Most area lights in a scene: their samples' random-number dimensions
 /// (`render::sampling::slot::LIGHT` + 2·(light·samples + j)) must stay distinct and within u32
@@ -282,11 +292,15 @@ impl Scene {
         let is_obj = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-        if is_obj {
-            file::load_bare_obj(path)
+        let scene = if is_obj {
+            file::load_bare_obj(path)?
         } else {
-            file::load_scene_file(path)
-        }
+            file::load_scene_file(path)?
+        };
+        scene
+            .check_extent()
+            .map_err(|message| Error::input(path, None, message))?;
+        Ok(scene)
     }
 
     /// Axis-aligned bounds of all triangles (min, max), or `None` for an empty scene.
@@ -294,6 +308,20 @@ impl Scene {
         let mut it = self.triangles.iter().flatten();
         let first = *it.next()?;
         Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
+    }
+
+    /// Whether the scene is at least [`MIN_EXTENT`] across; the error says what to do.
+    pub fn check_extent(&self) -> std::result::Result<(), String> {
+        let Some((lo, hi)) = self.bounds() else {
+            return Ok(());
+        };
+        let extent = (hi - lo).max_element();
+        if extent >= MIN_EXTENT {
+            return Ok(());
+        }
+        Err(format!(
+            "the scene is {extent:e} across, less than {MIN_EXTENT:e}: single-precision intersection cannot resolve it; scale the meshes up ([[mesh]] scale) with the camera and lights"
+        ))
     }
 
     /// How many rays one camera ray can branch into through sampled children, and whether

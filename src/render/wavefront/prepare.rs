@@ -45,6 +45,9 @@ pub struct Prepared<'s> {
     pub(super) options: PacketOptions,
 }
 
+/// Point lights that get a tree of their own possible occluders (the first ones of a scene).
+pub const MAX_OCCLUDER_LIGHTS: usize = 64;
+
 /// What one light's shadow rays are traced through: the scene's tree, a tree of only the
 /// triangles that can block that light ([`possible_occluders`]), or nothing at all.
 pub(super) enum ShadowAccel {
@@ -143,10 +146,19 @@ impl<'s> Prepared<'s> {
             || !scene.area_lights.is_empty()
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
+        // The occluder analysis is pairwise in the triangles and its trees cost memory per
+        // light: scenes of many lights trace the rest through the scene's tree.
         let shadow_accel = scene
             .lights
             .iter()
-            .map(|l| ShadowAccel::new(scene, l.position, options.accel))
+            .enumerate()
+            .map(|(i, l)| {
+                if i < MAX_OCCLUDER_LIGHTS {
+                    ShadowAccel::new(scene, l.position, options.accel)
+                } else {
+                    ShadowAccel::Scene
+                }
+            })
             .collect();
         Prepared {
             scene,
