@@ -272,6 +272,28 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     let load_ms = ms(start);
     let peak_rss_load_bytes = lancer::peak_rss_bytes();
 
+    let options = PacketOptions {
+        tile: args.tile,
+        width: args.lanes,
+        min_weight: args.min_weight,
+        regroup: !args.no_regroup,
+        accel: AccelOptions {
+            quality: args.bvh_quality,
+            ..AccelOptions::default()
+        },
+        ..PacketOptions::default()
+    };
+    // Before any thread starts: a render that cannot fit is refused with the figures.
+    let planned_threads = match args.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
+    lancer::render::memory::check(
+        &scene,
+        &options,
+        planned_threads,
+        args.engine == Engine::Packet,
+    )?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
@@ -288,17 +310,6 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let options = PacketOptions {
-        tile: args.tile,
-        width: args.lanes,
-        min_weight: args.min_weight,
-        regroup: !args.no_regroup,
-        accel: AccelOptions {
-            quality: args.bvh_quality,
-            ..AccelOptions::default()
-        },
-        ..PacketOptions::default()
-    };
     let output = pool.install(|| render_with(&scene, args.engine, options, &|n| bar.inc(n)))?;
     bar.finish_and_clear();
 

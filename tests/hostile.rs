@@ -587,3 +587,101 @@ fn scales_and_counts_beyond_the_limits_are_refused() {
         ],
     );
 }
+
+/// Row 14: messages say what is wrong. A full disk (an 8 KiB tmpfs, where the machine lets the
+/// test mount one) names the output and the cause, and leaves nothing behind.
+#[test]
+fn messages_say_what_is_wrong() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let up = scene_text("tri.obj").replace("vfov = 60.0", "vfov = 60.0\nup = [0.0, 1e-300, 0.0]");
+    std::fs::write(dir.join("up.toml"), up).unwrap();
+    let side = scene_text("tri.obj").replace("vfov = 60.0", "vfov = 60.0\nup = [0.0, 0.0, 1.0]");
+    std::fs::write(dir.join("side.toml"), side).unwrap();
+    let out = s(&dir.join("out.png"));
+    check(
+        dir,
+        &[
+            case(
+                14,
+                &["render", &s(&dir.join("up.toml")), "-o", &out],
+                1,
+                &["[camera]", "is zero"],
+            ),
+            case(
+                14,
+                &["render", &s(&dir.join("side.toml")), "-o", &out],
+                1,
+                &["[camera]", "parallel"],
+            ),
+        ],
+    );
+    let full = dir.join("full");
+    std::fs::create_dir(&full).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=8k", "tmpfs"])
+        .arg(&full)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        println!("full-disk case not run: this machine does not let the test mount a tmpfs");
+        return;
+    }
+    for name in ["x.exr", "x.png"] {
+        let o = run(&[
+            "render",
+            &common::repo("scenes/seed-room.toml").display().to_string(),
+            "-o",
+            &s(&full.join(name)),
+            "--width",
+            "300",
+            "--height",
+            "300",
+        ]);
+        let err = stderr(&o);
+        let left = names(&full);
+        let _ = Command::new("umount").arg(&full).status();
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(name) && err.contains("No space left"), "{err}");
+        assert!(!err.contains("decoding"), "{err}");
+        assert!(left.is_empty(), "left behind: {left:?}");
+        let _ = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=8k", "tmpfs"])
+            .arg(&full)
+            .status();
+    }
+    let _ = Command::new("umount").arg(&full).status();
+}
+
+/// The memory bound: a render whose estimate exceeds what the system has available is
+/// refused up front, with the figures (here by asking for more threads than could fit).
+#[test]
+fn a_render_that_cannot_fit_is_refused_up_front() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let scene_path = dir.join("scene.toml");
+    std::fs::write(&scene_path, scene_text("tri.obj")).unwrap();
+    let Some(available) = lancer::render::memory::available_bytes() else {
+        println!("not run: the system does not report its available memory");
+        return;
+    };
+    let scene = lancer::Scene::load(&scene_path).unwrap();
+    let options = lancer::render::wavefront::PacketOptions::default();
+    let one = lancer::render::memory::estimate(&scene, &options, 1, true);
+    let threads = (available / one.per_thread + 2).to_string();
+    let out = s(&dir.join("out.png"));
+    check(
+        dir,
+        &[case(
+            0,
+            &["render", &s(&scene_path), "-o", &out, "--threads", &threads],
+            1,
+            &["may need", "MiB are available", "--threads"],
+        )],
+    );
+    // The same scene on two threads fits.
+    assert!(lancer::render::memory::estimate(&scene, &options, 2, true).total() < available);
+}

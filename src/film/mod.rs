@@ -219,7 +219,9 @@ fn write_format(image: &Image, tmp: &Path, path: &Path, format: OutputFormat) ->
                     image.height,
                     image::ExtendedColorType::Rgb32F,
                 )
-                .map_err(|e| err(&e))?;
+                // The image crate files the exr crate's write errors (a full disk among them)
+                // under "decoding": keep only the cause.
+                .map_err(|e| err(&e.to_string().replace("Format error decoding OpenExr: ", "")))?;
         }
     }
     out.into_inner()

@@ -5,6 +5,7 @@
 //! by kind. `reference` is the oracle: plain recursion in f64, one ray at a time.
 
 pub mod effects;
+pub mod memory;
 pub mod offset;
 pub mod reference;
 pub mod reference_tree;
@@ -162,6 +163,12 @@ pub fn render_with(
     scene
         .check_extent()
         .map_err(|message| Error::setting("scene", message))?;
+    memory::check(
+        scene,
+        &options,
+        rayon::current_num_threads(),
+        engine == Engine::Packet,
+    )?;
     for (key, count, limit) in [
         ("light", scene.lights.len(), crate::scene::MAX_POINT_LIGHTS),
         (

@@ -33,9 +33,16 @@ impl Camera {
             return Err("eye and look_at are the same point".into());
         }
         let forward = forward.normalize();
+        if up.length() == 0.0 || !up.length().is_normal() {
+            return Err(format!(
+                "up {up} is zero (or too small to have a direction in floating point): give a vector such as [0, 1, 0]"
+            ));
+        }
         let right = forward.cross(up);
-        if right.length() <= 1e-12 * up.length() || up.length() == 0.0 {
-            return Err("up is zero or parallel to the view direction".into());
+        if right.length() <= 1e-12 * up.length() {
+            return Err(format!(
+                "up {up} is parallel to the view direction (from eye to look_at): give an up vector across it"
+            ));
         }
         let right = right.normalize();
         let true_up = right.cross(forward);
