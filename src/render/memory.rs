@@ -9,6 +9,7 @@
 //!   [`LEVEL_RAYS`] rays waiting (or one packet's children, when a ray can branch
 //!   into more than `LEVEL_RAYS / lanes`), plus one chunk's hits, surfaces and scattered
 //!   shadow rays; the reference holds one path per thread.
+//!
 //! Nothing else grows with the image, the depth or the branching.
 
 use super::wavefront::{LEVEL_RAYS, PacketOptions};
