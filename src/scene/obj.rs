@@ -221,6 +221,20 @@ fn load_mtl_checked(path: &Path) -> Result<Option<(Vec<tobj::Material>, MtlLines
         return Ok(None);
     }
     let text = input::read_text_checked(path, "material library", input::MAX_TEXT_BYTES)?;
+    // tobj panics on a colour of fewer than three numbers (`Kd 0`): refuse it first.
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if matches!(words.next(), Some("Ka" | "Kd" | "Ks" | "Ke")) && words.count() < 3 {
+            return Err(Error::input(
+                path,
+                Some(format!("line {}", i + 1)),
+                format!(
+                    "bad material statement `{}`: a colour needs three numbers",
+                    super::obj_parse::quote(line.trim())
+                ),
+            ));
+        }
+    }
     match tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())) {
         Ok((materials, _)) => Ok(Some((materials, MtlLines::scan(path, &text)))),
         Err(err) => {

@@ -213,6 +213,9 @@ pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level:
             } else {
                 zero
             };
+            // Physical mode weighs the whole BRDF by N·L, the highlight too (as the reference,
+            // `effects::phong_term`); Whitted's highlight has no cosine.
+            let spec = if physical { spec * n_dot_l } else { spec };
             for k in 0..3 {
                 let w_kd = L::load(&s_kd[k][start..]);
                 let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
