@@ -685,3 +685,82 @@ fn a_render_that_cannot_fit_is_refused_up_front() {
     // The same scene on two threads fits.
     assert!(lancer::render::memory::estimate(&scene, &options, 2, true).total() < available);
 }
+
+/// Row 5: inter-reflection at the branching limit (4096 rays per hit) no longer holds a
+/// tile's whole next level: the rays a thread holds stay within one packet's children per
+/// level.
+#[test]
+fn wide_branching_is_held_in_bounded_chunks() {
+    let path = common::repo("scenes/cornell-box-physical.toml");
+    let mut scene = lancer::Scene::load(&path).unwrap();
+    let s = &mut scene.settings;
+    (s.width, s.height, s.spp, s.max_depth) = (16, 16, 1, 1);
+    (s.gi_samples, s.gi_depth, s.light_samples) = (4096, 1, 1);
+    let out = lancer::render(&scene, lancer::Engine::Packet, &|_| {}).unwrap();
+    let lanes = lancer::render::wavefront::PacketWidth::default().lanes();
+    let per_level = lancer::render::wavefront::LEVEL_RAYS.max(lanes * (2 + 4096));
+    assert!(out.rays.diffuse > 4 * per_level as u64, "{:?}", out.rays);
+    assert!(
+        out.peak_level_rays <= 2 * per_level,
+        "held {} rays (bound {})",
+        out.peak_level_rays,
+        2 * per_level
+    );
+}
+
+/// Row 21: more area lights than their sample numbering allows are refused, for scenes
+/// built in code too.
+#[test]
+fn too_many_area_lights_are_refused() {
+    let path = common::repo("scenes/cornell-box-physical.toml");
+    let mut scene = lancer::Scene::load(&path).unwrap();
+    let light = scene.area_lights[0];
+    scene.area_lights = vec![light; lancer::scene::MAX_AREA_LIGHTS + 1];
+    let err = lancer::render(&scene, lancer::Engine::Packet, &|_| {})
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("area_light") && err.contains("65536"), "{err}");
+}
+
+/// Row 18: an EXR is written from the film itself: the process's memory grows by about one
+/// film, not two (a copy of the float buffer), measured as resident bytes.
+#[test]
+fn exr_is_written_without_a_copy_of_the_film() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let out = s(&dir.join("big.exr"));
+    let stats = s(&dir.join("stats.json"));
+    let side = 3000u64;
+    let o = run(&[
+        "render",
+        &s(&dir.join("tri.obj")),
+        "-o",
+        &out,
+        "--width",
+        "3000",
+        "--height",
+        "3000",
+        "--max-depth",
+        "0",
+        "--stats",
+        &stats,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let (Some(load), Some(peak)) = (
+        json["peak_rss_load_bytes"].as_u64(),
+        json["peak_rss_bytes"].as_u64(),
+    ) else {
+        println!("not run: no resident-memory figures on this system");
+        return;
+    };
+    let film = side * side * 12;
+    assert!(
+        peak - load < film * 3 / 2,
+        "the render and write grew the process by {} bytes for a film of {film}",
+        peak - load
+    );
+}

@@ -624,6 +624,26 @@ mod tests {
     }
 
     #[test]
+    fn a_fan_of_a_huge_polygon_costs_n_log_n() {
+        // One polygon of 100 k vertices on a circle, fan-triangulated: every triangle shares
+        // the first vertex and their boxes all overlap near it.
+        let n = 100_000;
+        let p = |i: usize| {
+            let a = std::f32::consts::TAU * i as f32 / n as f32;
+            Vec3::new(a.cos(), a.sin(), 0.0)
+        };
+        let tris: Vec<[Vec3; 3]> = (1..n - 1).map(|i| [p(0), p(i), p(i + 1)]).collect();
+        let built = build(&tris, 2);
+        check_tree(&tris, &built);
+        let bound = (SAH_DEPTH_LIMIT as f64 + (n as f64).log2()) * n as f64;
+        assert!(
+            (built.work as f64) <= bound,
+            "work {} > {bound}",
+            built.work
+        );
+    }
+
+    #[test]
     fn geometric_centroids_stay_within_the_depth_limit() {
         // Centroids at 1.5^k: each SAH split can peel off only the farthest few, so the SAH
         // alone would go n deep; the median below SAH_DEPTH_LIMIT bounds it.

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use super::input;
 use super::material::{Material, MaterialKind};
-use super::obj_parse::{Statement, parse_obj};
+use super::obj_parse::{Statement, parse_obj, quote};
 use crate::error::{Error, Result};
 
 /// All materials of a scene, looked up by name. The first definition of a name wins.
@@ -663,26 +663,35 @@ pub fn locate_obj_problem(text: &str) -> Option<(usize, String)> {
         match key {
             "v" => {
                 if !floats_ok(rest, 3, 7) {
-                    return Some((line_no, format!("bad vertex `{line}`: expected 3 numbers")));
+                    return Some((
+                        line_no,
+                        format!("bad vertex `{}`: expected 3 numbers", quote(line)),
+                    ));
                 }
                 nv += 1;
             }
             "vt" => {
                 if !floats_ok(rest, 1, 3) {
-                    return Some((line_no, format!("bad texture coordinate `{line}`")));
+                    return Some((line_no, format!("bad texture coordinate `{}`", quote(line))));
                 }
                 nvt += 1;
             }
             "vn" => {
                 if !floats_ok(rest, 3, 3) {
-                    return Some((line_no, format!("bad normal `{line}`: expected 3 numbers")));
+                    return Some((
+                        line_no,
+                        format!("bad normal `{}`: expected 3 numbers", quote(line)),
+                    ));
                 }
                 nvn += 1;
             }
             "f" => {
                 let corners: Vec<&str> = rest.split_whitespace().collect();
                 if corners.len() < 3 {
-                    return Some((line_no, format!("face `{line}` has fewer than 3 vertices")));
+                    return Some((
+                        line_no,
+                        format!("face `{}` has fewer than 3 vertices", quote(line)),
+                    ));
                 }
                 for c in corners {
                     for (slot, (part, count, what)) in c
@@ -699,7 +708,10 @@ pub fn locate_obj_problem(text: &str) -> Option<(usize, String)> {
                             continue;
                         }
                         let Ok(idx) = part.parse::<i64>() else {
-                            return Some((line_no, format!("bad face index `{c}` in `{line}`")));
+                            return Some((
+                                line_no,
+                                format!("bad face index `{}` in `{}`", quote(c), quote(line)),
+                            ));
                         };
                         if idx == 0 || idx > count || idx < -count {
                             return Some((
@@ -731,7 +743,7 @@ pub fn locate_mtl_problem(text: &str) -> Option<(usize, String)> {
             _ => true,
         };
         if !ok {
-            return Some((i + 1, format!("bad material statement `{line}`")));
+            return Some((i + 1, format!("bad material statement `{}`", quote(line))));
         }
     }
     None
