@@ -716,10 +716,10 @@ fn too_many_area_lights_are_refused() {
     let mut scene = lancer::Scene::load(&path).unwrap();
     let light = scene.area_lights[0];
     scene.area_lights = vec![light; lancer::scene::MAX_AREA_LIGHTS + 1];
-    let err = lancer::render(&scene, lancer::Engine::Packet, &|_| {})
-        .err()
-        .expect("refused")
-        .to_string();
+    let Err(err) = lancer::render(&scene, lancer::Engine::Packet, &|_| {}) else {
+        panic!("65537 area lights were rendered");
+    };
+    let err = err.to_string();
     assert!(err.contains("area_light") && err.contains("65536"), "{err}");
 }
 
