@@ -764,3 +764,45 @@ fn exr_is_written_without_a_copy_of_the_film() {
         peak - load
     );
 }
+
+/// Row 17: many point lights cost memory in proportion to what a light needs: the process
+/// after loading 60 000 lights holds less than 400 bytes a light more than with one (the
+/// text itself is about 90 bytes a light; the TOML parser's tree was some 3 KB).
+#[test]
+fn many_lights_cost_bytes_not_kilobytes() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    let peak_after_load = |lights: usize| {
+        let mut text = scene_text("tri.obj");
+        for i in 0..lights {
+            text.push_str(&format!(
+                "[[light]]\nposition = [{}.5, -2.25, 3.0]\ncolor = [0.001, 0.001, 0.001]\n",
+                i % 7
+            ));
+        }
+        let scene = dir.join(format!("l{lights}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let stats = dir.join(format!("l{lights}.json"));
+        let o = run(&[
+            "render",
+            &s(&scene),
+            "-o",
+            &s(&dir.join("o.png")),
+            "--stats",
+            &s(&stats),
+            "--max-depth",
+            "0",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        json["peak_rss_load_bytes"].as_u64()
+    };
+    let (Some(one), Some(many)) = (peak_after_load(1), peak_after_load(60_000)) else {
+        println!("not run: no resident-memory figures on this system");
+        return;
+    };
+    let per_light = many.saturating_sub(one) / 60_000;
+    assert!(per_light < 400, "{per_light} bytes a light");
+}

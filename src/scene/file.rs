@@ -131,6 +131,25 @@ fn line_col(text: &str, at: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// The scene file's TOML, errors located at their line and column.
+fn parse_toml(path: &Path, text: &str) -> Result<SceneFile> {
+    toml::from_str(text).map_err(|e| {
+        let (location, quoted) = match e.span() {
+            Some(span) => {
+                let (l, c) = line_col(text, span.start);
+                let line_text =
+                    super::obj_parse::quote(text.lines().nth(l - 1).unwrap_or("").trim());
+                (
+                    Some(format!("line {l}, column {c}")),
+                    format!(" (in `{line_text}`)"),
+                )
+            }
+            None => (None, String::new()),
+        };
+        Error::input(path, location, format!("{}{quoted}", e.message().trim()))
+    })
+}
+
 pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let text = super::input::read_text_checked(path, "scene file", super::input::MAX_TEXT_BYTES)?;
     // Counted before parsing: the TOML parser holds a tree of the whole file (some 35 bytes
@@ -156,21 +175,25 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
             ));
         }
     }
-    let parsed: SceneFile = toml::from_str(&text).map_err(|e| {
-        let (location, quoted) = match e.span() {
-            Some(span) => {
-                let (l, c) = line_col(&text, span.start);
-                let line_text =
-                    super::obj_parse::quote(text.lines().nth(l - 1).unwrap_or("").trim());
-                (
-                    Some(format!("line {l}, column {c}")),
-                    format!(" (in `{line_text}`)"),
-                )
+    // Many plain [[light]] tables are read apart (`light_tables`): the TOML parser's tree would
+    // cost some 3 KB per light.
+    let parsed = match super::light_tables::extract_lights(&text) {
+        Some((rest, lights)) => match parse_toml(path, &rest) {
+            Ok(mut p) if p.light.is_empty() => {
+                p.light = lights
+                    .into_iter()
+                    .map(|l| LightTable {
+                        position: l.position,
+                        color: l.color,
+                    })
+                    .collect();
+                p
             }
-            None => (None, String::new()),
-        };
-        Error::input(path, location, format!("{}{quoted}", e.message().trim()))
-    })?;
+            // Lights written both ways, or an error: the whole text, as it is, decides.
+            _ => parse_toml(path, &text)?,
+        },
+        None => parse_toml(path, &text)?,
+    };
     let dir = path.parent().unwrap_or(Path::new(""));
 
     let c = &parsed.camera;

@@ -9,6 +9,7 @@
 pub mod camera;
 pub mod file;
 pub mod input;
+pub mod light_tables;
 pub mod material;
 pub mod obj;
 pub mod obj_parse;
