@@ -17,6 +17,9 @@ pub struct LightEntry {
     pub color: [f32; 3],
 }
 
+/// A light table being read: its position and colour once seen.
+type Partial = (Option<[f32; 3]>, Option<[f32; 3]>);
+
 /// The text with every `[[light]]` table blanked out, and the lights in file order; `None`
 /// when some light table is not in the plain form (or there is none).
 pub fn extract_lights(text: &str) -> Option<(String, Vec<LightEntry>)> {
@@ -26,8 +29,8 @@ pub fn extract_lights(text: &str) -> Option<(String, Vec<LightEntry>)> {
     let mut out = String::with_capacity(text.len());
     let mut lights = Vec::new();
     // The light being read: its values so far.
-    let mut current: Option<(Option<[f32; 3]>, Option<[f32; 3]>)> = None;
-    let finish = |c: Option<(Option<[f32; 3]>, Option<[f32; 3]>)>, lights: &mut Vec<LightEntry>| {
+    let mut current: Option<Partial> = None;
+    let finish = |c: Option<Partial>, lights: &mut Vec<LightEntry>| {
         match c {
             None => Some(()),
             Some((Some(position), Some(color))) => {
