@@ -612,3 +612,60 @@ fn fuzz_tiny_renders_packet_against_reference() {
     );
     assert!(rendered > 0);
 }
+
+#[test]
+fn fuzz_ply() {
+    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
+    let cube = lancer::scene::obj::load_mesh(
+        &common::repo("scenes/shapes/cube.obj"),
+        &MeshTransform::default(),
+        &mut table,
+        &mut warnings,
+    )
+    .unwrap();
+    let positions: Vec<[f32; 3]> = cube
+        .positions
+        .iter()
+        .map(|p| p.as_vec3().to_array())
+        .collect();
+    let mut faces: Vec<Vec<u32>> = cube.triangles.iter().map(|t| t.to_vec()).collect();
+    faces.push(vec![0, 1, 2, 3, 4]);
+    let seeds: Vec<Vec<u8>> = ["ascii", "binary_little_endian", "binary_big_endian"]
+        .iter()
+        .map(|f| lancer::scene::ply::write_ply(&positions, &faces, f))
+        .collect();
+    let tokens = [
+        "element vertex 4294967295\n",
+        "element face 1\n",
+        "property list uchar int vertex_indices\n",
+        "property double x\n",
+        "format ascii 1.0\n",
+        "end_header\n",
+        "comment\n",
+        " ",
+        "\n",
+        "-1",
+        "255",
+    ];
+    let mut rng = Rng::new(base_seed() ^ 0x91e);
+    let mut parsed = 0;
+    for case in 0..cases() {
+        let seed = rng.pick(&seeds);
+        let bytes = mutate(&mut rng, seed, &tokens);
+        let result = catch_unwind(|| lancer::scene::ply::parse_ply(Path::new("case.ply"), &bytes));
+        let Ok(result) = result else {
+            panic!(
+                "the PLY reader panicked on case {case} (seed {}): {:?}",
+                base_seed(),
+                String::from_utf8_lossy(&bytes)
+            );
+        };
+        if let Ok(mesh) = result {
+            parsed += 1;
+            for t in &mesh.triangles {
+                assert!(t.iter().all(|&i| (i as usize) < mesh.positions.len()));
+            }
+        }
+    }
+    println!("PLY: {parsed} parsed");
+}

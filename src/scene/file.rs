@@ -309,7 +309,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
                 "scale, rotate and translate must be finite, and scale non-zero",
             ));
         }
-        let mesh = obj::load_obj(&file, &transform, &mut table, &mut warnings)?;
+        let mesh = obj::load_mesh(&file, &transform, &mut table, &mut warnings)?;
         let start = all.triangles.len();
         all.append(mesh);
         if let Some(name) = &m.material {
@@ -456,11 +456,12 @@ fn apply_material_table(
     Ok(())
 }
 
-/// A bare OBJ: default settings, a camera framing its bounds, one white light at the eye.
-pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
+/// A bare mesh (OBJ or PLY): default settings, a camera framing its bounds, one white light at
+/// the eye.
+pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
-    let mesh = obj::load_obj(path, &MeshTransform::default(), &mut table, &mut warnings)?;
+    let mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
     let offset = super::place(&mesh);
     let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&mesh, offset);
     drop(mesh);
@@ -478,7 +479,7 @@ pub(super) fn load_bare_obj(path: &Path) -> Result<Scene> {
     };
     let (lo, hi) = probe
         .bounds()
-        .ok_or_else(|| Error::input(path, None, "the OBJ has no usable triangles"))?;
+        .ok_or_else(|| Error::input(path, None, "the mesh has no usable triangles"))?;
     let camera = frame_bounds(lo, hi);
     Ok(Scene {
         camera,

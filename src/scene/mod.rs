@@ -13,6 +13,7 @@ pub mod light_tables;
 pub mod material;
 pub mod obj;
 pub mod obj_parse;
+pub mod ply;
 pub mod procedural;
 
 use std::path::Path;
@@ -288,13 +289,14 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Loads a TOML scene file, or a bare `.obj` framed with default camera and light.
+    /// Loads a TOML scene file, or a bare mesh (`.obj`, `.ply`) framed with default camera and
+    /// light.
     pub fn load(path: &Path) -> Result<Scene> {
-        let is_obj = path
+        let is_mesh = path
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-        let scene = if is_obj {
-            file::load_bare_obj(path)?
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj") || e.eq_ignore_ascii_case("ply"));
+        let scene = if is_mesh {
+            file::load_bare_mesh(path)?
         } else {
             file::load_scene_file(path)?
         };

@@ -214,6 +214,34 @@ pub fn load_obj(
     ))
 }
 
+/// Loads a mesh file by its extension: `.ply` ([`super::ply`]; every face gets the default grey
+/// material, which a `[[mesh]] material` can replace), anything else as OBJ ([`load_obj`]).
+pub fn load_mesh(
+    path: &Path,
+    transform: &MeshTransform,
+    table: &mut MaterialTable,
+    warnings: &mut Vec<String>,
+) -> Result<LoadedMesh> {
+    let is_ply = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ply"));
+    if !is_ply {
+        return load_obj(path, transform, table, warnings);
+    }
+    let bytes = input::read_checked(path, "PLY file", input::MAX_MESH_BYTES)?;
+    let ply = super::ply::parse_ply(path, &bytes)?;
+    drop(bytes);
+    let material = vec![table.default_id(); ply.triangles.len()];
+    Ok(transform_mesh(
+        path,
+        &ply.positions,
+        ply.triangles,
+        material,
+        transform,
+        warnings,
+    ))
+}
+
 /// The materials of an MTL file, `None` if it does not exist; other problems are errors naming
 /// the file and line.
 fn load_mtl_checked(path: &Path) -> Result<Option<(Vec<tobj::Material>, MtlLines)>> {
@@ -302,7 +330,7 @@ fn warn_undefined<'a>(
 /// Applies `transform` in f64 to every vertex, and keeps the triangles whose corners are all
 /// finite (within f32's range) and whose area is not zero, counting those skipped (on every
 /// core).
-fn transform_mesh(
+pub(super) fn transform_mesh(
     path: &Path,
     positions: &[[f32; 3]],
     mut triangles: Vec<[u32; 3]>,
