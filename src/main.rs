@@ -30,7 +30,7 @@ enum Command {
     /// Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.
     #[command(
         long_about = "Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.\n\n\
-SCENE is a TOML scene file, or a bare .obj: then the camera frames the mesh's bounding box from \
+SCENE is a TOML scene file, or a bare .obj or .ply mesh: then the camera frames the mesh's bounding box from \
 its +z side (40 degree vertical field of view, slightly above), one white point light (0.9) sits \
 at the eye, ambient is 0.1, the background black, and the image 640x480 at max depth 5, unless \
 flags say otherwise. Settings given as flags override the scene file's [render] table."

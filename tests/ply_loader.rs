@@ -57,3 +57,30 @@ fn ply_in_every_format_loads_and_renders_like_the_obj() {
     assert_eq!(images[0], images[1]);
     assert_eq!(images[1], images[2]);
 }
+
+#[path = "../benches/support/ply_rs.rs"]
+mod ply_rs;
+
+/// lancer's reader against ply-rs-bw (the crate the issue named) on every format, with
+/// normals, colours, quads, pentagons and an extra element in the file.
+#[test]
+fn own_reader_agrees_with_ply_rs_bw() {
+    let obj = common::repo("scenes/seed-room.obj");
+    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
+    let mesh = load_mesh(&obj, &MeshTransform::default(), &mut table, &mut warnings).unwrap();
+    let positions: Vec<[f32; 3]> = mesh
+        .positions
+        .iter()
+        .map(|p| p.as_vec3().to_array())
+        .collect();
+    let mut faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+    faces.push(vec![0, 1, 2, 3]);
+    faces.push(vec![4, 3, 2, 1, 0]);
+    for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+        let bytes = write_ply(&positions, &faces, format);
+        let ours = lancer::scene::ply::parse_ply(Path::new("x.ply"), &bytes).unwrap();
+        let (p, t) = ply_rs::read_with_ply_rs(&bytes);
+        assert_eq!(ours.positions, p, "{format}");
+        assert_eq!(ours.triangles, t, "{format}");
+    }
+}
