@@ -308,9 +308,14 @@ impl Scene {
 
     /// Axis-aligned bounds of all triangles (min, max), or `None` for an empty scene.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        let mut it = self.triangles.iter().flatten();
-        let first = *it.next()?;
-        Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let corners = |t: &[Vec3; 3]| (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+        Some(self.triangles.par_iter().map(corners).reduce(
+            || (Vec3::INFINITY, Vec3::NEG_INFINITY),
+            |(a, b), (c, d)| (a.min(c), b.max(d)),
+        ))
     }
 
     /// Whether the scene is at least [`MIN_EXTENT`] across; the error says what to do.

@@ -112,17 +112,39 @@ impl LoadedMesh {
             .collect()
     }
 
-    /// Appends `other`, moving its indices past this mesh's positions.
+    /// Appends `other`, keeping the triangles in order. The larger mesh keeps its indices:
+    /// when `other` is larger, this mesh's positions go after its own and this mesh's few
+    /// indices move instead (so a small room and a million-triangle mesh cost a copy, not a
+    /// pass that rewrites a million triangles).
     pub fn append(&mut self, other: LoadedMesh) {
         if self.positions.is_empty() && self.triangles.is_empty() {
             *self = other;
             return;
         }
-        let base = self.positions.len() as u32;
-        self.positions.extend(other.positions);
-        self.triangles
-            .extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
-        self.materials.extend(other.materials);
+        let total = self.triangles.len() + other.triangles.len();
+        if other.triangles.len() > self.triangles.len() {
+            let mine = std::mem::take(self);
+            let shift = other.positions.len() as u32;
+            let mut positions = other.positions;
+            positions.extend(mine.positions);
+            let mut triangles = Vec::with_capacity(total);
+            triangles.extend(mine.triangles.iter().map(|t| t.map(|i| i + shift)));
+            triangles.extend_from_slice(&other.triangles);
+            let mut materials = Vec::with_capacity(total);
+            materials.extend(mine.materials);
+            materials.extend_from_slice(&other.materials);
+            *self = LoadedMesh {
+                positions,
+                triangles,
+                materials,
+            };
+        } else {
+            let base = self.positions.len() as u32;
+            self.positions.extend(other.positions);
+            self.triangles
+                .extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
+            self.materials.extend(other.materials);
+        }
     }
 }
 
@@ -788,6 +810,34 @@ mod tests {
         assert_eq!(line, 5);
         assert!(msg.contains("out of range"), "{msg}");
         assert!(locate_obj_problem("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n").is_none());
+    }
+
+    #[test]
+    fn append_keeps_the_triangles_in_order_whichever_mesh_is_larger() {
+        let mesh = |n: u32, x: f64| LoadedMesh {
+            positions: (0..n + 2).map(|i| DVec3::new(x, i as f64, 0.0)).collect(),
+            triangles: (0..n).map(|i| [i, i + 1, i + 2]).collect(),
+            materials: (0..n).map(|i| i + x as u32).collect(),
+        };
+        for (a, b) in [(2, 9), (9, 2), (5, 5)] {
+            let (first, second) = (mesh(a, 100.0), mesh(b, 200.0));
+            let want: Vec<_> = first
+                .corners()
+                .into_iter()
+                .chain(second.corners())
+                .collect();
+            let want_m: Vec<u32> = first
+                .materials
+                .iter()
+                .chain(&second.materials)
+                .copied()
+                .collect();
+            let mut all = LoadedMesh::default();
+            all.append(first);
+            all.append(second);
+            assert_eq!(all.corners(), want, "{a} then {b}");
+            assert_eq!(all.materials, want_m);
+        }
     }
 
     #[test]

@@ -323,6 +323,68 @@ pub fn parse_f32(s: &str) -> Option<f32> {
     Some(if neg { -x } else { x })
 }
 
+/// `x y z` of a vertex line (after `v `) in the plainest form: three numbers separated by
+/// ASCII blanks, nothing after; `None` sends the line to the general path (which gives the
+/// same result for every line this accepts).
+#[inline]
+fn fast_vertex(rest: &str) -> Option<[f32; 3]> {
+    let mut words = rest.split_ascii_whitespace();
+    let p = [
+        parse_f32(words.next()?)?,
+        parse_f32(words.next()?)?,
+        parse_f32(words.next()?)?,
+    ];
+    if words.next().is_some() || !rest.is_ascii() {
+        return None;
+    }
+    Some(p)
+}
+
+/// The corners of a face line (after `f `) in the plainest form: at least three corners
+/// `v`, `v/vt`, `v//vn` or `v/vt/vn` of 1-based indices below 2³², separated by ASCII
+/// blanks; updates the largest index of each kind. `false` (with `max_index` untouched) sends
+/// the line to the general path, which accepts the same lines with the same result.
+#[inline]
+fn fast_face(rest: &str, corners: &mut Vec<u32>, max_index: &mut [i64; 3]) -> bool {
+    if !rest.is_ascii() {
+        return false;
+    }
+    corners.clear();
+    let mut seen = [-1i64; 3];
+    for word in rest.split_ascii_whitespace() {
+        let mut parts = word.split('/');
+        for (slot, seen) in seen.iter_mut().enumerate() {
+            let Some(part) = parts.next() else {
+                break;
+            };
+            if part.is_empty() && slot > 0 {
+                continue;
+            }
+            if part.is_empty() || part.len() > 10 || !part.bytes().all(|c| c.is_ascii_digit()) {
+                return false;
+            }
+            let x: i64 = part.bytes().fold(0, |a, c| a * 10 + (c - b'0') as i64);
+            if x == 0 || x > u32::MAX as i64 {
+                return false;
+            }
+            *seen = (*seen).max(x - 1);
+            if slot == 0 {
+                corners.push((x - 1) as u32);
+            }
+        }
+        if parts.next().is_some() {
+            return false;
+        }
+    }
+    if corners.len() < 3 {
+        return false;
+    }
+    for (m, s) in max_index.iter_mut().zip(seen) {
+        *m = (*m).max(s);
+    }
+    true
+}
+
 /// A chunk as text; the error names the chunk-relative line where it stops being UTF-8.
 fn utf8(bytes: &[u8]) -> Result<&str, ChunkFail> {
     std::str::from_utf8(bytes).map_err(|e| {
@@ -371,6 +433,26 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
     let mut line_count = 0;
     for (k, line) in lines(text).enumerate() {
         line_count = k + 1;
+        // The common lines (`v x y z`, `f a b c` with 1-based indices) in a few byte steps;
+        // anything else, or anything unusual in them, takes the general path below.
+        if known.is_none() {
+            let b = line.as_bytes();
+            if b.len() > 2 && b[1] == b' ' {
+                if b[0] == b'v'
+                    && let Some(p) = fast_vertex(&line[2..])
+                {
+                    out.positions.push(p);
+                    v += 1;
+                    continue;
+                }
+                if b[0] == b'f' && fast_face(&line[2..], &mut corners, &mut max_index) {
+                    for i in 1..corners.len() - 1 {
+                        out.triangles.push([corners[0], corners[i], corners[i + 1]]);
+                    }
+                    continue;
+                }
+            }
+        }
         let fail = |message: String| {
             ChunkFail::At(ParseError {
                 line: k + 1,
