@@ -20,6 +20,13 @@ fn stderr(o: &Output) -> String {
 
 const TRIANGLE_OBJ: &str = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
 
+/// A temporary directory holding `tri.obj`, one triangle.
+fn triangle_dir() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("tri.obj"), TRIANGLE_OBJ).unwrap();
+    d
+}
+
 fn scene_text(mesh: &str) -> String {
     format!(
         "[camera]\neye = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nvfov = 60.0\n\n\
@@ -241,9 +248,8 @@ fn faces_lines_and_values_are_checked() {
 
 #[test]
 fn reports_never_overwrite_inputs_or_the_image() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, scene_text("tri.obj")).unwrap();
     let (sc, out) = (s(&scene), s(&dir.join("out.png")));
@@ -330,9 +336,8 @@ fn reports_never_overwrite_inputs_or_the_image() {
 
 #[test]
 fn a_closed_pipe_ends_compare_and_bench_quietly() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let scene = s(&dir.join("tri.obj"));
     let img = s(&dir.join("a.png"));
     assert!(
@@ -375,9 +380,8 @@ fn a_closed_pipe_ends_compare_and_bench_quietly() {
 #[test]
 fn replacing_an_output_keeps_its_mode_and_links() {
     use std::os::unix::fs::PermissionsExt;
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let scene = s(&dir.join("tri.obj"));
     let out = dir.join("out.png");
     std::fs::write(&out, "old").unwrap();
@@ -425,9 +429,8 @@ fn replacing_an_output_keeps_its_mode_and_links() {
 
 #[test]
 fn a_signal_while_writing_removes_the_temporary_file() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     for signal in ["TERM", "INT"] {
         let out = dir.join("out.exr");
         let child = lancer()
@@ -592,9 +595,8 @@ fn scales_and_counts_beyond_the_limits_are_refused() {
 /// test mount one) names the output and the cause, and leaves nothing behind.
 #[test]
 fn messages_say_what_is_wrong() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let up = scene_text("tri.obj").replace("vfov = 60.0", "vfov = 60.0\nup = [0.0, 1e-300, 0.0]");
     std::fs::write(dir.join("up.toml"), up).unwrap();
     let side = scene_text("tri.obj").replace("vfov = 60.0", "vfov = 60.0\nup = [0.0, 0.0, 1.0]");
@@ -659,9 +661,8 @@ fn messages_say_what_is_wrong() {
 /// refused up front, with the figures (here by asking for more threads than could fit).
 #[test]
 fn a_render_that_cannot_fit_is_refused_up_front() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let scene_path = dir.join("scene.toml");
     std::fs::write(&scene_path, scene_text("tri.obj")).unwrap();
     let Some(available) = lancer::render::memory::available_bytes() else {
@@ -671,7 +672,8 @@ fn a_render_that_cannot_fit_is_refused_up_front() {
     let scene = lancer::Scene::load(&scene_path).unwrap();
     let options = lancer::render::wavefront::PacketOptions::default();
     let one = lancer::render::memory::estimate(&scene, &options, 1, true);
-    let threads = (available / one.per_thread + 2).to_string();
+    // A margin of 64 threads (over a GiB) against the memory the system frees meanwhile.
+    let threads = (available / one.per_thread + 64).to_string();
     let out = s(&dir.join("out.png"));
     check(
         dir,
@@ -727,9 +729,8 @@ fn too_many_area_lights_are_refused() {
 /// film, not two (a copy of the float buffer), measured as resident bytes.
 #[test]
 fn exr_is_written_without_a_copy_of_the_film() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let out = s(&dir.join("big.exr"));
     let stats = s(&dir.join("stats.json"));
     let side = 3000u64;
@@ -770,9 +771,8 @@ fn exr_is_written_without_a_copy_of_the_film() {
 /// text itself is about 90 bytes a light; the TOML parser's tree was some 3 KB).
 #[test]
 fn many_lights_cost_bytes_not_kilobytes() {
-    let d = tempfile::tempdir().unwrap();
+    let d = triangle_dir();
     let dir = d.path();
-    std::fs::write(dir.join("tri.obj"), TRIANGLE_OBJ).unwrap();
     let peak_after_load = |lights: usize| {
         let mut text = scene_text("tri.obj");
         for i in 0..lights {

@@ -210,14 +210,14 @@ impl Ctx {
             let mut w = Writer {
                 max_leaf: self.max_leaf,
                 start,
-                nodes: vec![placeholder()],
+                nodes: vec![Node::default()],
                 depth: 0,
                 work: 0,
             };
             w.nodes[0].same_box_as_parent = same_box_as_parent;
             w.subtree(prims, ids, geom, 0, depth);
             return Top {
-                nodes: vec![placeholder()],
+                nodes: vec![Node::default()],
                 chunks: vec![(0, w)],
                 work: 0,
             };
@@ -242,7 +242,7 @@ impl Ctx {
             axis: axis as u8,
             same_box_as_parent,
         });
-        nodes.extend([placeholder(), placeholder()]);
+        nodes.extend([Node::default(), Node::default()]);
         let mut chunks = Vec::with_capacity(l.chunks.len() + r.chunks.len());
         let work = n as u64 + l.work + r.work;
         for (side, base, child) in [(l, l_base, 1), (r, r_base, 2)] {
@@ -320,7 +320,7 @@ impl Writer {
             same_box_as_parent: parent_same,
         };
         let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
-        let mut child = placeholder();
+        let mut child = Node::default();
         child.same_box_as_parent = same(&left);
         self.nodes.push(child);
         child.same_box_as_parent = same(&right);
@@ -340,17 +340,6 @@ fn leaf(bounds: Bounds, first: usize, count: usize, same_box_as_parent: bool) ->
         count: count as u16,
         axis: 0,
         same_box_as_parent,
-    }
-}
-
-fn placeholder() -> Node {
-    Node {
-        min: [0.0; 3],
-        first: 0,
-        max: [0.0; 3],
-        count: 0,
-        axis: 0,
-        same_box_as_parent: false,
     }
 }
 

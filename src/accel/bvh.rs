@@ -12,7 +12,7 @@ use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2_from_tris, tri
 /// SoA; an inner node (`count == 0`) has children `first` and `first + 1`, and `axis` says
 /// along which axis the first child lies on the negative side (so a ray with a positive
 /// direction there visits it first).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub struct Node {
     pub min: [f32; 3],
@@ -80,7 +80,7 @@ pub fn build(
     let mut order: Vec<u32> = Vec::with_capacity(triangles.len());
     let mut max_depth = 0;
     // Iterative depth-first copy: (source node, destination slot, depth, parent box).
-    nodes.push(placeholder());
+    nodes.push(Node::default());
     let mut work = vec![(0usize, 0usize, 1usize, None)];
     while let Some((src, dst, depth, parent)) = work.pop() {
         max_depth = max_depth.max(depth);
@@ -107,8 +107,8 @@ pub fn build(
             // Put the child with the smaller centre on `axis` first.
             let (a, b) = if lc[axis] <= rc[axis] { (l, r) } else { (r, l) };
             let first = nodes.len();
-            nodes.push(placeholder());
-            nodes.push(placeholder());
+            nodes.push(Node::default());
+            nodes.push(Node::default());
             nodes[dst] = Node {
                 min: min.into(),
                 first: first as u32,
@@ -126,15 +126,4 @@ pub fn build(
 
 fn centre(b: &Aabb) -> Vec3 {
     ((b.min + b.max) * 0.5).into()
-}
-
-fn placeholder() -> Node {
-    Node {
-        min: [0.0; 3],
-        first: 0,
-        max: [0.0; 3],
-        count: 0,
-        axis: 0,
-        same_box_as_parent: false,
-    }
 }

@@ -129,6 +129,7 @@ pub fn check_writable(path: &Path) -> Result<()> {
         ));
     }
     let probe = temporary_path(&target);
+    let _registered = cleanup::register(&probe);
     match File::create_new(&probe) {
         Ok(_) => {
             let _ = std::fs::remove_file(&probe);
