@@ -320,11 +320,12 @@ impl Writer {
             same_box_as_parent: parent_same,
         };
         let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
-        let mut child = Node::default();
-        child.same_box_as_parent = same(&left);
-        self.nodes.push(child);
-        child.same_box_as_parent = same(&right);
-        self.nodes.push(child);
+        for g in [&left, &right] {
+            self.nodes.push(Node {
+                same_box_as_parent: same(g),
+                ..Node::default()
+            });
+        }
         let (pl, pr) = prims.split_at_mut(mid);
         let (il, ir) = ids.split_at_mut(mid);
         self.subtree_at(pl, il, offset, left, first, depth + 1);
