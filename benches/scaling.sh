@@ -72,6 +72,12 @@ PY
 done
 fi
 
+if [ -z "${REPORT_ONLY:-}" ]; then
+  # Watertight at every size: rays at every vertex and edge midpoint of the same spheres.
+  LANCER_WATERTIGHT_SIZES="$SIZES" cargo test --release --test watertight -- --ignored --nocapture 2>/dev/null \
+    | grep '^sphere of' > "$OUT/watertight.txt" || true
+fi
+
 python3 - "$OUT" "$W" <<'PY'
 import json, re, statistics as st, sys, math
 out, w = sys.argv[1], sys.argv[2]
@@ -104,6 +110,13 @@ for name, n, l, e, runs in rows:
     else:
         bpt = "—"
     print(f"| {name} | {n:,} | {runs} | {f('load_ms', '{:.0f}')} | {f('build_ms', '{:.0f}')} | {f('render_ms', '{:.0f}')} | {f('wall_s', '{:.2f}')} | {f('peak_mib', '{:.0f}')} | {bpt} |")
+try:
+    lines = open(f"{out}/watertight.txt").read().splitlines()
+    print("\nWatertight (rays at every vertex and edge midpoint, 3 origins):")
+    for l in lines:
+        print(f"- {l}")
+except FileNotFoundError:
+    pass
 # Log-log plot of the spheres: time per phase and peak memory against triangles.
 sph = [r for r in rows if r[0].startswith("sphere-")]
 if len(sph) >= 2:
