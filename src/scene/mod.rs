@@ -434,12 +434,16 @@ pub fn round_triangles(
     let too_far = fate.iter().filter(|&&f| f == 2).count();
     let mut mats = mesh.materials.clone();
     if dropped + too_far > 0 {
-        let mut keep = fate.iter().map(|&f| f == 0);
-        out.retain(|_| keep.next().unwrap_or(false));
-        let mut keep = fate.iter().map(|&f| f == 0);
-        mats.retain(|_| keep.next().unwrap_or(false));
+        keep_kept(&mut out, &fate);
+        keep_kept(&mut mats, &fate);
     }
     (out, mats, dropped, too_far)
+}
+
+/// Keeps the items of `v` whose `fate` is 0 (kept), in order.
+pub(crate) fn keep_kept<T>(v: &mut Vec<T>, fate: &[u8]) {
+    let mut keep = fate.iter().map(|&f| f == 0);
+    v.retain(|_| keep.next().unwrap_or(false));
 }
 
 /// A camera framing `bounds` from the front (+z side), slightly above, with a 40 degree field of

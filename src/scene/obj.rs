@@ -385,10 +385,8 @@ pub(super) fn transform_mesh(
     let non_finite = fate.iter().filter(|&&f| f == 1).count();
     let zero_area = fate.iter().filter(|&&f| f == 2).count();
     if non_finite + zero_area > 0 {
-        let mut keep = fate.iter().map(|&f| f == 0);
-        triangles.retain(|_| keep.next().unwrap_or(false));
-        let mut keep = fate.iter().map(|&f| f == 0);
-        materials.retain(|_| keep.next().unwrap_or(false));
+        super::keep_kept(&mut triangles, &fate);
+        super::keep_kept(&mut materials, &fate);
     }
     if non_finite > 0 {
         warnings.push(format!(
