@@ -19,6 +19,11 @@ pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
     let len = check_regular(path, what, max)?;
     let file = std::fs::File::open(path)
         .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    #[cfg(unix)]
+    if len >= PARALLEL_READ_MIN {
+        return read_halves(&file, len)
+            .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")));
+    }
     // The cap holds even if the file grows while it is read.
     let mut bytes = Vec::with_capacity(len as usize);
     file.take(max + 1)
@@ -31,6 +36,29 @@ pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
             format!("cannot read {what}: it grew past {max} bytes while being read"),
         ));
     }
+    Ok(bytes)
+}
+
+/// Files at least this large are read by two threads, a half each (the copy from the page
+/// cache and the faults on the fresh buffer then run on both cores: 0.94x the load time of
+/// the million-triangle OBJ, PERF.md).
+#[cfg(unix)]
+const PARALLEL_READ_MIN: u64 = 8 << 20;
+
+/// The `len` bytes of `file`, its two halves read at once; a file that is shorter than `len`
+/// (it shrank since it was measured) is an error, one that grew is read as it was measured.
+#[cfg(unix)]
+fn read_halves(file: &std::fs::File, len: u64) -> std::io::Result<Vec<u8>> {
+    use std::os::unix::fs::FileExt;
+    let mut bytes = vec![0u8; len as usize];
+    let mid = bytes.len() / 2;
+    let (a, b) = bytes.split_at_mut(mid);
+    let (ra, rb) = rayon::join(
+        || file.read_exact_at(a, 0),
+        || file.read_exact_at(b, mid as u64),
+    );
+    ra?;
+    rb?;
     Ok(bytes)
 }
 
@@ -82,4 +110,33 @@ pub fn read_text_checked(path: &Path, what: &str, max: u64) -> Result<String> {
             format!("{what} is not valid UTF-8"),
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn large_files_read_in_halves_equal_their_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.bin");
+        let bytes: Vec<u8> = (0..(9u32 << 20) + 7)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8)
+            .collect();
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(
+            read_checked(&path, "test file", MAX_MESH_BYTES).unwrap(),
+            bytes
+        );
+        let small = dir.path().join("small.bin");
+        std::fs::write(&small, &bytes[..1000]).unwrap();
+        assert_eq!(
+            read_checked(&small, "test file", MAX_MESH_BYTES).unwrap(),
+            bytes[..1000]
+        );
+        let err = read_checked(&path, "test file", 1 << 20)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("more than"), "{err}");
+    }
 }
