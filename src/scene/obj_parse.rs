@@ -83,14 +83,12 @@ fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, Pars
         .par_iter()
         .map(|c| parse_chunk(utf8(c)?, None))
         .collect();
-    let mut lines = 0;
     let mut total = Counts::default();
     let mut max_index = [-1i64; 3];
     let mut parts = Vec::with_capacity(parsed.len());
     for p in parsed {
         match p {
             Ok(c) => {
-                lines += c.counts.lines;
                 total.v += c.counts.v;
                 total.vt += c.counts.vt;
                 total.vn += c.counts.vn;
@@ -99,13 +97,9 @@ fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, Pars
                 }
                 parts.push(c.text);
             }
-            Err(ChunkFail::At(e)) => {
-                return Err(ParseError {
-                    line: lines + e.line,
-                    message: e.message,
-                });
-            }
-            Err(ChunkFail::NeedsCounts) => return parse_with_counts(&chunks),
+            // An error: the two-pass parse names the first one in the file (one pass may
+            // meet a later syntax error before an earlier index is known to be out of range).
+            Err(_) => return parse_with_counts(&chunks),
         }
     }
     // tobj checks texture and normal indices only when the file has some.
@@ -346,33 +340,55 @@ fn fast_vertex(rest: &str) -> Option<[f32; 3]> {
 /// the line to the general path, which accepts the same lines with the same result.
 #[inline]
 fn fast_face(rest: &str, corners: &mut Vec<u32>, max_index: &mut [i64; 3]) -> bool {
-    if !rest.is_ascii() {
-        return false;
-    }
+    let b = rest.as_bytes();
+    let blank = |c: u8| c == b' ' || c == b'\t';
     corners.clear();
     let mut seen = [-1i64; 3];
-    for word in rest.split_ascii_whitespace() {
-        let mut parts = word.split('/');
-        for (slot, seen) in seen.iter_mut().enumerate() {
-            let Some(part) = parts.next() else {
-                break;
-            };
-            if part.is_empty() && slot > 0 {
+    let mut i = 0;
+    loop {
+        while i < b.len() && blank(b[i]) {
+            i += 1;
+        }
+        if i == b.len() {
+            break;
+        }
+        // One corner: digits, then optionally `/` digits-or-nothing, `/` digits.
+        let mut slot = 0;
+        loop {
+            let start = i;
+            let mut x: u64 = 0;
+            while i < b.len() && b[i].is_ascii_digit() {
+                x = x * 10 + (b[i] - b'0') as u64;
+                i += 1;
+                if i - start > 10 {
+                    return false;
+                }
+            }
+            if i == start {
+                if slot == 0 {
+                    return false;
+                }
+            } else {
+                if x == 0 || x > u32::MAX as u64 {
+                    return false;
+                }
+                seen[slot] = seen[slot].max(x as i64 - 1);
+                if slot == 0 {
+                    corners.push((x - 1) as u32);
+                }
+            }
+            if i < b.len() && b[i] == b'/' {
+                slot += 1;
+                if slot > 2 {
+                    return false;
+                }
+                i += 1;
                 continue;
             }
-            if part.is_empty() || part.len() > 10 || !part.bytes().all(|c| c.is_ascii_digit()) {
-                return false;
-            }
-            let x: i64 = part.bytes().fold(0, |a, c| a * 10 + (c - b'0') as i64);
-            if x == 0 || x > u32::MAX as i64 {
-                return false;
-            }
-            *seen = (*seen).max(x - 1);
-            if slot == 0 {
-                corners.push((x - 1) as u32);
-            }
+            break;
         }
-        if parts.next().is_some() {
+        // A corner ends at a blank or the line's end; anything else takes the general path.
+        if i < b.len() && !blank(b[i]) {
             return false;
         }
     }
@@ -724,6 +740,93 @@ mod tests {
                 parse_f32(c).map(f32::to_bits),
                 want.map(f32::to_bits),
                 "{c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn fast_lines_parse_as_the_general_path() {
+        // The two-pass parse never takes the fast paths: on random texts both must agree,
+        // errors included.
+        let corners = [
+            "1",
+            "2",
+            "3",
+            "4",
+            "10",
+            "0",
+            "-1",
+            "1/1",
+            "2/1/1",
+            "3//1",
+            "4/",
+            "1//",
+            "1/2/",
+            "/1",
+            "1/2/3/4",
+            "99999999999",
+            "4294967296",
+            "1x",
+            "+2",
+            "2\t",
+            "\u{a0}3",
+        ];
+        let numbers = [
+            "0",
+            "1",
+            "-0.5",
+            "1e3",
+            "0.0062831",
+            "nan",
+            "x",
+            "1.",
+            ".5",
+            "16777217",
+        ];
+        let gaps = [" ", "  ", "\t", " \t", "\u{c}", "\u{b}"];
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = |n: usize| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n as u64) as usize
+        };
+        for _ in 0..5000 {
+            let mut text = String::new();
+            for _ in 0..1 + next(5) {
+                text.push_str("v ");
+                for k in 0..3 + next(2) {
+                    if k > 0 {
+                        text.push_str(gaps[next(gaps.len())]);
+                    }
+                    text.push_str(numbers[next(numbers.len())]);
+                }
+                text.push('\n');
+            }
+            for _ in 0..1 + next(4) {
+                text.push_str(if next(8) == 0 { "f\t" } else { "f " });
+                for k in 0..2 + next(4) {
+                    if k > 0 {
+                        text.push_str(gaps[next(gaps.len())]);
+                    }
+                    text.push_str(corners[next(corners.len())]);
+                }
+                text.push_str(["\n", "\r\n", " \n"][next(3)]);
+            }
+            text.push_str("vt 0 0\nvn 0 0 1\n");
+            let chunks = split_at_lines(text.as_bytes(), CHUNK_BYTES);
+            // Bits, so that NaN coordinates compare equal.
+            let bits = |r: Result<ObjText, ParseError>| {
+                r.map(|t| {
+                    let p: Vec<[u32; 3]> =
+                        t.positions.iter().map(|p| p.map(f32::to_bits)).collect();
+                    (p, t.triangles, t.statements)
+                })
+            };
+            assert_eq!(
+                bits(parse_obj(text.as_bytes())),
+                bits(parse_with_counts(&chunks)),
+                "{text:?}"
             );
         }
     }
