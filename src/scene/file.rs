@@ -332,8 +332,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     }
 
     let offset = super::place(&all);
-    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&all, offset);
-    drop(all);
+    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(all, offset);
     warn_dropped(path, dropped, too_far, &mut warnings);
     if triangles.is_empty() {
         // As for a bare OBJ: nothing to render is an error, not a background image.
@@ -463,8 +462,7 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
     let mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
     let offset = super::place(&mesh);
-    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(&mesh, offset);
-    drop(mesh);
+    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(mesh, offset);
     warn_dropped(path, dropped, too_far, &mut warnings);
     let probe = Scene {
         triangles,

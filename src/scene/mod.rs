@@ -402,7 +402,7 @@ pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
 /// triangles that rounding makes zero-area are dropped and counted (first count), and so are
 /// triangles beyond [`MAX_COORDINATE`] (second count).
 pub fn round_triangles(
-    mesh: &obj::LoadedMesh,
+    mesh: obj::LoadedMesh,
     offset: DVec3,
 ) -> (Vec<[Vec3; 3]>, Vec<u32>, usize, usize) {
     let rounded: Vec<Vec3> = mesh
@@ -410,29 +410,28 @@ pub fn round_triangles(
         .par_iter()
         .map(|&v| (v - offset).as_vec3())
         .collect();
-    // Indexed collects write in place; the rare dropped triangles are removed afterwards.
-    let mut out: Vec<[Vec3; 3]> = mesh
-        .triangles
+    // One pass writes the corners and each triangle's fate in place (0 kept, 1 zero area
+    // once rounded, 2 beyond the coordinate range); the rare dropped ones go afterwards.
+    let (mut out, mut fate) = (Vec::new(), Vec::new());
+    mesh.triangles
         .par_iter()
-        .map(|t| t.map(|i| rounded[i as usize]))
-        .collect();
-    drop(rounded);
-    let fate: Vec<u8> = out
-        .par_iter()
-        .map(|r| {
+        .map(|t| {
+            let r = t.map(|i| rounded[i as usize]);
             let [a, b, c] = r.map(|v| v.as_dvec3());
-            if !in_range(r) {
-                2
+            let f = if !in_range(&r) {
+                2u8
             } else if (b - a).cross(c - a) == DVec3::ZERO {
                 1
             } else {
                 0
-            }
+            };
+            (r, f)
         })
-        .collect();
+        .unzip_into_vecs(&mut out, &mut fate);
+    drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
-    let mut mats = mesh.materials.clone();
+    let mut mats = mesh.materials;
     if dropped + too_far > 0 {
         keep_kept(&mut out, &fate);
         keep_kept(&mut mats, &fate);
