@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// Largest mesh file read (OBJ): 4 GiB, some 90 M triangles of text.
+/// Largest mesh file read (OBJ, PLY): 4 GiB, some 90 M triangles of OBJ text.
 pub const MAX_MESH_BYTES: u64 = 4 << 30;
 /// Largest scene file or material library read (the TOML parser holds some 35 bytes per byte
 /// of a scene file).
