@@ -3,10 +3,10 @@
 //! child on the split axis' negative side first), with the leaves' triangles contiguous.
 //!
 //! Data enters as the triangle list and leaves as nodes plus the triangle order the leaves
-//! index. The build runs in two phases: the top of the tree is split on the calling thread
-//! (binning large ranges on every core) until each open range is small enough to be a task;
-//! the tasks then build their subtrees in parallel into their own node arrays, which are
-//! joined once at the end.
+//! index. Ranges larger than a task (n / 64 triangles, at least 4096) are split with both
+//! halves built in parallel (`rayon::join`; large ranges are also binned on every core); each
+//! smaller range is built by one thread into its own node array, and the arrays are joined
+//! once at the end.
 //!
 //! Bounded cost whatever the input (hostile scenes included): every level of the tree costs at
 //! most one pass over its triangles, and the SAH is used only down to [`SAH_DEPTH_LIMIT`];
@@ -85,27 +85,43 @@ struct RangeGeom {
     centroids: Bounds,
 }
 
+impl RangeGeom {
+    const EMPTY: RangeGeom = RangeGeom {
+        bounds: Bounds::EMPTY,
+        centroids: Bounds::EMPTY,
+    };
+
+    #[inline(always)]
+    fn add(&mut self, p: &Prim) {
+        self.bounds.grow(p.lo, p.hi);
+        let c = p.centroid2();
+        self.centroids.grow(c, c);
+    }
+
+    fn union(self, o: RangeGeom) -> RangeGeom {
+        RangeGeom {
+            bounds: self.bounds.union(o.bounds),
+            centroids: self.centroids.union(o.centroids),
+        }
+    }
+
+    /// Whether `g`'s box is this one (a child that cannot reject a lane its parent let pass).
+    fn same_box(&self, g: &RangeGeom) -> bool {
+        g.bounds.lo == self.bounds.lo && g.bounds.hi == self.bounds.hi
+    }
+}
+
 fn geom_of(prims: &[Prim]) -> RangeGeom {
     let fold = |prims: &[Prim]| {
-        let (mut bounds, mut centroids) = (Bounds::EMPTY, Bounds::EMPTY);
-        for p in prims {
-            bounds.grow(p.lo, p.hi);
-            let c = p.centroid2();
-            centroids.grow(c, c);
-        }
-        RangeGeom { bounds, centroids }
+        let mut g = RangeGeom::EMPTY;
+        prims.iter().for_each(|p| g.add(p));
+        g
     };
     if prims.len() >= PARALLEL_BINNING_MIN {
-        prims.par_chunks(PARALLEL_BINNING_MIN / 4).map(fold).reduce(
-            || RangeGeom {
-                bounds: Bounds::EMPTY,
-                centroids: Bounds::EMPTY,
-            },
-            |a, b| RangeGeom {
-                bounds: a.bounds.union(b.bounds),
-                centroids: a.centroids.union(b.centroids),
-            },
-        )
+        prims
+            .par_chunks(PARALLEL_BINNING_MIN / 4)
+            .map(fold)
+            .reduce(|| RangeGeom::EMPTY, RangeGeom::union)
     } else {
         fold(prims)
     }
@@ -215,7 +231,7 @@ impl Ctx {
                 work: 0,
             };
             w.nodes[0].same_box_as_parent = same_box_as_parent;
-            w.subtree(prims, ids, geom, 0, depth);
+            w.subtree(prims, ids, 0, geom, 0, depth);
             return Top {
                 nodes: vec![Node::default()],
                 chunks: vec![(0, w)],
@@ -225,10 +241,9 @@ impl Ctx {
         let (mid, axis, left, right) = split(prims, ids, geom, depth);
         let (pl, pr) = prims.split_at_mut(mid);
         let (il, ir) = ids.split_at_mut(mid);
-        let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
         let (l, r) = rayon::join(
-            || self.top(pl, il, start, left, depth + 1, same(&left)),
-            || self.top(pr, ir, start + mid, right, depth + 1, same(&right)),
+            || self.top(pl, il, start, left, depth + 1, geom.same_box(&left)),
+            || self.top(pr, ir, start + mid, right, depth + 1, geom.same_box(&right)),
         );
         // Layout: root, the two children, the left child's descendants, the right's.
         let l_base = 3;
@@ -279,20 +294,9 @@ struct Writer {
 }
 
 impl Writer {
-    /// Writes the subtree over `prims` (at `self.start` + their offset in the order) with its
+    /// Writes the subtree over `prims` (at `self.start + offset` in the whole order) with its
     /// root at `nodes[slot]`, whose `same_box_as_parent` is already set.
     fn subtree(
-        &mut self,
-        prims: &mut [Prim],
-        ids: &mut [u32],
-        geom: RangeGeom,
-        slot: usize,
-        depth: u32,
-    ) {
-        self.subtree_at(prims, ids, 0, geom, slot, depth);
-    }
-
-    fn subtree_at(
         &mut self,
         prims: &mut [Prim],
         ids: &mut [u32],
@@ -319,17 +323,16 @@ impl Writer {
             axis: axis as u8,
             same_box_as_parent: parent_same,
         };
-        let same = |g: &RangeGeom| g.bounds.lo == geom.bounds.lo && g.bounds.hi == geom.bounds.hi;
         for g in [&left, &right] {
             self.nodes.push(Node {
-                same_box_as_parent: same(g),
+                same_box_as_parent: geom.same_box(g),
                 ..Node::default()
             });
         }
         let (pl, pr) = prims.split_at_mut(mid);
         let (il, ir) = ids.split_at_mut(mid);
-        self.subtree_at(pl, il, offset, left, first, depth + 1);
-        self.subtree_at(pr, ir, offset + mid, right, first + 1, depth + 1);
+        self.subtree(pl, il, offset, left, first, depth + 1);
+        self.subtree(pr, ir, offset + mid, right, first + 1, depth + 1);
     }
 }
 
@@ -364,7 +367,7 @@ fn split(
     if depth < SAH_DEPTH_LIMIT
         && let Some((axis, bin)) = best_sah_split(prims, geom)
     {
-        let scale = BINS as f32 * (1.0 - 1e-6) / extent[axis];
+        let scale = bin_scale(extent)[axis];
         let lo = geom.centroids.lo[axis];
         let (mid, left, right) = partition_with_geom(prims, ids, |p| {
             bin_of(p.centroid2()[axis], lo, scale) <= bin
@@ -386,6 +389,17 @@ fn split(
     debug_assert!(below <= half && half < below + equal);
     let mid = half;
     (mid, axis, geom_of(&prims[..mid]), geom_of(&prims[mid..]))
+}
+
+/// Per axis, the factor that maps a centroid's offset from the range's smallest to its bin
+/// (0 on an axis of no extent): binning and partitioning both take it from here, so a
+/// triangle lands on the same side of a boundary in both.
+fn bin_scale(extent: Vec3A) -> Vec3A {
+    Vec3A::select(
+        extent.cmpgt(Vec3A::ZERO),
+        Vec3A::splat(BINS as f32 * (1.0 - 1e-6)) / extent,
+        Vec3A::ZERO,
+    )
 }
 
 #[inline(always)]
@@ -410,11 +424,7 @@ const EMPTY_BINS: Bins = [[Bin {
 /// the triangles.
 fn best_sah_split(prims: &[Prim], geom: RangeGeom) -> Option<(usize, usize)> {
     let extent = geom.centroids.hi - geom.centroids.lo;
-    let scale = Vec3A::select(
-        extent.cmpgt(Vec3A::ZERO),
-        Vec3A::splat(BINS as f32 * (1.0 - 1e-6)) / extent,
-        Vec3A::ZERO,
-    );
+    let scale = bin_scale(extent);
     let lo = geom.centroids.lo;
     let merge = |mut a: Bins, b: Bins| {
         for (x, y) in a.iter_mut().flatten().zip(b.iter().flatten()) {
@@ -501,24 +511,15 @@ fn partition_with_geom(
     ids: &mut [u32],
     first: impl Fn(&Prim) -> bool,
 ) -> (usize, RangeGeom, RangeGeom) {
-    let empty = RangeGeom {
-        bounds: Bounds::EMPTY,
-        centroids: Bounds::EMPTY,
-    };
-    let (mut left, mut right) = (empty, empty);
-    let add = |g: &mut RangeGeom, p: &Prim| {
-        g.bounds.grow(p.lo, p.hi);
-        let c = p.centroid2();
-        g.centroids.grow(c, c);
-    };
+    let (mut left, mut right) = (RangeGeom::EMPTY, RangeGeom::EMPTY);
     let (mut i, mut j) = (0, prims.len());
     loop {
         while i < j && first(&prims[i]) {
-            add(&mut left, &prims[i]);
+            left.add(&prims[i]);
             i += 1;
         }
         while i < j && !first(&prims[j - 1]) {
-            add(&mut right, &prims[j - 1]);
+            right.add(&prims[j - 1]);
             j -= 1;
         }
         if i >= j {
@@ -526,8 +527,8 @@ fn partition_with_geom(
         }
         prims.swap(i, j - 1);
         ids.swap(i, j - 1);
-        add(&mut left, &prims[i]);
-        add(&mut right, &prims[j - 1]);
+        left.add(&prims[i]);
+        right.add(&prims[j - 1]);
         i += 1;
         j -= 1;
     }
