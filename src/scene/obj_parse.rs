@@ -52,6 +52,15 @@ struct Counts {
     vn: usize,
 }
 
+impl std::ops::AddAssign for Counts {
+    fn add_assign(&mut self, o: Counts) {
+        self.lines += o.lines;
+        self.v += o.v;
+        self.vt += o.vt;
+        self.vn += o.vn;
+    }
+}
+
 /// Parses a whole OBJ text.
 pub fn parse_obj(bytes: &[u8]) -> Result<ObjText, ParseError> {
     parse_obj_in_chunks(bytes, CHUNK_BYTES)
@@ -74,9 +83,9 @@ enum ChunkFail {
 }
 
 /// Most files are parsed in one parallel pass, every chunk on its own (1-based indices need
-/// nothing from the chunks before). A file with relative (negative) indices, or an index out
-/// of range (whose error names its line), is parsed again in two passes: counts first, then
-/// every chunk knowing what comes before it.
+/// nothing from the chunks before). A file with relative (negative) indices, an index out of
+/// range or any other error is parsed again in two passes, counts first, then every chunk
+/// knowing what comes before it: that names the first error in the file, with its line.
 fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, ParseError> {
     let chunks = split_at_lines(bytes, chunk_bytes);
     let parsed: Vec<Result<Chunk, ChunkFail>> = chunks
@@ -89,9 +98,7 @@ fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, Pars
     for p in parsed {
         match p {
             Ok(c) => {
-                total.v += c.counts.v;
-                total.vt += c.counts.vt;
-                total.vn += c.counts.vn;
+                total += c.counts;
                 for (m, c) in max_index.iter_mut().zip(c.max_index) {
                     *m = (*m).max(c);
                 }
@@ -124,10 +131,7 @@ fn parse_with_counts(chunks: &[&[u8]]) -> Result<ObjText, ParseError> {
             Ok((text, n)) => {
                 bases.push(total);
                 texts.push(text);
-                total.lines += n.lines;
-                total.v += n.v;
-                total.vt += n.vt;
-                total.vn += n.vn;
+                total += n;
             }
             Err(e) => {
                 return Err(ParseError {
@@ -446,9 +450,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
     let (mut v, mut vt, mut vn) = (base.v, base.vt, base.vn);
     let mut max_index = [-1i64; 3];
     let mut corners: Vec<u32> = Vec::new();
-    let mut line_count = 0;
     for (k, line) in lines(text).enumerate() {
-        line_count = k + 1;
         // The common lines (`v x y z`, `f a b c` with 1-based indices) in a few byte steps;
         // anything else, or anything unusual in them, takes the general path below.
         if known.is_none() {
@@ -615,8 +617,9 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
     }
     Ok(Chunk {
         text: out,
+        // Lines are counted by the first of the two passes (`count`), never from here.
         counts: Counts {
-            lines: line_count,
+            lines: 0,
             v: v - base.v,
             vt: vt - base.vt,
             vn: vn - base.vn,
