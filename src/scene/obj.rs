@@ -170,8 +170,8 @@ pub fn load_obj(
     // that lookup, as in tobj; `MaterialTable` then keeps the first definition's values).
     let mut mtl_materials: Vec<tobj::Material> = Vec::new();
     let mut by_name: HashMap<String, usize> = HashMap::new();
-    // For each material, which library (in `sources_list`) defined it.
-    let (mut sources, mut sources_list): (Vec<usize>, Vec<MtlLines>) = (Vec::new(), Vec::new());
+    // The libraries read, in order, with how many materials each defined.
+    let mut libraries: Vec<(MtlLines, usize)> = Vec::new();
     let mut runs: Vec<(usize, Option<usize>)> = vec![(0, None)];
     let mut used: Vec<&str> = Vec::new();
     let mut mtl_missing = false;
@@ -181,20 +181,15 @@ pub fn load_obj(
                 let full = dir.join(name);
                 match load_mtl_checked(&full)? {
                     Some((materials, lines)) => {
+                        libraries.push((lines, materials.len()));
                         for m in materials {
                             by_name.insert(m.name.clone(), mtl_materials.len());
                             mtl_materials.push(m);
-                            sources.push(sources_list.len());
                         }
-                        sources_list.push(lines);
                     }
                     None => {
                         mtl_missing = true;
-                        warnings.push(format!(
-                            "{}: material library {} not found; its faces use the default grey material",
-                            path.display(),
-                            full.display()
-                        ));
+                        warnings.push(missing_library(path, &full));
                     }
                 }
             }
@@ -204,8 +199,7 @@ pub fn load_obj(
             }
         }
     }
-    let origins: Vec<&MtlLines> = sources.iter().map(|&k| &sources_list[k]).collect();
-    let ids = add_materials(path, &mtl_materials, &origins, table, warnings);
+    let ids = add_materials(path, &mtl_materials, &libraries, table, warnings);
     warn_undefined(
         path,
         used.into_iter(),
@@ -296,15 +290,28 @@ fn load_mtl_checked(path: &Path) -> Result<Option<(Vec<tobj::Material>, MtlLines
     }
 }
 
+/// The warning for a `mtllib` that does not exist.
+fn missing_library(obj: &Path, mtl: &Path) -> String {
+    format!(
+        "{}: material library {} not found; its faces use the default grey material",
+        obj.display(),
+        mtl.display()
+    )
+}
+
 /// Adds an OBJ's MTL materials to `table` (warning when a name comes back with other values);
-/// returns the table id of each.
+/// returns the table id of each. `libraries` are the MTL files read, in order, each with how
+/// many of `materials` it defined (for the lines of its warnings).
 fn add_materials(
     path: &Path,
     materials: &[tobj::Material],
-    origins: &[&MtlLines],
+    libraries: &[(MtlLines, usize)],
     table: &mut MaterialTable,
     warnings: &mut Vec<String>,
 ) -> Vec<u32> {
+    let origins = libraries
+        .iter()
+        .flat_map(|(lines, n)| std::iter::repeat_n(lines, *n));
     let mut ids = Vec::with_capacity(materials.len());
     for (m, origin) in materials.iter().zip(origins) {
         let converted = convert_mtl(path, m, origin, warnings);
@@ -452,11 +459,7 @@ pub fn load_obj_tobj(
     let mtl_missing = !mtl_problems.is_empty();
     for (mtl, err) in mtl_problems {
         if err == tobj::LoadError::OpenFileFailed {
-            warnings.push(format!(
-                "{}: material library {} not found; its faces use the default grey material",
-                path.display(),
-                mtl.display()
-            ));
+            warnings.push(missing_library(path, &mtl));
         } else {
             let text = std::fs::read_to_string(&mtl).unwrap_or_default();
             let (line, message) = locate_mtl_problem(&text)
@@ -466,12 +469,7 @@ pub fn load_obj_tobj(
         }
     }
     let materials = materials.unwrap_or_default();
-    let mtl_loaded = mtl_loaded.into_inner();
-    let origins: Vec<&MtlLines> = mtl_loaded
-        .iter()
-        .flat_map(|(lines, n)| std::iter::repeat_n(lines, *n))
-        .collect();
-    let ids = add_materials(path, &materials, &origins, table, warnings);
+    let ids = add_materials(path, &materials, &mtl_loaded.into_inner(), table, warnings);
     // tobj drops the names of `usemtl` materials it cannot find: look for them ourselves.
     let used = text
         .lines()
