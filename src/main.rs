@@ -525,19 +525,6 @@ fn check_report_path(path: &Path, ext: &str, inputs: &[&Path]) -> Result<(), Err
             format!("a report is written as .{ext}: give a path ending in .{ext}"),
         ));
     }
-    if path.is_dir() {
-        return Err(Error::output(path, "is a directory"));
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(Error::output(
-            path,
-            format!("output directory {} does not exist", dir.display()),
-        ));
-    }
     if let Some(input) = inputs.iter().find(|i| same_file(path, i)) {
         return Err(Error::output(
             path,
@@ -547,7 +534,8 @@ fn check_report_path(path: &Path, ext: &str, inputs: &[&Path]) -> Result<(), Err
             ),
         ));
     }
-    Ok(())
+    // Not a directory, in a directory that exists and takes a new file: as for images.
+    film::check_writable(path)
 }
 
 /// Whether two paths name the same file (after links), or the same path if neither exists.
@@ -558,8 +546,8 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// Writes a report checked by [`check_report_path`] before the work began.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    film::check_writable(path)?;
     film::write_atomically(path, |tmp| {
         std::fs::write(tmp, bytes).map_err(|e| Error::output(path, format!("cannot write: {e}")))
     })
