@@ -237,6 +237,16 @@ const TOML_TOKENS: &[&str] = &[
     "1e39",
 ];
 
+/// A mutated case, for failure messages: its number, the run's seed, its seed file and text.
+fn describe(case: u64, seed_file: &Path, text: &[u8]) -> String {
+    format!(
+        "case {case} (seed {}) from {}:\n{}",
+        base_seed(),
+        seed_file.display(),
+        String::from_utf8_lossy(text)
+    )
+}
+
 fn load_quietly(path: &Path) -> Option<Scene> {
     Scene::load(path).ok()
 }
@@ -286,12 +296,7 @@ fn fuzz_scene_files() {
         let text = mutate(&mut rng, seed, TOML_TOKENS);
         let path = dir.path().join("case.toml");
         std::fs::write(&path, &text).unwrap();
-        let what = format!(
-            "case {case} (seed {}) from {}:\n{}",
-            base_seed(),
-            name.display(),
-            String::from_utf8_lossy(&text)
-        );
+        let what = describe(case, name, &text);
         let result = catch_unwind(|| load_quietly(&path));
         let Ok(scene) = result else {
             panic!("the scene loader panicked on {what}");
@@ -336,12 +341,7 @@ fn fuzz_obj_and_mtl_against_tobj() {
         }
         let path = dir.path().join("case.obj");
         std::fs::write(&path, &text).unwrap();
-        let what = format!(
-            "case {case} (seed {}) from {}:\n{}",
-            base_seed(),
-            name.display(),
-            String::from_utf8_lossy(&text)
-        );
+        let what = describe(case, name, &text);
         let t = MeshTransform::default();
         let fast = catch_unwind(|| {
             let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
@@ -615,20 +615,7 @@ fn fuzz_tiny_renders_packet_against_reference() {
 
 #[test]
 fn fuzz_ply() {
-    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
-    let cube = lancer::scene::obj::load_mesh(
-        &common::repo("scenes/shapes/cube.obj"),
-        &MeshTransform::default(),
-        &mut table,
-        &mut warnings,
-    )
-    .unwrap();
-    let positions: Vec<[f32; 3]> = cube
-        .positions
-        .iter()
-        .map(|p| p.as_vec3().to_array())
-        .collect();
-    let mut faces: Vec<Vec<u32>> = cube.triangles.iter().map(|t| t.to_vec()).collect();
+    let (positions, mut faces) = common::ply_input("scenes/shapes/cube.obj");
     faces.push(vec![0, 1, 2, 3, 4]);
     let seeds: Vec<Vec<u8>> = ["ascii", "binary_little_endian", "binary_big_endian"]
         .iter()

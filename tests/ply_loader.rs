@@ -19,16 +19,8 @@ fn corners(path: &Path) -> Vec<[glam::DVec3; 3]> {
 #[test]
 fn ply_in_every_format_loads_and_renders_like_the_obj() {
     let dir = tempfile::tempdir().unwrap();
-    let obj = common::repo("scenes/cornell-box/cornell-box.obj");
-    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
-    let mesh = load_mesh(&obj, &MeshTransform::default(), &mut table, &mut warnings).unwrap();
-    let positions: Vec<[f32; 3]> = mesh
-        .positions
-        .iter()
-        .map(|p| p.as_vec3().to_array())
-        .collect();
-    let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
-    let want = mesh.corners();
+    let (positions, faces) = common::ply_input("scenes/cornell-box/cornell-box.obj");
+    let want = corners(&common::repo("scenes/cornell-box/cornell-box.obj"));
     let mut images = Vec::new();
     for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
         let ply = dir.path().join(format!("{format}.ply"));
@@ -65,15 +57,7 @@ mod ply_rs;
 /// normals, colours, quads, pentagons and an extra element in the file.
 #[test]
 fn own_reader_agrees_with_ply_rs_bw() {
-    let obj = common::repo("scenes/seed-room.obj");
-    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
-    let mesh = load_mesh(&obj, &MeshTransform::default(), &mut table, &mut warnings).unwrap();
-    let positions: Vec<[f32; 3]> = mesh
-        .positions
-        .iter()
-        .map(|p| p.as_vec3().to_array())
-        .collect();
-    let mut faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+    let (positions, mut faces) = common::ply_input("scenes/seed-room.obj");
     faces.push(vec![0, 1, 2, 3]);
     faces.push(vec![4, 3, 2, 1, 0]);
     for format in ["ascii", "binary_little_endian", "binary_big_endian"] {

@@ -99,6 +99,27 @@ pub fn render_reference(scene: &Scene) -> lancer::RenderOutput {
     lancer::render(scene, lancer::Engine::Reference, &|_| {}).unwrap()
 }
 
+/// The mesh of a repository OBJ as PLY input: its positions in f32 and its triangles as
+/// faces (for `lancer::scene::ply::write_ply`).
+pub fn ply_input(obj: &str) -> (Vec<[f32; 3]>, Vec<Vec<u32>>) {
+    use lancer::scene::obj::{MaterialTable, MeshTransform, load_mesh};
+    let (mut table, mut warnings) = (MaterialTable::default(), Vec::new());
+    let mesh = load_mesh(
+        &repo(obj),
+        &MeshTransform::default(),
+        &mut table,
+        &mut warnings,
+    )
+    .expect("a repository mesh loads");
+    let positions = mesh
+        .positions
+        .iter()
+        .map(|p| p.as_vec3().to_array())
+        .collect();
+    let faces = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+    (positions, faces)
+}
+
 /// Path of a file in the repository.
 pub fn repo(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
