@@ -45,8 +45,11 @@ pub struct ShadingPoint {
 
 /// The light the point receives from a source at unit direction `l`, `n_dot_l` > 0:
 /// `radiance_in` is the light's colour (Whitted mode) or its irradiance-producing term
-/// `I / r²` (physical mode), the BRDF is Phong: Whitted `Kd·N·L + Ks·(R·V)^Ns`, physical
-/// `(Kd/π + Ks·(Ns + 2)/(2π)·(R·V)^Ns)·N·L`.
+/// `I / r²` (physical mode). Whitted: `Kd·N·L + Ks·(R·V)^Ns`. Physical:
+/// `Kd/π·N·L + Ks·P(l)` with the Phong lobe as a density of directions,
+/// P(l) = (Ns + 1)/(2π)·max(0, R·V)^Ns, so that the specular BSDF Ks·P(l)/(N·L) times N·L
+/// leaves no cosine: the same lobe the inter-reflection rays sample ([`diffuse_child`]), with
+/// albedo Ks times the part of the lobe above the surface (README, "Physical mode").
 pub fn phong_term(
     physical: bool,
     sp: &ShadingPoint,
@@ -59,15 +62,22 @@ pub fn phong_term(
         let r = sp.n * (2.0 * n_dot_l) - l;
         let r_dot_v = -r.dot(sp.d);
         if r_dot_v > 0.0 {
-            spec = r_dot_v.powf(sp.ns);
+            // R·V can round above 1, and (1 + ε)^Ns is infinite for a large Ns.
+            spec = r_dot_v.min(1.0).powf(sp.ns);
         }
     }
     if physical {
         let pi = std::f64::consts::PI;
-        radiance_in * (sp.kd / pi + sp.ks * ((sp.ns + 2.0) / (2.0 * pi) * spec)) * n_dot_l
+        radiance_in * (sp.kd * (n_dot_l / pi) + sp.ks * (lobe_norm(sp.ns) * spec))
     } else {
         radiance_in * (sp.kd * n_dot_l + sp.ks * spec)
     }
+}
+
+/// (Ns + 1)/(2π), the normalisation of the Phong lobe max(0, cos α)^Ns as a density of
+/// directions (finite for every Ns the loader accepts, at most [`crate::scene::MAX_NS`]).
+pub fn lobe_norm(ns: f64) -> f64 {
+    (ns + 1.0) / std::f64::consts::TAU
 }
 
 /// The direction of glossy sample `i` of a reflection around the mirror direction `r`, from
@@ -87,10 +97,25 @@ pub fn glossy_direction(
     (key, (dir.dot(n) > 0.0).then_some(dir))
 }
 
-/// Diffuse inter-reflection sample `i` of `samples` at a hit of `level` with normal `n` and
-/// diffuse colour `kd`: the child's key, direction (cosine-weighted about `n`) and weight
-/// relative to the parent's (`kd / samples`, divided by the survival probability past
-/// [`RUSSIAN_ROULETTE_LEVEL`]), or `None` when the roulette ends it.
+/// The Phong lobe an inter-reflection sample may take instead of the diffuse one (physical
+/// mode, Phong materials): reflectance `ks` about the mirror direction `r`, exponent `ns`.
+#[derive(Clone, Copy, Debug)]
+pub struct SpecularLobe {
+    pub r: DVec3,
+    pub ks: DVec3,
+    pub ns: f64,
+}
+
+/// Inter-reflection sample `i` of `samples` at a hit of `level` with normal `n` and diffuse
+/// colour `kd`: the child's key, direction and weight relative to the parent's, or `None` when
+/// the roulette ends it or a lobe sample points below the surface. Without `lobe`: a
+/// cosine-weighted direction about `n` of weight `kd / samples`. With it, the BSDF
+/// Kd/π + Ks·P/cos is sampled as a mixture: the diffuse part with probability
+/// p = max(Kd) / (max(Kd) + max(Ks)) (weight Kd / p), else the lobe (density P, weight
+/// Ks / (1 − p)); the lobe's samples below the surface bring nothing, which is its albedo's
+/// loss. Past [`RUSSIAN_ROULETTE_LEVEL`] the sample survives with probability
+/// max(Kd + Ks) (at most 1) and is weighted up by its inverse.
+#[allow(clippy::too_many_arguments)]
 pub fn diffuse_child(
     pk: &PixelKey,
     parent: u64,
@@ -99,18 +124,35 @@ pub fn diffuse_child(
     level: u32,
     n: DVec3,
     kd: DVec3,
+    lobe: Option<SpecularLobe>,
 ) -> Option<(u64, DVec3, DVec3)> {
     let key = child_key(parent, slot::DIFFUSE + i);
-    let mut weight = kd / samples as f64;
+    let lobe = lobe.filter(|l| l.ks != DVec3::ZERO);
+    let ks = lobe.map_or(DVec3::ZERO, |l| l.ks);
+    // Which lobe, and its reflectance over the probability of choosing it.
+    let (reflectance, axis, exponent) = match lobe {
+        None => (kd, n, 1.0),
+        Some(l) => {
+            let p_diffuse = kd.max_element() / (kd.max_element() + ks.max_element());
+            if pk.uniform(key, slot::LOBE) < p_diffuse {
+                (kd / p_diffuse, n, 1.0)
+            } else {
+                (ks / (1.0 - p_diffuse), l.r, l.ns)
+            }
+        }
+    };
+    let mut weight = reflectance / samples as f64;
     if level >= RUSSIAN_ROULETTE_LEVEL {
-        let survive = kd.max_element().min(1.0);
+        let survive = (kd + ks).max_element().min(1.0);
         if survive <= 0.0 || pk.uniform(key, slot::ROULETTE) >= survive {
             return None;
         }
         weight /= survive;
     }
     let (u1, u2) = pk.pair(key, 0);
-    Some((key, cosine_power(n, 1.0, u1, u2), weight))
+    let dir = cosine_power(axis, exponent, u1, u2);
+    // A diffuse direction is above the surface by construction; a lobe's may not be.
+    (axis == n || dir.dot(n) > 0.0).then_some((key, dir, weight))
 }
 
 /// Direction of ambient-occlusion ray `i` at a hit of normal `n` (cosine-weighted).
@@ -250,6 +292,104 @@ mod tests {
         }
     }
 
+    /// ∫ f(l)·cos θ_l dω over the sphere of light directions, by the midpoint rule in polar
+    /// coordinates about `axis` (the lobe's axis, so that a narrow lobe is resolved), f·cos
+    /// taken from `phong_term` with unit incoming radiance.
+    fn albedo_by_quadrature(sp: &ShadingPoint, axis: DVec3) -> DVec3 {
+        let (t, b) = crate::render::sampling::basis(axis);
+        let (na, np) = (6000, 256);
+        // α spaced finely near the axis: α = π·s², s uniform.
+        let mut sum = DVec3::ZERO;
+        for i in 0..na {
+            let s = (i as f64 + 0.5) / na as f64;
+            let alpha = std::f64::consts::PI * s * s;
+            let d_alpha = std::f64::consts::PI * 2.0 * s / na as f64;
+            for j in 0..np {
+                let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                let l = t * (alpha.sin() * phi.cos())
+                    + b * (alpha.sin() * phi.sin())
+                    + axis * alpha.cos();
+                let n_dot_l = sp.n.dot(l);
+                if n_dot_l <= 0.0 {
+                    continue;
+                }
+                let d_omega = alpha.sin() * d_alpha * std::f64::consts::TAU / np as f64;
+                sum += phong_term(true, sp, l, n_dot_l, DVec3::ONE) * d_omega;
+            }
+        }
+        sum
+    }
+
+    /// The physical Phong BSDF's one-bounce energy two ways: what the lights see of it
+    /// (`phong_term`, integrated over every light direction by quadrature) and what the
+    /// inter-reflection samples carry (`diffuse_child`'s mean weight, the estimator of the
+    /// same integral). They must agree, and stay at most Kd + Ks: otherwise direct and
+    /// indirect light would be reflected by different BSDFs.
+    #[test]
+    fn physical_phong_energy_by_quadrature_matches_its_samples() {
+        let n = DVec3::Z;
+        for (kd, ks, ns) in [
+            (0.5, 0.5, 1.0),
+            (0.3, 0.7, 20.0),
+            (0.0, 1.0, 1000.0),
+            (0.9, 0.1, 5.0),
+        ] {
+            for view_deg in [0.0f64, 45.0, 80.0] {
+                let v = view_deg.to_radians();
+                // The ray comes in towards the surface; the mirror direction leaves it.
+                let d = DVec3::new(v.sin(), 0.0, -v.cos());
+                let r = d - n * (2.0 * d.dot(n));
+                let sp = ShadingPoint {
+                    p: DVec3::ZERO,
+                    n,
+                    d,
+                    kd: DVec3::splat(kd),
+                    ks: DVec3::splat(ks),
+                    ns,
+                    highlight: true,
+                };
+                let diffuse = albedo_by_quadrature(
+                    &ShadingPoint {
+                        ks: DVec3::ZERO,
+                        ..sp
+                    },
+                    n,
+                );
+                let lobe = albedo_by_quadrature(
+                    &ShadingPoint {
+                        kd: DVec3::ZERO,
+                        ..sp
+                    },
+                    r,
+                );
+                let quadrature = (diffuse + lobe).x;
+                let pk = PixelKey {
+                    seed: 7,
+                    x: 3,
+                    y: 4,
+                };
+                let lobe_in = Some(SpecularLobe { r, ks: sp.ks, ns });
+                let count = 200_000;
+                let (mut sum, mut sum2) = (0.0, 0.0);
+                for k in 0..count {
+                    let w =
+                        diffuse_child(&pk, k, 0, 1, 0, n, sp.kd, lobe_in).map_or(0.0, |c| c.2.x);
+                    sum += w;
+                    sum2 += w * w;
+                }
+                let mean = sum / count as f64;
+                let se = ((sum2 / count as f64 - mean * mean) / count as f64).sqrt();
+                assert!(
+                    (mean - quadrature).abs() < 4.0 * se + 1e-3,
+                    "kd {kd} ks {ks} ns {ns} view {view_deg}: sampled {mean} ± {se}, quadrature {quadrature}"
+                );
+                assert!(quadrature <= kd + ks + 1e-3, "{quadrature} > {}", kd + ks);
+                // The diffuse part alone integrates to Kd.
+                assert!((diffuse.x - kd).abs() < 1e-3, "{}", diffuse.x);
+            }
+        }
+    }
+
     #[test]
     fn roulette_keeps_the_expected_weight() {
         // Past the roulette level, the mean weight over many children is still kd / samples.
@@ -261,7 +401,7 @@ mod tests {
         let kd = DVec3::splat(0.4);
         let n = 20_000;
         let total: DVec3 = (0..n)
-            .filter_map(|k| diffuse_child(&pk, k, 0, 1, RUSSIAN_ROULETTE_LEVEL, DVec3::Z, kd))
+            .filter_map(|k| diffuse_child(&pk, k, 0, 1, RUSSIAN_ROULETTE_LEVEL, DVec3::Z, kd, None))
             .map(|c| c.2)
             .sum();
         let mean = total.x / n as f64;

@@ -20,8 +20,8 @@ use obvhs::{
 use rayon::prelude::*;
 
 use super::effects::{
-    PixelKey, ShadingPoint, area_light_point, area_light_term, diffuse_child, emitter_seen,
-    glossy_direction, occlusion_direction, phong_term,
+    PixelKey, ShadingPoint, SpecularLobe, area_light_point, area_light_term, diffuse_child,
+    emitter_seen, glossy_direction, occlusion_direction, phong_term,
 };
 use super::offset::{shadow_segment, spawn_origin};
 use super::reference_tree::median_split_tree;
@@ -268,7 +268,24 @@ impl<'s> Reference<'s> {
         let p = o + d * t;
         let entering = tri.normal.dot(d) < 0.0;
         let n = if entering { tri.normal } else { -tri.normal };
-        let (kd, ks, ns) = (m.kd.as_dvec3(), m.ks.as_dvec3(), m.ns as f64);
+        let (ks, ns) = (m.ks.as_dvec3(), m.ns as f64);
+        let kd = if s.physical {
+            // Physical mode: glass has no diffuse part, a Fresnel mirror's is what the
+            // reflection leaves, (1 − F)·Kd/π.
+            let kd = m.physical_kd().as_dvec3();
+            if m.kind == MaterialKind::FresnelMirror {
+                let (n1, n2) = if entering {
+                    (1.0, m.ni as f64)
+                } else {
+                    (m.ni as f64, 1.0)
+                };
+                kd * (1.0 - refract(d, n, n1, n2).reflectance)
+            } else {
+                kd
+            }
+        } else {
+            m.kd.as_dvec3()
+        };
         let sp = ShadingPoint {
             p,
             n,
@@ -276,7 +293,7 @@ impl<'s> Reference<'s> {
             kd,
             ks,
             ns,
-            highlight: m.kind.has_highlight(),
+            highlight: m.lit_highlight(s.physical),
         };
         let pk = ray.pixel;
         let so = spawn_origin(p, o, n);
@@ -403,10 +420,17 @@ impl<'s> Reference<'s> {
             }
             _ => {}
         }
-        if s.gi_samples > 0 && level < s.gi_depth && kd != DVec3::ZERO {
+        // Physical mode samples a Phong material's lobe with its diffuse part.
+        let lobe = (s.physical && m.kind == MaterialKind::Phong).then(|| SpecularLobe {
+            r: reflect(d, n),
+            ks,
+            ns,
+        });
+        let lobe_ks = lobe.map_or(DVec3::ZERO, |l| l.ks);
+        if s.gi_samples > 0 && level < s.gi_depth && (kd != DVec3::ZERO || lobe_ks != DVec3::ZERO) {
             for i in 0..s.gi_samples {
                 if let Some((key, dir, w)) =
-                    diffuse_child(&pk, ray.key, i, s.gi_samples, level, n, kd)
+                    diffuse_child(&pk, ray.key, i, s.gi_samples, level, n, kd, lobe)
                 {
                     rays.diffuse += 1;
                     colour += child(w, dir, n, key, true, rays);

@@ -83,6 +83,8 @@ pub mod slot {
     pub const AO: u32 = 16;
     pub const LIGHT: u32 = 1 << 20;
     pub const ROULETTE: u32 = 2;
+    /// Which lobe an inter-reflection sample takes (physical mode, Phong materials).
+    pub const LOBE: u32 = 3;
 }
 
 /// Sample `j` of `n` in [0, 1)², stratified: a k x k grid when n = k², else n columns with the

@@ -362,10 +362,19 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
             radiance,
         })
         .collect();
+    let mut materials = table.list;
+    if settings.physical {
+        for m in &mut materials {
+            if let Some((scaled, message)) = m.energy_conserving() {
+                warnings.push(format!("{}: {message}", path.display()));
+                *m = scaled;
+            }
+        }
+    }
     let scene = Scene {
         triangles,
         triangle_material,
-        materials: table.list,
+        materials,
         lights,
         area_lights,
         camera,
@@ -436,6 +445,7 @@ fn apply_material_table(
             *dst = v;
         }
     }
+    m.ns = m.ns.min(super::material::MAX_NS);
     if m.ni <= 0.0 {
         return Err(Error::input(path, key("Ni"), "must be positive"));
     }

@@ -13,6 +13,10 @@
 //! | 5 | `FresnelMirror` | Phong + F(Ni)·trace(reflected): dielectric Fresnel, no transmission |
 //! | 4, 6, 7, 9 | `Glass` | Phong + F·trace(reflected) + (1−F)·Tf·trace(refracted) |
 //! | 10 | `Phong` | shadow-matte is not supported; shaded as illum 2 |
+//!
+//! Physical mode gives each kind one BSDF instead ([`Material::lit_highlight`],
+//! [`Material::physical_kd`], [`Material::energy_conserving`]; the table in README.md,
+//! "Physical mode").
 
 use glam::Vec3;
 
@@ -65,6 +69,10 @@ impl MaterialKind {
     }
 }
 
+/// The largest Phong exponent lancer uses: larger values (and the exponent of a roughness too
+/// small to represent) are clamped to this, where every lobe is already a mirror to f32.
+pub const MAX_NS: f32 = 1e30;
+
 /// One material, with the MTL names of its parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
@@ -94,6 +102,63 @@ pub struct Material {
 }
 
 impl Material {
+    /// Whether point and area lights add this material's Phong lobe at a hit. Whitted mode:
+    /// every kind with a highlight. Physical mode: only Phong (illum 2, 10), whose lobe is its
+    /// one specular part; mirrors, Fresnel mirrors and glass reflect through their rays alone
+    /// (the mirror *is* their specular lobe; a glossy one is sampled by its glossy rays), so
+    /// the lights' highlight would count the same reflection twice.
+    pub fn lit_highlight(&self, physical: bool) -> bool {
+        if physical {
+            self.kind == MaterialKind::Phong
+        } else {
+            self.kind.has_highlight()
+        }
+    }
+
+    /// The diffuse reflectance of the Kd/π lobe in physical mode, before the Fresnel mirror's
+    /// (1 − F) share: Kd, except for glass, which only reflects and transmits.
+    pub fn physical_kd(&self) -> Vec3 {
+        if self.kind == MaterialKind::Glass {
+            Vec3::ZERO
+        } else {
+            self.kd
+        }
+    }
+
+    /// In physical mode, this material with its reflectances scaled so that no BSDF reflects
+    /// more than it receives, and the warning to give; `None` when it already conserves
+    /// energy. Per kind: Diffuse and Fresnel mirrors need Kd ≤ 1 (largest channel), Phong and
+    /// mirrors Kd + Ks ≤ 1 (both scaled by one factor, keeping their hues), glass Tf ≤ 1.
+    pub fn energy_conserving(&self) -> Option<(Material, String)> {
+        let mut m = self.clone();
+        let (what, sum) = match self.kind {
+            MaterialKind::Constant => return None,
+            MaterialKind::Diffuse | MaterialKind::FresnelMirror => ("Kd", self.kd.max_element()),
+            MaterialKind::Phong | MaterialKind::Mirror => {
+                ("Kd + Ks", (self.kd + self.ks).max_element())
+            }
+            MaterialKind::Glass => ("Tf", self.tf.max_element()),
+        };
+        if sum <= 1.0 {
+            return None;
+        }
+        let scale = 1.0 / sum;
+        match self.kind {
+            MaterialKind::Glass => m.tf *= scale,
+            _ => {
+                m.kd *= scale;
+                m.ks *= scale;
+            }
+        }
+        let scaled = if what == "Kd + Ks" { "Kd and Ks" } else { what };
+        let message = format!(
+            "material '{}': {what} reaches {sum} > 1, which would reflect more light than it \
+             receives in physical mode; {scaled} scaled by {scale}",
+            self.name
+        );
+        Some((m, message))
+    }
+
     /// The grey, diffuse material given to faces whose material is missing.
     pub fn default_grey() -> Self {
         Material {

@@ -632,7 +632,7 @@ fn convert_mtl(
         illum = 2;
         MaterialKind::Phong
     });
-    let mut ns = shininess.unwrap_or(1.0);
+    let mut ns = shininess.unwrap_or(1.0).min(super::material::MAX_NS);
     let mut glossy = false;
     let mut bad = |key: &str, v: &str| {
         warnings.push(format!(
@@ -677,7 +677,8 @@ fn convert_mtl(
 /// The Phong exponent of a roughness r: Ns = 2/r² − 2 (the exponent whose lobe matches a
 /// Beckmann distribution of slope r), so r = 1 is a nearly diffuse lobe and r → 0 a mirror.
 pub fn roughness_to_ns(r: f32) -> f32 {
-    2.0 / (r * r) - 2.0
+    // r² underflows below about 1e-19: the exponent is then clamped, not infinite.
+    (2.0 / (r * r) - 2.0).min(super::material::MAX_NS)
 }
 
 /// "r g b" or a single grey value.

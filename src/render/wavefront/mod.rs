@@ -41,8 +41,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::effects::{
-    PixelKey, ShadingPoint, area_light_point, area_light_term, diffuse_child, emitter_seen,
-    glossy_direction, occlusion_direction,
+    PixelKey, ShadingPoint, SpecularLobe, area_light_point, area_light_term, diffuse_child,
+    emitter_seen, glossy_direction, lobe_norm, occlusion_direction,
 };
 use super::offset::{offset_distance, offset_distance_lanes, shadow_segment};
 use super::sampling::pixel_sample;

@@ -16,10 +16,14 @@ pub(super) struct ShadeMaterial {
     /// Ka × ambient.
     pub(super) ambient: Vec3,
     /// Kd and the highlight's Ks as the light pass multiplies them: as given (Whitted), or
-    /// Kd/π and Ks·(Ns + 2)/(2π) (physical mode).
+    /// Kd/π and Ks·(Ns + 1)/(2π) (physical mode, `effects::phong_term`); Ks zero where the
+    /// lights add no highlight (`Material::lit_highlight`). `kd` is the physical diffuse
+    /// reflectance in physical mode (`Material::physical_kd`).
     pub(super) kd_light: Vec3,
     pub(super) ks_light: Vec3,
     pub(super) ke: Vec3,
+    /// Physical mode, Phong kind: inter-reflection samples the lobe with the diffuse part.
+    pub(super) lobe: bool,
     /// What every hit adds at once: emission, and the ambient term unless occlusion rays
     /// decide it.
     pub(super) at_hit: Vec3,
@@ -42,6 +46,9 @@ pub struct Prepared<'s> {
     pub(super) occlusion: bool,
     /// Some reflecting material is glossy.
     pub(super) glossy: bool,
+    /// Physical mode with a Fresnel mirror of some diffuse colour: its diffuse part is scaled
+    /// per hit by what the reflection leaves, 1 − F.
+    pub(super) fresnel_diffuse: bool,
     pub(super) options: PacketOptions,
 }
 
@@ -109,19 +116,20 @@ impl<'s> Prepared<'s> {
             .materials
             .iter()
             .map(|m| {
-                let ks_highlight = if m.kind.has_highlight() {
+                let ks_highlight = if m.lit_highlight(s.physical) {
                     m.ks
                 } else {
                     Vec3::ZERO
                 };
+                let kd = if s.physical { m.physical_kd() } else { m.kd };
                 let (kd_light, ks_light) = if s.physical {
-                    (m.kd / pi, ks_highlight * ((m.ns + 2.0) / (2.0 * pi)))
+                    (kd / pi, ks_highlight * lobe_norm(m.ns as f64) as f32)
                 } else {
-                    (m.kd, ks_highlight)
+                    (kd, ks_highlight)
                 };
                 ShadeMaterial {
                     kind: m.kind,
-                    kd: m.kd,
+                    kd,
                     ks: m.ks,
                     ns: m.ns,
                     ni: m.ni,
@@ -132,6 +140,7 @@ impl<'s> Prepared<'s> {
                     ke: m.ke,
                     at_hit: m.ke + m.ka * ambient,
                     glossy: m.glossy,
+                    lobe: s.physical && m.kind == MaterialKind::Phong,
                 }
             })
             .collect();
@@ -146,6 +155,10 @@ impl<'s> Prepared<'s> {
             || !scene.area_lights.is_empty()
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let fresnel_diffuse = s.physical
+            && materials
+                .iter()
+                .any(|m| m.kind == MaterialKind::FresnelMirror && m.kd != Vec3::ZERO);
         // The occluder analysis is pairwise in the triangles and its trees cost memory per
         // light: scenes of many lights trace the rest through the scene's tree.
         let shadow_accel = scene
@@ -169,6 +182,7 @@ impl<'s> Prepared<'s> {
             sampled,
             occlusion,
             glossy,
+            fresnel_diffuse,
             options,
         }
     }

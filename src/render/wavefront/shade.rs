@@ -115,7 +115,31 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
                 out_info[start + lane].entering = true;
             }
         }
+        if prep.fresnel_diffuse {
+            for i in start..start + lanes {
+                let info = out_info[i];
+                if info.material == NO_MATERIAL {
+                    continue;
+                }
+                let m = &prep.materials[info.material as usize];
+                if m.kind == MaterialKind::FresnelMirror {
+                    let at = |a: &[&mut [f32]; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
+                    let keep =
+                        1.0 - fresnel_reflectance(at(&out_d), at(&out_n), info.entering, m.ni);
+                    for k in 0..3 {
+                        out_kd[k][i] *= keep;
+                    }
+                }
+            }
+        }
     }
+}
+
+/// The Fresnel reflectance at a surface of index `ni` met along `d` (normal `n` facing the
+/// ray), as the spawn pass weighs the reflected ray.
+pub(super) fn fresnel_reflectance(d: Vec3, n: Vec3, entering: bool, ni: f32) -> f32 {
+    let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
+    refract_f32(d, n, n1, n2).0
 }
 
 /// The three coordinate arrays as slices.
@@ -208,14 +232,18 @@ pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level:
                 let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
                 let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
                 let positive = r_dot_v.gt(zero);
-                let base = positive.select(r_dot_v, L::splat(0.5));
-                positive.select(base.powf(L::load(&s_ns[start..])), zero)
+                // R·V can round above 1, and (1 + ε)^Ns is infinite for a large Ns.
+                let base = positive.select(r_dot_v.min(L::splat(1.0)), L::splat(0.5));
+                // wide's power is wrong for huge exponents (0.3^1e20 = ∞); past 1e9 every
+                // base below 1 gives 0 to f32 (the largest, 1 − 2⁻²⁴, gives e⁻⁶⁰) and 1 gives
+                // 1, so the clamp changes nothing else.
+                let ns = L::load(&s_ns[start..]).min(L::splat(1e9));
+                positive.select(base.powf(ns), zero)
             } else {
                 zero
             };
-            // Physical mode weighs the whole BRDF by N·L, the highlight too (as the reference,
-            // `effects::phong_term`); Whitted's highlight has no cosine.
-            let spec = if physical { spec * n_dot_l } else { spec };
+            // Neither mode weighs the highlight by N·L: Whitted's has no cosine, and physical
+            // mode's lobe is a density of directions (`effects::phong_term`).
             for k in 0..3 {
                 let w_kd = L::load(&s_kd[k][start..]);
                 let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);

@@ -153,7 +153,7 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
             continue;
         }
         let m = &prep.materials[si.material as usize];
-        let gi_here = gi && m.kd != Vec3::ZERO;
+        let gi_here = gi && (m.kd != Vec3::ZERO || (m.lobe && m.ks != Vec3::ZERO));
         if !m.kind.reflects() && !gi_here {
             continue;
         }
@@ -210,10 +210,20 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
             _ => {}
         }
         if gi_here {
-            let (n64, kd) = (n.as_dvec3(), m.kd.as_dvec3());
+            let n64 = n.as_dvec3();
+            let kd = if s.physical && m.kind == MaterialKind::FresnelMirror {
+                m.kd * (1.0 - shade::fresnel_reflectance(d, n, si.entering, m.ni))
+            } else {
+                m.kd
+            };
+            let lobe = m.lobe.then(|| SpecularLobe {
+                r: (d - n * (2.0 * d.dot(n))).as_dvec3(),
+                ks: m.ks.as_dvec3(),
+                ns: m.ns as f64,
+            });
             for i in 0..s.gi_samples {
                 if let Some((child, dir, w)) =
-                    diffuse_child(&pk, key, i, s.gi_samples, level, n64, kd)
+                    diffuse_child(&pk, key, i, s.gi_samples, level, n64, kd.as_dvec3(), lobe)
                 {
                     let cw = si.weight * w.as_vec3();
                     if keep(cw) {
