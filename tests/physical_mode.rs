@@ -244,6 +244,14 @@ fn huge_exponents_give_finite_images() {
                 camera([0.0, 2.0, 2.0], [0.0, 0.0, 0.0], 30.0),
                 settings(32, 32, 2),
             );
+            // A glossy mirror of the same exponent beside it (roughness down to the smallest
+            // accepted value clamps to MAX_NS = 1e30, the last exponent here).
+            let mut glossy = s.materials[0].clone();
+            (glossy.kind, glossy.glossy) = (MaterialKind::Mirror, true);
+            s.materials.push(glossy);
+            let wall = quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::X * 10.0, Vec3::Y * 10.0);
+            s.triangles.extend(wall);
+            s.triangle_material.extend([1, 1]);
             s.settings.physical = physical;
             s.settings.gi_samples = 1;
             for engine in [Engine::Packet, Engine::Reference] {

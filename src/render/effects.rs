@@ -296,6 +296,14 @@ mod tests {
     /// coordinates about `axis` (the lobe's axis, so that a narrow lobe is resolved), f·cos
     /// taken from `phong_term` with unit incoming radiance.
     fn albedo_by_quadrature(sp: &ShadingPoint, axis: DVec3) -> DVec3 {
+        integrate_above(sp.n, axis, |l, n_dot_l| {
+            phong_term(true, sp, l, n_dot_l, DVec3::ONE)
+        })
+    }
+
+    /// ∫ g(ω, n·ω) dω over the directions above the surface of normal `n`, by the midpoint
+    /// rule in polar coordinates about `axis`.
+    fn integrate_above(n: DVec3, axis: DVec3, g: impl Fn(DVec3, f64) -> DVec3) -> DVec3 {
         let (t, b) = crate::render::sampling::basis(axis);
         let (na, np) = (6000, 256);
         // α spaced finely near the axis: α = π·s², s uniform.
@@ -309,12 +317,12 @@ mod tests {
                 let l = t * (alpha.sin() * phi.cos())
                     + b * (alpha.sin() * phi.sin())
                     + axis * alpha.cos();
-                let n_dot_l = sp.n.dot(l);
+                let n_dot_l = n.dot(l);
                 if n_dot_l <= 0.0 {
                     continue;
                 }
                 let d_omega = alpha.sin() * d_alpha * std::f64::consts::TAU / np as f64;
-                sum += phong_term(true, sp, l, n_dot_l, DVec3::ONE) * d_omega;
+                sum += g(l, n_dot_l) * d_omega;
             }
         }
         sum
@@ -386,6 +394,47 @@ mod tests {
                 assert!(quadrature <= kd + ks + 1e-3, "{quadrature} > {}", kd + ks);
                 // The diffuse part alone integrates to Kd.
                 assert!((diffuse.x - kd).abs() < 1e-3, "{}", diffuse.x);
+            }
+        }
+    }
+
+    /// The glossy lobe's one-bounce energy: its rays carry Ks / N each and those below the
+    /// surface are dropped, so the albedo is Ks times the part of P above the surface; the
+    /// fraction of `glossy_direction`'s samples kept must be that integral of P.
+    #[test]
+    fn glossy_lobe_energy_by_quadrature_matches_its_samples() {
+        let n = DVec3::Z;
+        for ns in [0.0, 1.0, 20.0, 1000.0] {
+            for view_deg in [0.0f64, 60.0, 85.0] {
+                let v = view_deg.to_radians();
+                let d = DVec3::new(v.sin(), 0.0, -v.cos());
+                let r = d - n * (2.0 * d.dot(n));
+                // The lobe about r, zero behind it (0^0 would be 1).
+                let p = |l: DVec3, _: f64| {
+                    let c = r.dot(l);
+                    DVec3::splat(if c > 0.0 {
+                        lobe_norm(ns) * c.powf(ns)
+                    } else {
+                        0.0
+                    })
+                };
+                let quadrature = integrate_above(n, r, p).x;
+                let pk = PixelKey {
+                    seed: 5,
+                    x: 1,
+                    y: 9,
+                };
+                let count = 100_000;
+                let kept = (0..count)
+                    .filter(|&k| glossy_direction(&pk, k, 0, r, n, ns).1.is_some())
+                    .count() as f64
+                    / count as f64;
+                let se = (kept * (1.0 - kept) / count as f64).sqrt();
+                assert!(
+                    (kept - quadrature).abs() < 4.0 * se + 2e-3,
+                    "ns {ns} view {view_deg}: kept {kept} ± {se}, quadrature {quadrature}"
+                );
+                assert!(quadrature <= 1.0 + 1e-3);
             }
         }
     }
