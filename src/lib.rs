@@ -34,7 +34,7 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub use film::Image;
-pub use render::{Engine, RayCounts, RenderOutput, render, render_with};
+pub use render::{Engine, RayCounts, RenderOutput, render, render_owned, render_with};
 pub use scene::{RenderSettings, Scene};
 
 /// The SIMD features this build was compiled with (`target-cpu=native` through

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lancer::accel::{AccelOptions, BuildQuality};
 use lancer::render::wavefront::{PacketOptions, PacketWidth};
-use lancer::{Engine, Error, Scene, film, render_with};
+use lancer::{Engine, Error, Scene, film, render_owned};
 use serde::Serialize;
 
 #[derive(Parser)]
@@ -310,7 +310,9 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let output = pool.install(|| render_with(&scene, args.engine, options, &|n| bar.inc(n)))?;
+    let triangles = scene.triangles.len();
+    // The scene is given up: the packet engine frees its triangle list as it builds its own.
+    let output = pool.install(|| render_owned(scene, args.engine, options, &|n| bar.inc(n)))?;
     bar.finish_and_clear();
 
     let write_start = Instant::now();
@@ -328,7 +330,7 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         max_depth: settings.max_depth,
         spp: settings.spp,
         crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
-        triangles: scene.triangles.len(),
+        triangles,
         load_ms,
         build_ms: output.build_ms,
         render_ms: output.render_ms,

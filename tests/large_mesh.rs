@@ -147,3 +147,23 @@ fn million_triangle_sphere_packet_engine_has_no_cracks_and_matches_the_reference
     );
     assert!(worst <= 2);
 }
+
+/// `render_owned` (what the command line calls: the scene's triangle list is consumed by the
+/// build) renders exactly the image of `render_with` on a borrowed scene, for a large mesh
+/// (computed normals, leaves of 4, the list converted block by block) and for the seed room.
+#[test]
+fn owned_render_equals_borrowed_render() {
+    let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
+    let large = sphere_scene(uv_sphere(Vec3::ZERO, 1.0, 200, 250), cam, 128);
+    assert!(large.triangles.len() > lancer::accel::LARGE_SCENE);
+    let mut room = lancer::Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    (room.settings.width, room.settings.height) = (96, 96);
+    for sc in [large, room] {
+        let options = lancer::render::wavefront::PacketOptions::default();
+        let borrowed = lancer::render_with(&sc, lancer::Engine::Packet, options, &|_| {}).unwrap();
+        let owned = lancer::render_owned(sc, lancer::Engine::Packet, options, &|_| {}).unwrap();
+        assert_eq!(borrowed.image.pixels, owned.image.pixels);
+        assert_eq!(borrowed.rays, owned.rays);
+        assert_eq!(borrowed.accel_bytes, owned.accel_bytes);
+    }
+}

@@ -30,18 +30,30 @@ const PARALLEL_BINNING_MIN: usize = 1 << 16;
 /// Smallest range handed to a parallel task (larger scenes: n / 64).
 const TASK_MIN: usize = 4096;
 
-/// A triangle's box, as the builder moves it around.
+/// A triangle's box, as the builder moves it around: 24 bytes (packed `Vec3`, not the
+/// 32 of `Vec3A`), since the build holds one per triangle beside the scene's own list (on
+/// the 1 M-triangle sphere the difference is most of the margin under its memory bound).
 #[derive(Clone, Copy, Debug)]
 struct Prim {
-    lo: Vec3A,
-    hi: Vec3A,
+    lo: Vec3,
+    hi: Vec3,
 }
 
 impl Prim {
+    #[inline(always)]
+    fn lo(&self) -> Vec3A {
+        self.lo.into()
+    }
+
+    #[inline(always)]
+    fn hi(&self) -> Vec3A {
+        self.hi.into()
+    }
+
     /// Twice the centroid (the builder only compares centroids).
     #[inline(always)]
     fn centroid2(&self) -> Vec3A {
-        self.lo + self.hi
+        self.lo() + self.hi()
     }
 }
 
@@ -93,7 +105,7 @@ impl RangeGeom {
 
     #[inline(always)]
     fn add(&mut self, p: &Prim) {
-        self.bounds.grow(p.lo, p.hi);
+        self.bounds.grow(p.lo(), p.hi());
         let c = p.centroid2();
         self.centroids.grow(c, c);
     }
@@ -147,8 +159,8 @@ pub fn build(triangles: &[[Vec3; 3]], max_leaf: u32) -> Built {
         .map(|t| {
             let (a, b, c) = (Vec3A::from(t[0]), Vec3A::from(t[1]), Vec3A::from(t[2]));
             Prim {
-                lo: a.min(b).min(c),
-                hi: a.max(b).max(c),
+                lo: a.min(b).min(c).into(),
+                hi: a.max(b).max(c).into(),
             }
         })
         .collect();
@@ -442,7 +454,7 @@ fn best_sah_split(prims: &[Prim], geom: RangeGeom) -> Option<(usize, usize)> {
             let k = ((p.centroid2() - lo) * scale).as_uvec3();
             for (a, axis_bins) in bins.iter_mut().enumerate() {
                 let b = &mut axis_bins[(k[a] as usize).min(BINS - 1)];
-                b.bounds.grow(p.lo, p.hi);
+                b.bounds.grow(p.lo(), p.hi());
                 b.count += 1;
             }
         };

@@ -16,10 +16,20 @@ pub mod packet;
 pub mod soa;
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 pub use bvh::{BuildQuality, Node};
 pub use lanes::Lanes;
 pub use soa::TriangleSoa;
+
+/// Above this many triangles a scene is large: its leaves hold up to
+/// [`LARGE_SCENE_MAX_LEAF`] triangles (a third fewer nodes, 13 MiB less on the 1 M-triangle
+/// sphere, traced as fast; the seed room traces 9 % faster with leaves of 2) and its normals
+/// are computed at each hit instead of stored (`TriangleSoa::normal`): PERF.md, session 4.
+pub const LARGE_SCENE: usize = 1 << 16;
+
+/// Leaf size of large scenes.
+pub const LARGE_SCENE_MAX_LEAF: u32 = 4;
 
 /// Marks a ray that hit nothing in [`HitSoa::tri`].
 pub const NO_HIT: u32 = u32::MAX;
@@ -30,7 +40,8 @@ pub struct AccelOptions {
     /// Scenes with at most this many triangles get no tree.
     pub flat_max: usize,
     pub quality: BuildQuality,
-    /// Most triangles in one leaf.
+    /// Most triangles in one leaf; scenes of more than [`LARGE_SCENE`] triangles use at least
+    /// [`LARGE_SCENE_MAX_LEAF`].
     pub max_leaf: u32,
     /// Split the boxes of large triangles before building (a triangle may then appear in
     /// several leaves).
@@ -44,6 +55,17 @@ impl Default for AccelOptions {
             quality: BuildQuality::default(),
             max_leaf: 2,
             pre_split: false,
+        }
+    }
+}
+
+impl AccelOptions {
+    /// Most triangles in one leaf of a tree over `n` triangles.
+    pub fn leaf_size(&self, n: usize) -> u32 {
+        if n > LARGE_SCENE {
+            self.max_leaf.max(LARGE_SCENE_MAX_LEAF)
+        } else {
+            self.max_leaf
         }
     }
 }
@@ -82,12 +104,38 @@ impl Accel {
         let (nodes, order, depth) = bvh::build(
             build_over,
             options.quality,
-            options.max_leaf,
+            options.leaf_size(build_over.len()),
             options.pre_split,
         );
         let order: Vec<u32> = order.iter().map(|&j| kept[j as usize]).collect();
         Accel {
             tris: TriangleSoa::gather(triangles, materials, &order),
+            nodes,
+            depth,
+        }
+    }
+
+    /// [`Accel::build`] of an owned triangle list, with the same result: the list is
+    /// consumed while the triangle arrays are written ([`TriangleSoa::from_owned`]), so a
+    /// large mesh does not exist twice. (Triangles beyond the coordinate limit are copied
+    /// out first, as `build` does; only such scenes hold both for a moment.)
+    pub fn build_owned(
+        triangles: Vec<[Vec3; 3]>,
+        materials: Vec<u32>,
+        options: AccelOptions,
+    ) -> Self {
+        let all_kept = triangles.par_iter().all(crate::scene::in_range);
+        if !all_kept || triangles.len() <= options.flat_max {
+            return Self::build(&triangles, &materials, options);
+        }
+        let (nodes, order, depth) = bvh::build(
+            &triangles,
+            options.quality,
+            options.leaf_size(triangles.len()),
+            options.pre_split,
+        );
+        Accel {
+            tris: TriangleSoa::from_owned(triangles, materials, order),
             nodes,
             depth,
         }

@@ -1,8 +1,14 @@
 //! Triangles as structure-of-arrays, in BVH leaf order: each coordinate of the first vertex
 //! and of the two edges in its own array, so the leaf loop reads a few contiguous floats per
 //! triangle and broadcasts them to every lane of a packet.
+//!
+//! Two ways in: [`TriangleSoa::gather`] reads a borrowed triangle list in the tree's order
+//! (random reads, on every core); [`TriangleSoa::from_owned`] takes the list by value,
+//! permutes it in place and converts it block by block from its end, giving each converted
+//! block's memory back, so that the list and the arrays never both exist whole (the peak of
+//! a large mesh is then about one copy of it, PERF.md).
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
@@ -15,7 +21,10 @@ pub struct TriangleSoa {
     pub v0: [Vec<f32>; 3],
     pub e1: [Vec<f32>; 3],
     pub e2: [Vec<f32>; 3],
-    /// Unit geometric normal by winding, (e1 × e2) normalised, for shading.
+    /// Unit geometric normals ([`TriangleSoa::normal`]), stored only for scenes of at most
+    /// [`super::LARGE_SCENE`] triangles (empty arrays otherwise): the shading pass reads them
+    /// 11 % faster than it computes them on the seed room, and 12 bytes a triangle only
+    /// matter for large meshes.
     pub normal: [Vec<f32>; 3],
     /// `EDGE_TOLERANCE_ULPS · ε · max(|e1|, |e2|)`: scaled per ray by |s| / |det| it bounds
     /// the rounding error of the f32 barycentrics (see `packet::intersect`).
@@ -25,30 +34,75 @@ pub struct TriangleSoa {
 }
 
 impl TriangleSoa {
+    /// Arrays for `n` triangles (zeroed, so their pages are only touched when written).
+    fn zeroed(n: usize, source: Vec<u32>, material: Vec<u32>) -> Self {
+        let normals = if n <= super::LARGE_SCENE { n } else { 0 };
+        TriangleSoa {
+            v0: std::array::from_fn(|_| vec![0.0; n]),
+            e1: std::array::from_fn(|_| vec![0.0; n]),
+            e2: std::array::from_fn(|_| vec![0.0; n]),
+            normal: std::array::from_fn(|_| vec![0.0; normals]),
+            edge_tol: vec![0.0; n],
+            material,
+            source,
+        }
+    }
+
     /// The scene's triangles in the order `order` gives (indices into `triangles`), gathered
     /// on every core straight into the final arrays (each task fills the same range of every
     /// array, so nothing is copied twice and no array exists twice).
     pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
-        let n = order.len();
-        let mut s = TriangleSoa {
-            v0: std::array::from_fn(|_| vec![0.0; n]),
-            e1: std::array::from_fn(|_| vec![0.0; n]),
-            e2: std::array::from_fn(|_| vec![0.0; n]),
-            normal: std::array::from_fn(|_| vec![0.0; n]),
-            edge_tol: vec![0.0; n],
-            material: vec![0; n],
-            source: order.to_vec(),
-        };
-        let [a, b, c] = &mut s.v0;
-        let [d, e, f] = &mut s.e1;
-        let [g, h, i] = &mut s.e2;
-        let [j, k, l] = &mut s.normal;
-        let dst = SoaMut {
-            floats: [a, b, c, d, e, f, g, h, i, j, k, l, &mut s.edge_tol],
-            material: &mut s.material,
-        };
-        fill(dst, triangles, materials, order);
+        let material = order.iter().map(|&i| materials[i as usize]).collect();
+        let mut s = Self::zeroed(order.len(), order.to_vec(), material);
+        fill(s.slices(0..order.len()), &|slot| {
+            triangles[order[slot] as usize]
+        });
         s
+    }
+
+    /// [`TriangleSoa::gather`] of an owned list, with the same result: `triangles` and
+    /// `materials` are permuted in place into `order` (a permutation of their indices), the
+    /// materials become the material array, and the triangles are converted in blocks from
+    /// the end, each block's memory returned once converted (`shrink_to_fit` of a large
+    /// allocation unmaps its tail).
+    pub fn from_owned(
+        mut triangles: Vec<[Vec3; 3]>,
+        mut materials: Vec<u32>,
+        order: Vec<u32>,
+    ) -> Self {
+        let n = order.len();
+        assert!(triangles.len() == n && materials.len() == n);
+        permute_in_place(&mut triangles, &mut materials, &order);
+        let mut s = Self::zeroed(n, order, materials);
+        const BLOCK: usize = 1 << 16;
+        let mut end = n;
+        while end > 0 {
+            let start = end.saturating_sub(BLOCK);
+            let block = &triangles[start..end];
+            fill(s.slices(start..end), &|slot| block[slot]);
+            triangles.truncate(start);
+            triangles.shrink_to_fit();
+            end = start;
+        }
+        s
+    }
+
+    /// Mutable views of every per-triangle float array over `range`.
+    fn slices(&mut self, range: std::ops::Range<usize>) -> SoaMut<'_> {
+        let [a, b, c] = &mut self.v0;
+        let [d, e, f] = &mut self.e1;
+        let [g, h, i] = &mut self.e2;
+        let r = range.clone();
+        let normal = if self.normal[0].is_empty() {
+            None
+        } else {
+            let [x, y, z] = &mut self.normal;
+            Some([&mut x[r.clone()], &mut y[r.clone()], &mut z[r.clone()]])
+        };
+        SoaMut {
+            floats: [a, b, c, d, e, f, g, h, i, &mut self.edge_tol].map(|v| &mut v[r.clone()]),
+            normal,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -59,72 +113,189 @@ impl TriangleSoa {
         self.source.is_empty()
     }
 
+    /// Unit geometric normal by winding, (e1 × e2) normalised: stored, or (large scenes)
+    /// computed at each call, both in f64 from the f32 edges and rounded once, so both give
+    /// the same bits.
+    #[inline(always)]
     pub fn normal(&self, i: usize) -> Vec3 {
-        Vec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i])
+        if !self.normal[0].is_empty() {
+            return Vec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i]);
+        }
+        let e1 = Vec3::new(self.e1[0][i], self.e1[1][i], self.e1[2][i]);
+        let e2 = Vec3::new(self.e2[0][i], self.e2[1][i], self.e2[2][i]);
+        edge_normal(e1, e2)
     }
 
     /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
     pub fn bytes(&self) -> usize {
-        self.len() * (13 * 4 + 2 * 4)
+        let floats = 10 + if self.normal[0].is_empty() { 0 } else { 3 };
+        self.len() * (floats * 4 + 2 * 4)
     }
 }
 
-/// The arrays of a [`TriangleSoa`] (v0, e1, e2, normal by coordinate, then the edge
-/// tolerance; and the material) over one range of triangles.
+/// The unit normal of edges `e1`, `e2`, in f64, rounded once.
+#[inline(always)]
+fn edge_normal(e1: Vec3, e2: Vec3) -> Vec3 {
+    e1.as_dvec3()
+        .cross(e2.as_dvec3())
+        .normalize_or_zero()
+        .as_vec3()
+}
+
+/// `triangles[i] = old triangles[order[i]]` (and the materials alike) without a second copy:
+/// each cycle of the permutation is walked once, a bit per index marking what is placed.
+fn permute_in_place(triangles: &mut [[Vec3; 3]], materials: &mut [u32], order: &[u32]) {
+    let mut placed = vec![0u64; order.len().div_ceil(64)];
+    for start in 0..order.len() {
+        if placed[start / 64] >> (start % 64) & 1 == 1 {
+            continue;
+        }
+        let (t0, m0) = (triangles[start], materials[start]);
+        let mut i = start;
+        loop {
+            placed[i / 64] |= 1 << (i % 64);
+            let j = order[i] as usize;
+            if j == start {
+                (triangles[i], materials[i]) = (t0, m0);
+                break;
+            }
+            (triangles[i], materials[i]) = (triangles[j], materials[j]);
+            i = j;
+        }
+    }
+}
+
+/// The float arrays of a [`TriangleSoa`] (v0, e1, e2 by coordinate, then the edge tolerance;
+/// the normals when stored) over one range of triangles.
 struct SoaMut<'a> {
-    floats: [&'a mut [f32]; 13],
-    material: &'a mut [u32],
+    floats: [&'a mut [f32]; 10],
+    normal: Option<[&'a mut [f32]; 3]>,
 }
 
 impl<'a> SoaMut<'a> {
     fn split_at(self, mid: usize) -> (SoaMut<'a>, SoaMut<'a>) {
-        let mut left: [&'a mut [f32]; 13] = Default::default();
-        let mut right: [&'a mut [f32]; 13] = Default::default();
-        for (k, a) in self.floats.into_iter().enumerate() {
-            (left[k], right[k]) = a.split_at_mut(mid);
-        }
-        let (ml, mr) = self.material.split_at_mut(mid);
+        let split = |arrays: [&'a mut [f32]; 10]| {
+            let mut left: [&'a mut [f32]; 10] = Default::default();
+            let mut right: [&'a mut [f32]; 10] = Default::default();
+            for (k, a) in arrays.into_iter().enumerate() {
+                (left[k], right[k]) = a.split_at_mut(mid);
+            }
+            (left, right)
+        };
+        let (fl, fr) = split(self.floats);
+        let (nl, nr) = match self.normal {
+            Some([x, y, z]) => {
+                let ((xl, xr), (yl, yr), (zl, zr)) = (
+                    x.split_at_mut(mid),
+                    y.split_at_mut(mid),
+                    z.split_at_mut(mid),
+                );
+                (Some([xl, yl, zl]), Some([xr, yr, zr]))
+            }
+            None => (None, None),
+        };
         (
             SoaMut {
-                floats: left,
-                material: ml,
+                floats: fl,
+                normal: nl,
             },
             SoaMut {
-                floats: right,
-                material: mr,
+                floats: fr,
+                normal: nr,
             },
         )
     }
+
+    fn len(&self) -> usize {
+        self.floats[0].len()
+    }
 }
 
-/// Writes triangles `order` into `dst`, halving the range onto both threads of a join while
-/// it is large.
-fn fill(dst: SoaMut<'_>, triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) {
+/// Writes triangle `triangle(slot)` into slot `slot` of `dst` for every slot, halving the
+/// range onto both threads of a join while it is large.
+fn fill(dst: SoaMut<'_>, triangle: &(dyn Fn(usize) -> [Vec3; 3] + Sync)) {
+    fill_from(dst, 0, triangle)
+}
+
+fn fill_from(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 3] + Sync)) {
     const SEQUENTIAL: usize = 1 << 14;
-    if order.len() > SEQUENTIAL {
-        let mid = order.len() / 2;
+    let n = dst.len();
+    if n > SEQUENTIAL {
+        let mid = n / 2;
         let (l, r) = dst.split_at(mid);
-        let (ol, or) = order.split_at(mid);
         rayon::join(
-            || fill(l, triangles, materials, ol),
-            || fill(r, triangles, materials, or),
+            || fill_from(l, first, triangle),
+            || fill_from(r, first + mid, triangle),
         );
         return;
     }
-    let SoaMut { floats, material } = dst;
-    for (slot, &i) in order.iter().enumerate() {
-        let [a, b, c] = triangles[i as usize];
+    let SoaMut { floats, mut normal } = dst;
+    for slot in 0..n {
+        let [a, b, c] = triangle(first + slot);
         // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
-        let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+        let (a64, b64, c64): (DVec3, DVec3, DVec3) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
         let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
-        let normal = (b64 - a64).cross(c64 - a64).normalize_or_zero().as_vec3();
         for k in 0..3 {
             floats[k][slot] = a[k];
             floats[3 + k][slot] = e1[k];
             floats[6 + k][slot] = e2[k];
-            floats[9 + k][slot] = normal[k];
         }
-        floats[12][slot] = EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length());
-        material[slot] = materials[i as usize];
+        floats[9][slot] = EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length());
+        if let Some(nrm) = normal.as_mut() {
+            let v = edge_normal(e1, e2);
+            for k in 0..3 {
+                nrm[k][slot] = v[k];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Triangles from a scrambled order: `from_owned` (in-place permutation, conversion from
+    /// the end in blocks) must give exactly `gather`'s arrays, for a scene that stores its
+    /// normals and for one that computes them, whatever the permutation's cycles.
+    #[test]
+    fn owned_conversion_equals_gather() {
+        for n in [1usize, 7, 1000, super::super::LARGE_SCENE + 3000] {
+            let triangles: Vec<[Vec3; 3]> = (0..n)
+                .map(|i| {
+                    let f = i as f32;
+                    [
+                        Vec3::new(f.sin() * 3.0, f * 0.001, (f * 0.7).cos()),
+                        Vec3::new(f.cos() + 1.0, f * 0.002 + 0.1, f.sin() * 0.5),
+                        Vec3::new(0.3 * f.sin(), 1.0 - f * 0.0001, f.cos() * 2.0),
+                    ]
+                })
+                .collect();
+            let materials: Vec<u32> = (0..n as u32).map(|i| i % 5).collect();
+            // A permutation with cycles of many lengths: multiply by a unit modulo n.
+            let order: Vec<u32> = (0..n as u64)
+                .map(|i| ((i * 7919 + 13) % n as u64) as u32)
+                .collect();
+            let mut check = order.clone();
+            check.sort_unstable();
+            assert!(check.iter().enumerate().all(|(i, &v)| i as u32 == v));
+            let a = TriangleSoa::gather(&triangles, &materials, &order);
+            let b = TriangleSoa::from_owned(triangles.clone(), materials.clone(), order.clone());
+            assert_eq!(a.v0, b.v0);
+            assert_eq!(a.e1, b.e1);
+            assert_eq!(a.e2, b.e2);
+            assert_eq!(a.normal, b.normal);
+            assert_eq!(a.edge_tol, b.edge_tol);
+            assert_eq!(a.material, b.material);
+            assert_eq!(a.source, b.source);
+            assert_eq!(a.normal[0].is_empty(), n > super::super::LARGE_SCENE);
+            // Stored or computed, a normal is the same f64 rounding of the edges' cross product.
+            for i in [0, n / 2, n - 1] {
+                let [p, q, r] = triangles[order[i] as usize];
+                let e1 = (q.as_dvec3() - p.as_dvec3()).as_vec3();
+                let e2 = (r.as_dvec3() - p.as_dvec3()).as_vec3();
+                assert_eq!(a.normal(i), edge_normal(e1, e2));
+                assert_eq!(a.material[i], materials[order[i] as usize]);
+            }
+        }
     }
 }

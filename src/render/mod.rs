@@ -153,6 +153,36 @@ pub fn render_with(
     options: wavefront::PacketOptions,
     progress: Progress,
 ) -> Result<RenderOutput> {
+    check_renderable(scene, engine, &options)?;
+    Ok(match engine {
+        Engine::Packet => wavefront::render(scene, options, progress),
+        Engine::Reference => reference::render(scene, options.record_paths, progress),
+    })
+}
+
+/// [`render_with`] of a scene given up by its owner: the packet engine consumes its triangle
+/// list while it builds its own arrays, so the peak memory of a large mesh holds it once (the
+/// command line renders this way). The same image as [`render_with`].
+pub fn render_owned(
+    scene: Scene,
+    engine: Engine,
+    options: wavefront::PacketOptions,
+    progress: Progress,
+) -> Result<RenderOutput> {
+    check_renderable(&scene, engine, &options)?;
+    Ok(match engine {
+        Engine::Packet => wavefront::render_owned(scene, options, progress),
+        Engine::Reference => reference::render(&scene, options.record_paths, progress),
+    })
+}
+
+/// What both entry points refuse before rendering: invalid settings, too much branching, a
+/// scene too small to place, more memory than there is, too many lights.
+fn check_renderable(
+    scene: &Scene,
+    engine: Engine,
+    options: &wavefront::PacketOptions,
+) -> Result<()> {
     scene
         .settings
         .validate()
@@ -165,7 +195,7 @@ pub fn render_with(
         .map_err(|message| Error::setting("scene", message))?;
     memory::check(
         scene,
-        &options,
+        options,
         rayon::current_num_threads(),
         engine == Engine::Packet,
     )?;
@@ -184,8 +214,5 @@ pub fn render_with(
             ));
         }
     }
-    Ok(match engine {
-        Engine::Packet => wavefront::render(scene, options, progress),
-        Engine::Reference => reference::render(scene, options.record_paths, progress),
-    })
+    Ok(())
 }

@@ -124,6 +124,25 @@ impl Default for PacketOptions {
 pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> RenderOutput {
     let build_start = Instant::now();
     let prepared = Prepared::new(scene, options);
+    finish_render(prepared, build_start, options, progress)
+}
+
+/// [`render`] of an owned scene: its triangle list is consumed by the build
+/// ([`Prepared::from_owned`]), so a large mesh is not held twice while it is rendered.
+pub fn render_owned(mut scene: Scene, options: PacketOptions, progress: Progress) -> RenderOutput {
+    let build_start = Instant::now();
+    let triangles = std::mem::take(&mut scene.triangles);
+    let materials = std::mem::take(&mut scene.triangle_material);
+    let prepared = Prepared::from_owned(&scene, triangles, materials, options);
+    finish_render(prepared, build_start, options, progress)
+}
+
+fn finish_render(
+    prepared: Prepared,
+    build_start: Instant,
+    options: PacketOptions,
+    progress: Progress,
+) -> RenderOutput {
     let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
     let render_start = Instant::now();
     let r = match options.width {

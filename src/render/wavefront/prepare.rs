@@ -66,33 +66,37 @@ pub(super) enum ShadowAccel {
 impl ShadowAccel {
     /// Leaves out the triangles that cannot block `light`'s shadow rays, when the scene is
     /// small enough to check and that leaves out any.
-    pub(super) fn new(scene: &Scene, light: Vec3, options: AccelOptions) -> Self {
-        if scene.triangles.len() > crate::accel::occluders::MAX_CHECKED {
+    pub(super) fn new(
+        scene: &Scene,
+        triangles: &[[Vec3; 3]],
+        triangle_material: &[u32],
+        light: Vec3,
+        options: AccelOptions,
+    ) -> Self {
+        if triangles.len() > crate::accel::occluders::MAX_CHECKED {
             return ShadowAccel::Scene; // too large to check: skip the scan for the magnitude
         }
         // Every coordinate a hit point or ray origin is computed from: the offset rule's
         // magnitude is at most this, and the offset at most twice its offset (slack).
-        let magnitude = scene
-            .triangles
+        let magnitude = triangles
             .iter()
             .flatten()
             .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
             .max(light.abs().max_element())
             .max(scene.camera.eye.abs().max_element() as f32) as f64;
         let offset_bound = 2.0 * offset_distance(magnitude);
-        let Some(kept) = possible_occluders(&scene.triangles, light, offset_bound, magnitude)
-        else {
+        let Some(kept) = possible_occluders(triangles, light, offset_bound, magnitude) else {
             return ShadowAccel::Scene;
         };
         if kept.is_empty() {
             ShadowAccel::Unblockable
-        } else if kept.len() == scene.triangles.len() {
+        } else if kept.len() == triangles.len() {
             ShadowAccel::Scene
         } else {
-            let tris: Vec<_> = kept.iter().map(|&i| scene.triangles[i as usize]).collect();
+            let tris: Vec<_> = kept.iter().map(|&i| triangles[i as usize]).collect();
             let materials: Vec<_> = kept
                 .iter()
-                .map(|&i| scene.triangle_material[i as usize])
+                .map(|&i| triangle_material[i as usize])
                 .collect();
             ShadowAccel::Occluders(Box::new(Accel::build(&tris, &materials, options)))
         }
@@ -109,6 +113,30 @@ impl ShadowAccel {
 impl<'s> Prepared<'s> {
     pub fn new(scene: &'s Scene, options: PacketOptions) -> Self {
         let accel = Accel::build(&scene.triangles, &scene.triangle_material, options.accel);
+        let shadow_accel =
+            shadow_accels(scene, &scene.triangles, &scene.triangle_material, options);
+        Self::with_accel(scene, accel, shadow_accel, options)
+    }
+
+    /// [`Prepared::new`] for a scene whose triangle list (and materials) were taken out of
+    /// it: the list is consumed by the build ([`Accel::build_owned`]).
+    pub fn from_owned(
+        scene: &'s Scene,
+        triangles: Vec<[Vec3; 3]>,
+        materials: Vec<u32>,
+        options: PacketOptions,
+    ) -> Self {
+        let shadow_accel = shadow_accels(scene, &triangles, &materials, options);
+        let accel = Accel::build_owned(triangles, materials, options.accel);
+        Self::with_accel(scene, accel, shadow_accel, options)
+    }
+
+    fn with_accel(
+        scene: &'s Scene,
+        accel: Accel,
+        shadow_accel: Vec<ShadowAccel>,
+        options: PacketOptions,
+    ) -> Self {
         let s = &scene.settings;
         let ambient = if s.physical { Vec3::ZERO } else { s.ambient };
         let pi = std::f32::consts::PI;
@@ -159,20 +187,6 @@ impl<'s> Prepared<'s> {
             && materials
                 .iter()
                 .any(|m| m.kind == MaterialKind::FresnelMirror && m.kd != Vec3::ZERO);
-        // The occluder analysis is pairwise in the triangles and its trees cost memory per
-        // light: scenes of many lights trace the rest through the scene's tree.
-        let shadow_accel = scene
-            .lights
-            .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                if i < MAX_OCCLUDER_LIGHTS {
-                    ShadowAccel::new(scene, l.position, options.accel)
-                } else {
-                    ShadowAccel::Scene
-                }
-            })
-            .collect();
         Prepared {
             scene,
             accel,
@@ -186,4 +200,27 @@ impl<'s> Prepared<'s> {
             options,
         }
     }
+}
+
+/// Each point light's [`ShadowAccel`]. The occluder analysis is pairwise in the triangles and
+/// its trees cost memory per light: scenes of many lights trace the rest through the scene's
+/// tree.
+fn shadow_accels(
+    scene: &Scene,
+    triangles: &[[Vec3; 3]],
+    materials: &[u32],
+    options: PacketOptions,
+) -> Vec<ShadowAccel> {
+    scene
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i < MAX_OCCLUDER_LIGHTS {
+                ShadowAccel::new(scene, triangles, materials, l.position, options.accel)
+            } else {
+                ShadowAccel::Scene
+            }
+        })
+        .collect()
 }

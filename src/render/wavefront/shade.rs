@@ -27,11 +27,6 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
     let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
     let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
     let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
-    let normals = [
-        &tris.normal[0][..],
-        &tris.normal[1][..],
-        &tris.normal[2][..],
-    ];
     let path_sig = &mut sc.path[..];
     let zero = L::splat(0.0);
     // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
@@ -65,8 +60,9 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
                 } else {
                     accum[px] += w * m.at_hit;
                     material = tri_material[t];
+                    let normal = tris.normal(t);
                     for k in 0..3 {
-                        g[k][lane] = normals[k][t];
+                        g[k][lane] = normal[k];
                         g[3 + k][lane] = m.kd_light[k];
                         g[6 + k][lane] = m.ks_light[k];
                         g[10 + k][lane] = w[k];
