@@ -22,9 +22,8 @@ pub struct TriangleSoa {
     pub e1: [Vec<f32>; 3],
     pub e2: [Vec<f32>; 3],
     /// Unit geometric normals ([`TriangleSoa::normal`]), stored only for scenes of at most
-    /// [`super::LARGE_SCENE`] triangles (empty arrays otherwise): the shading pass reads them
-    /// 11 % faster than it computes them on the seed room, and 12 bytes a triangle only
-    /// matter for large meshes.
+    /// [`super::LARGE_SCENE`] triangles (empty arrays otherwise: 12 bytes a triangle only
+    /// matter for large meshes).
     pub normal: [Vec<f32>; 3],
     /// `EDGE_TOLERANCE_ULPS · ε · max(|e1|, |e2|)`: scaled per ray by |s| / |det| it bounds
     /// the rounding error of the f32 barycentrics (see `packet::intersect`).
@@ -113,9 +112,12 @@ impl TriangleSoa {
         self.source.is_empty()
     }
 
-    /// Unit geometric normal by winding, (e1 × e2) normalised: stored, or (large scenes)
-    /// computed at each call, both in f64 from the f32 edges and rounded once, so both give
-    /// the same bits.
+    /// Unit geometric normal by winding, (e1 × e2) normalised: stored (computed in f64 from
+    /// the f32 edges and rounded once), or for large scenes computed at each call in f32,
+    /// which can differ from the stored value in its last bits. Measured on the 1 M-triangle
+    /// sphere, computing them costs nothing (stored normals rendered 2 % slower, their reads
+    /// missing the cache); on the seed room, reading them is 11 % faster than computing them
+    /// in f64, and f32 would change 13 pixels by one level (PERF.md, session 4).
     #[inline(always)]
     pub fn normal(&self, i: usize) -> Vec3 {
         if !self.normal[0].is_empty() {
@@ -123,7 +125,7 @@ impl TriangleSoa {
         }
         let e1 = Vec3::new(self.e1[0][i], self.e1[1][i], self.e1[2][i]);
         let e2 = Vec3::new(self.e2[0][i], self.e2[1][i], self.e2[2][i]);
-        edge_normal(e1, e2)
+        e1.cross(e2).normalize_or_zero()
     }
 
     /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
@@ -288,12 +290,18 @@ mod tests {
             assert_eq!(a.material, b.material);
             assert_eq!(a.source, b.source);
             assert_eq!(a.normal[0].is_empty(), n > super::super::LARGE_SCENE);
-            // Stored or computed, a normal is the same f64 rounding of the edges' cross product.
+            // Stored, a normal is the f64 rounding of the edges' cross product; computed (large
+            // scenes), the f32 one, within a few ulps of it.
             for i in [0, n / 2, n - 1] {
                 let [p, q, r] = triangles[order[i] as usize];
                 let e1 = (q.as_dvec3() - p.as_dvec3()).as_vec3();
                 let e2 = (r.as_dvec3() - p.as_dvec3()).as_vec3();
-                assert_eq!(a.normal(i), edge_normal(e1, e2));
+                let exact = edge_normal(e1, e2);
+                if a.normal[0].is_empty() {
+                    assert!((a.normal(i) - exact).abs().max_element() < 1e-6);
+                } else {
+                    assert_eq!(a.normal(i), exact);
+                }
                 assert_eq!(a.material[i], materials[order[i] as usize]);
             }
         }
