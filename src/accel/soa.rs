@@ -4,11 +4,12 @@
 //!
 //! Two ways in: [`TriangleSoa::gather`] reads a borrowed triangle list in the tree's order
 //! (random reads, on every core); [`TriangleSoa::from_owned`] takes the list by value,
-//! permutes it in place and converts it block by block from its end, giving each converted
-//! block's memory back, so that the list and the arrays never both exist whole (the peak of
-//! a large mesh is then about one copy of it, PERF.md).
+//! converts it block by block from its end, giving each converted block's memory back, and
+//! then puts the arrays in the tree's order one at a time, so that the list and the arrays
+//! never both exist whole (the peak of a large mesh is then about one copy of it, PERF.md).
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
@@ -59,20 +60,15 @@ impl TriangleSoa {
         s
     }
 
-    /// [`TriangleSoa::gather`] of an owned list, with the same result: `triangles` and
-    /// `materials` are permuted in place into `order` (a permutation of their indices), the
-    /// materials become the material array, and the triangles are converted in blocks from
-    /// the end, each block's memory returned once converted (`shrink_to_fit` of a large
-    /// allocation unmaps its tail).
-    pub fn from_owned(
-        mut triangles: Vec<[Vec3; 3]>,
-        mut materials: Vec<u32>,
-        order: Vec<u32>,
-    ) -> Self {
+    /// [`TriangleSoa::gather`] of an owned list, with the same result. The list is converted
+    /// in its own order, block by block from its end, each block's memory returned once
+    /// converted (`shrink_to_fit` of a large allocation unmaps its tail); then each array is
+    /// put in `order` (a permutation of the indices) on its own, a gather on every core into
+    /// a new array, so at most one extra array exists at a time.
+    pub fn from_owned(mut triangles: Vec<[Vec3; 3]>, materials: Vec<u32>, order: Vec<u32>) -> Self {
         let n = order.len();
         assert!(triangles.len() == n && materials.len() == n);
-        permute_in_place(&mut triangles, &mut materials, &order);
-        let mut s = Self::zeroed(n, order, materials);
+        let mut s = Self::zeroed(n, Vec::new(), materials);
         const BLOCK: usize = 1 << 16;
         let mut end = n;
         while end > 0 {
@@ -83,6 +79,19 @@ impl TriangleSoa {
             triangles.shrink_to_fit();
             end = start;
         }
+        drop(triangles);
+        let arrays =
+            s.v0.iter_mut()
+                .chain(&mut s.e1)
+                .chain(&mut s.e2)
+                .chain(&mut s.normal);
+        for a in arrays.chain([&mut s.edge_tol]) {
+            if !a.is_empty() {
+                *a = in_order(a, &order);
+            }
+        }
+        s.material = in_order(&s.material, &order);
+        s.source = order;
         s
     }
 
@@ -144,27 +153,9 @@ fn edge_normal(e1: Vec3, e2: Vec3) -> Vec3 {
         .as_vec3()
 }
 
-/// `triangles[i] = old triangles[order[i]]` (and the materials alike) without a second copy:
-/// each cycle of the permutation is walked once, a bit per index marking what is placed.
-fn permute_in_place(triangles: &mut [[Vec3; 3]], materials: &mut [u32], order: &[u32]) {
-    let mut placed = vec![0u64; order.len().div_ceil(64)];
-    for start in 0..order.len() {
-        if placed[start / 64] >> (start % 64) & 1 == 1 {
-            continue;
-        }
-        let (t0, m0) = (triangles[start], materials[start]);
-        let mut i = start;
-        loop {
-            placed[i / 64] |= 1 << (i % 64);
-            let j = order[i] as usize;
-            if j == start {
-                (triangles[i], materials[i]) = (t0, m0);
-                break;
-            }
-            (triangles[i], materials[i]) = (triangles[j], materials[j]);
-            i = j;
-        }
-    }
+/// `a` in `order`: element i is `a[order[i]]`, gathered on every core.
+fn in_order<T: Copy + Send + Sync>(a: &[T], order: &[u32]) -> Vec<T> {
+    order.par_iter().map(|&j| a[j as usize]).collect()
 }
 
 /// The float arrays of a [`TriangleSoa`] (v0, e1, e2 by coordinate, then the edge tolerance;
