@@ -332,7 +332,14 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     }
 
     let offset = super::place(&all);
-    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(all, offset);
+    let super::Rounded {
+        triangles,
+        materials: triangle_material,
+        dropped,
+        too_far,
+        bounds,
+    } = super::round_triangles(all, offset);
+    super::check_extent_of(bounds).map_err(|message| Error::input(path, None, message))?;
     warn_dropped(path, dropped, too_far, &mut warnings);
     if triangles.is_empty() {
         // As for a bare OBJ: nothing to render is an error, not a background image.
@@ -472,8 +479,17 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
     let mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
     let offset = super::place(&mesh);
-    let (triangles, triangle_material, dropped, too_far) = super::round_triangles(mesh, offset);
+    let super::Rounded {
+        triangles,
+        materials: triangle_material,
+        dropped,
+        too_far,
+        bounds,
+    } = super::round_triangles(mesh, offset);
     warn_dropped(path, dropped, too_far, &mut warnings);
+    let (lo, hi) =
+        bounds.ok_or_else(|| Error::input(path, None, "the mesh has no usable triangles"))?;
+    super::check_extent_of(bounds).map_err(|message| Error::input(path, None, message))?;
     let probe = Scene {
         triangles,
         triangle_material,
@@ -485,9 +501,6 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
         settings: RenderSettings::default(),
         warnings,
     };
-    let (lo, hi) = probe
-        .bounds()
-        .ok_or_else(|| Error::input(path, None, "the mesh has no usable triangles"))?;
     let camera = frame_bounds(lo, hi);
     Ok(Scene {
         camera,

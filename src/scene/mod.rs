@@ -295,15 +295,12 @@ impl Scene {
         let is_mesh = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("obj") || e.eq_ignore_ascii_case("ply"));
-        let scene = if is_mesh {
-            file::load_bare_mesh(path)?
+        // Each loader checks the extent from the bounds its rounding pass folded.
+        if is_mesh {
+            file::load_bare_mesh(path)
         } else {
-            file::load_scene_file(path)?
-        };
-        scene
-            .check_extent()
-            .map_err(|message| Error::input(path, None, message))?;
-        Ok(scene)
+            file::load_scene_file(path)
+        }
     }
 
     /// Axis-aligned bounds of all triangles (min, max), or `None` for an empty scene.
@@ -320,16 +317,7 @@ impl Scene {
 
     /// Whether the scene is at least [`MIN_EXTENT`] across; the error says what to do.
     pub fn check_extent(&self) -> std::result::Result<(), String> {
-        let Some((lo, hi)) = self.bounds() else {
-            return Ok(());
-        };
-        let extent = (hi - lo).max_element();
-        if extent >= MIN_EXTENT {
-            return Ok(());
-        }
-        Err(format!(
-            "the scene is {extent:e} across, less than {MIN_EXTENT:e}: single-precision intersection cannot resolve it; scale the meshes up ([[mesh]] scale) with the camera and lights"
-        ))
+        check_extent_of(self.bounds())
     }
 
     /// How many rays one camera ray can branch into through sampled children, and whether
@@ -398,36 +386,61 @@ pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
     }
 }
 
+/// What [`round_triangles`] makes of a loaded mesh.
+pub struct Rounded {
+    pub triangles: Vec<[Vec3; 3]>,
+    pub materials: Vec<u32>,
+    /// Triangles that rounding made zero-area, dropped.
+    pub dropped: usize,
+    /// Triangles beyond [`MAX_COORDINATE`], dropped.
+    pub too_far: usize,
+    /// Bounds of the kept triangles, `None` when none is kept (what [`Scene::bounds`] gives
+    /// of the result, computed in the same pass).
+    pub bounds: Option<(Vec3, Vec3)>,
+}
+
 /// The triangles moved by `-offset` and rounded to f32, with their materials (on every core);
-/// triangles that rounding makes zero-area are dropped and counted (first count), and so are
-/// triangles beyond [`MAX_COORDINATE`] (second count).
-pub fn round_triangles(
-    mesh: obj::LoadedMesh,
-    offset: DVec3,
-) -> (Vec<[Vec3; 3]>, Vec<u32>, usize, usize) {
+/// triangles that rounding makes zero-area are dropped and counted, and so are triangles
+/// beyond [`MAX_COORDINATE`]. One pass over the triangles writes the corners and each
+/// triangle's fate in place and folds the kept ones' bounds.
+pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
     let rounded: Vec<Vec3> = mesh
         .positions
         .par_iter()
         .map(|&v| (v - offset).as_vec3())
         .collect();
-    // One pass writes the corners and each triangle's fate in place (0 kept, 1 zero area
-    // once rounded, 2 beyond the coordinate range); the rare dropped ones go afterwards.
-    let (mut out, mut fate) = (Vec::new(), Vec::new());
-    mesh.triangles
-        .par_iter()
-        .map(|t| {
-            let r = t.map(|i| rounded[i as usize]);
-            let [a, b, c] = r.map(|v| v.as_dvec3());
-            let f = if !in_range(&r) {
-                2u8
-            } else if (b - a).cross(c - a) == DVec3::ZERO {
-                1
-            } else {
-                0
-            };
-            (r, f)
+    let n = mesh.triangles.len();
+    // Fate: 0 kept, 1 zero area once rounded, 2 beyond the coordinate range; the rare dropped
+    // ones go afterwards.
+    let (mut out, mut fate) = (vec![[Vec3::ZERO; 3]; n], vec![0u8; n]);
+    const CHUNK: usize = 1 << 14;
+    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    let (lo, hi) = mesh
+        .triangles
+        .par_chunks(CHUNK)
+        .zip(out.par_chunks_mut(CHUNK))
+        .zip(fate.par_chunks_mut(CHUNK))
+        .map(|((src, dst), fates)| {
+            let mut b = empty;
+            for ((t, d), f) in src.iter().zip(dst).zip(fates) {
+                let r = t.map(|i| rounded[i as usize]);
+                let [a, bb, c] = r.map(|v| v.as_dvec3());
+                *f = if !in_range(&r) {
+                    2u8
+                } else if (bb - a).cross(c - a) == DVec3::ZERO {
+                    1
+                } else {
+                    b = (
+                        b.0.min(r[0]).min(r[1]).min(r[2]),
+                        b.1.max(r[0]).max(r[1]).max(r[2]),
+                    );
+                    0
+                };
+                *d = r;
+            }
+            b
         })
-        .unzip_into_vecs(&mut out, &mut fate);
+        .reduce(|| empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
     drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
@@ -436,7 +449,27 @@ pub fn round_triangles(
         keep_kept(&mut out, &fate);
         keep_kept(&mut mats, &fate);
     }
-    (out, mats, dropped, too_far)
+    Rounded {
+        bounds: (!out.is_empty()).then_some((lo, hi)),
+        triangles: out,
+        materials: mats,
+        dropped,
+        too_far,
+    }
+}
+
+/// [`Scene::check_extent`] for a scene of bounds `bounds` (`None`: no triangle, accepted).
+pub fn check_extent_of(bounds: Option<(Vec3, Vec3)>) -> std::result::Result<(), String> {
+    let Some((lo, hi)) = bounds else {
+        return Ok(());
+    };
+    let extent = (hi - lo).max_element();
+    if extent >= MIN_EXTENT {
+        return Ok(());
+    }
+    Err(format!(
+        "the scene is {extent:e} across, less than {MIN_EXTENT:e}: single-precision intersection cannot resolve it; scale the meshes up ([[mesh]] scale) with the camera and lights"
+    ))
 }
 
 /// Keeps the items of `v` whose `fate` is 0 (kept), in order.

@@ -121,18 +121,20 @@ impl LoadedMesh {
             *self = other;
             return;
         }
-        let total = self.triangles.len() + other.triangles.len();
         if other.triangles.len() > self.triangles.len() {
+            // Into the larger mesh's arrays: its positions keep their indices (ours follow
+            // them), and our few triangles are spliced in front of its own (one move of its
+            // arrays in place, no new allocation to fault in).
             let mine = std::mem::take(self);
             let shift = other.positions.len() as u32;
-            let mut positions = other.positions;
+            let LoadedMesh {
+                mut positions,
+                mut triangles,
+                mut materials,
+            } = other;
             positions.extend(mine.positions);
-            let mut triangles = Vec::with_capacity(total);
-            triangles.extend(mine.triangles.iter().map(|t| t.map(|i| i + shift)));
-            triangles.extend_from_slice(&other.triangles);
-            let mut materials = Vec::with_capacity(total);
-            materials.extend(mine.materials);
-            materials.extend_from_slice(&other.materials);
+            triangles.splice(0..0, mine.triangles.iter().map(|t| t.map(|i| i + shift)));
+            materials.splice(0..0, mine.materials);
             *self = LoadedMesh {
                 positions,
                 triangles,
