@@ -22,6 +22,8 @@ struct FromPoint<L: Lanes> {
     d: [L; 3],
     inv_d: [L; 3],
     active: L,
+    /// Per axis, whether the first active lane's direction is non-negative.
+    positive: [bool; 3],
 }
 
 #[inline(always)]
@@ -78,8 +80,9 @@ fn intersect<L: Lanes>(
 }
 
 /// Which lanes of a common-origin packet are blocked at `t_min` < t < `t_max`: a lane retires
-/// at its first hit, the packet when every lane has. Children are visited in stored order
-/// (all rays leave one point, so no lane's direction speaks for the packet).
+/// at its first hit, the packet when every lane has. Children are visited nearer-the-light
+/// first along the first live lane's direction, as the closest-hit packets order them
+/// (measured against a fixed order: seed room 0.95-0.99, the 1 M case 0.986, PERF.md).
 struct OccludedFrom<'a, L: Lanes> {
     p: &'a FromPoint<L>,
     accel: &'a Accel,
@@ -114,8 +117,8 @@ impl<L: Lanes> PacketQuery<L> for OccludedFrom<'_, L> {
         }
     }
     #[inline(always)]
-    fn first_child_first(&self, _axis: u8) -> bool {
-        true
+    fn first_child_first(&self, axis: u8) -> bool {
+        self.p.positive[axis as usize]
     }
     #[inline(always)]
     fn done(&self) -> bool {
@@ -171,11 +174,14 @@ fn batch<L: Lanes, S: NodeStack>(
         let inv_d = safe_inverse(d);
         let t_max = L::load(&rays.t_max[start..]);
         let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
+        let active = live & t_max.gt(L::splat(0.0));
+        let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
         let p = FromPoint {
             o: from,
             d,
             inv_d,
-            active: live & t_max.gt(L::splat(0.0)),
+            active,
+            positive: arr3(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1),
         };
         let bits = if p.active.none() {
             0
