@@ -142,8 +142,9 @@ struct RenderArgs {
     /// (see PERF.md for the measured error).
     #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_weight)]
     min_weight: f32,
-    /// Packet engine: keep glossy and inter-reflection batches in spawn order instead of
-    /// regrouping them by direction octant (for measurements; the image is the same).
+    /// Packet engine: keep glossy and inter-reflection batches, and the mirror and glass
+    /// batches of scenes over 65 536 triangles, in spawn order instead of regrouping them by
+    /// direction octant (for measurements; the image is the same).
     #[arg(long)]
     no_regroup: bool,
     /// Write the run's figures (times, rays by kind, ...) to this JSON file.

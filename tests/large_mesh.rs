@@ -167,3 +167,43 @@ fn owned_render_equals_borrowed_render() {
         assert_eq!(borrowed.accel_bytes, owned.accel_bytes);
     }
 }
+
+/// A large scene's mirror and glass batches are regrouped by direction octant before tracing
+/// (`--no-regroup` keeps spawn order): the same rays, and the same image to the 8-bit level
+/// (only the order in which a pixel's contributions are summed differs).
+#[test]
+fn regrouped_whitted_batches_render_the_same_image() {
+    use lancer::render::wavefront::PacketOptions;
+    let mut room = lancer::Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    (room.settings.width, room.settings.height) = (128, 128);
+    // A mirror ball of 100 k triangles in the room: its reflections scatter.
+    let ball = uv_sphere(Vec3::new(1.2, 0.8, 0.5), 0.6, 200, 250);
+    let id = room.materials.len() as u32;
+    room.materials.push(material(
+        "ball",
+        MaterialKind::Mirror,
+        Vec3::splat(0.1),
+        Vec3::splat(0.8),
+        100.0,
+    ));
+    room.triangle_material
+        .extend(std::iter::repeat_n(id, ball.len()));
+    room.triangles.extend(ball);
+    assert!(room.triangles.len() > lancer::accel::LARGE_SCENE);
+    let render = |regroup| {
+        let options = PacketOptions {
+            regroup,
+            ..PacketOptions::default()
+        };
+        lancer::render_with(&room, lancer::Engine::Packet, options, &|_| {}).unwrap()
+    };
+    let (regrouped, in_order) = (render(true), render(false));
+    assert_eq!(regrouped.rays, in_order.rays);
+    assert!(regrouped.rays.reflection > 0);
+    let level = |v: f32| lancer::film::encode_srgb8(v);
+    for (a, b) in regrouped.image.pixels.iter().zip(&in_order.image.pixels) {
+        for c in 0..3 {
+            assert_eq!(level(a[c]), level(b[c]), "{a} vs {b}");
+        }
+    }
+}

@@ -444,9 +444,16 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     sc.next.reset(n, L::N);
     let len = match (spawn, prep.sampled) {
         (false, _) => 0,
-        // Whitted batches are not regrouped: their mirror and glass rays stay coherent in
-        // tile order, and regrouping them measured slower on the seed room (PERF.md).
-        (true, false) => spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays),
+        // Whitted batches are regrouped in large scenes only: in the seed room their mirror
+        // and glass rays stay coherent in tile order and regrouping measured slower (1.02),
+        // on the 1 M-triangle sphere, whose reflections scatter, faster (0.89; PERF.md).
+        (true, false) => {
+            let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
+            if prep.regroup_whitted {
+                regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+            }
+            len
+        }
         (true, true) => {
             let len = spawn_sampled(prep, sc, level);
             // Only batches that can hold glossy or inter-reflection rays: mirror and glass

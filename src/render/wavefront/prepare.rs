@@ -46,6 +46,8 @@ pub struct Prepared<'s> {
     pub(super) occlusion: bool,
     /// Some reflecting material is glossy.
     pub(super) glossy: bool,
+    /// Whitted batches are regrouped by direction octant before tracing (large scenes).
+    pub(super) regroup_whitted: bool,
     /// Physical mode with a Fresnel mirror of some diffuse colour: its diffuse part is scaled
     /// per hit by what the reflection leaves, 1 − F.
     pub(super) fresnel_diffuse: bool,
@@ -183,6 +185,7 @@ impl<'s> Prepared<'s> {
             || !scene.area_lights.is_empty()
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
+        let regroup_whitted = options.regroup && accel.tris.len() > crate::accel::LARGE_SCENE;
         let fresnel_diffuse = s.physical
             && materials
                 .iter()
@@ -197,6 +200,7 @@ impl<'s> Prepared<'s> {
             occlusion,
             glossy,
             fresnel_diffuse,
+            regroup_whitted,
             options,
         }
     }
