@@ -171,6 +171,24 @@ fn glass_white_furnace_is_invisible() {
     }
 }
 
+/// A floor of material `m` under a point light, seen at `side` × `side` along the light's
+/// mirror direction, depth 2.
+fn lit_floor(m: Material, side: u32) -> Scene {
+    scene(
+        vec![(
+            quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::Z * 10.0, Vec3::X * 10.0).to_vec(),
+            0,
+        )],
+        vec![m],
+        vec![PointLight {
+            position: Vec3::new(0.0, 2.0, -2.0),
+            color: Vec3::splat(10.0),
+        }],
+        camera([0.0, 2.0, 2.0], [0.0, 0.0, 0.0], 30.0),
+        settings(side, side, 2),
+    )
+}
+
 /// Under a point light, seen along the light's mirror direction: physical mode's mirrors,
 /// glossy mirrors, Fresnel mirrors and glass add no highlight (their rays are their specular
 /// lobe: a point light is invisible in them), while a Phong surface shows its lobe. Before,
@@ -187,17 +205,7 @@ fn only_phong_has_a_highlight_in_physical_mode() {
         let mut m = material("shiny", k, Vec3::ZERO, Vec3::splat(0.9), 20.0);
         m.glossy = glossy;
         m.ni = 1.5;
-        let floor = quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::Z * 10.0, Vec3::X * 10.0);
-        let mut s = scene(
-            vec![(floor.to_vec(), 0)],
-            vec![m],
-            vec![PointLight {
-                position: Vec3::new(0.0, 2.0, -2.0),
-                color: Vec3::splat(10.0),
-            }],
-            camera([0.0, 2.0, 2.0], [0.0, 0.0, 0.0], 30.0),
-            settings(16, 16, 2),
-        );
+        let mut s = lit_floor(m, 16);
         s.settings.physical = true;
         s.settings.background = Vec3::ZERO;
         for engine in [Engine::Packet, Engine::Reference] {
@@ -231,19 +239,7 @@ fn huge_exponents_give_finite_images() {
                 ns,
             );
             floor.ks = Vec3::splat(0.5);
-            let mut s = scene(
-                vec![(
-                    quad(Vec3::new(-5.0, 0.0, -5.0), Vec3::Z * 10.0, Vec3::X * 10.0).to_vec(),
-                    0,
-                )],
-                vec![floor],
-                vec![PointLight {
-                    position: Vec3::new(0.0, 2.0, -2.0),
-                    color: Vec3::splat(10.0),
-                }],
-                camera([0.0, 2.0, 2.0], [0.0, 0.0, 0.0], 30.0),
-                settings(32, 32, 2),
-            );
+            let mut s = lit_floor(floor, 32);
             // A glossy mirror of the same exponent beside it (roughness down to the smallest
             // accepted value clamps to MAX_NS = 1e30, the last exponent here).
             let mut glossy = s.materials[0].clone();

@@ -331,16 +331,12 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         all.materials[range].fill(id);
     }
 
-    let offset = super::place(&all);
+    let (offset, rounded) = place_and_round(path, all, &mut warnings)?;
     let super::Rounded {
         triangles,
         materials: triangle_material,
-        dropped,
-        too_far,
-        bounds,
-    } = super::round_triangles(all, offset);
-    super::check_extent_of(bounds).map_err(|message| Error::input(path, None, message))?;
-    warn_dropped(path, dropped, too_far, &mut warnings);
+        ..
+    } = rounded;
     if triangles.is_empty() {
         // As for a bare OBJ: nothing to render is an error, not a background image.
         return Err(Error::input(
@@ -478,18 +474,15 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
     let mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
-    let offset = super::place(&mesh);
+    let (offset, rounded) = place_and_round(path, mesh, &mut warnings)?;
+    let (lo, hi) = rounded
+        .bounds
+        .ok_or_else(|| Error::input(path, None, "the mesh has no usable triangles"))?;
     let super::Rounded {
         triangles,
         materials: triangle_material,
-        dropped,
-        too_far,
-        bounds,
-    } = super::round_triangles(mesh, offset);
-    warn_dropped(path, dropped, too_far, &mut warnings);
-    let (lo, hi) =
-        bounds.ok_or_else(|| Error::input(path, None, "the mesh has no usable triangles"))?;
-    super::check_extent_of(bounds).map_err(|message| Error::input(path, None, message))?;
+        ..
+    } = rounded;
     let probe = Scene {
         triangles,
         triangle_material,
@@ -511,6 +504,20 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
         materials: table.list,
         ..probe
     })
+}
+
+/// The loaded meshes placed ([`super::place`]) and rounded, with the warnings for what the
+/// rounding dropped, and the scene's extent checked from the bounds the rounding folded.
+fn place_and_round(
+    path: &Path,
+    mesh: obj::LoadedMesh,
+    warnings: &mut Vec<String>,
+) -> Result<(DVec3, super::Rounded)> {
+    let offset = super::place(&mesh);
+    let rounded = super::round_triangles(mesh, offset);
+    warn_dropped(path, rounded.dropped, rounded.too_far, warnings);
+    super::check_extent_of(rounded.bounds).map_err(|message| Error::input(path, None, message))?;
+    Ok((offset, rounded))
 }
 
 /// The warnings for triangles [`super::round_triangles`] dropped.
