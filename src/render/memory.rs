@@ -23,7 +23,10 @@ const SURFACE_BYTES: u64 = 112;
 /// Scattered shadow rays are traced in chunks of this many (`wavefront::sampled`).
 const SCATTERED_RAYS: u64 = 1 << 16;
 const SCATTERED_BYTES: u64 = 48;
-/// Scene triangle, its material, SoA copy, tree nodes and the build's temporaries.
+/// Scene triangle, its material, SoA copy, tree nodes and the build's temporaries: an upper
+/// bound for either entry point (a borrowed scene keeps its 40-byte list beside the 60-byte
+/// arrays, 32-byte nodes and the builder's 28 bytes; `render_owned` peaks at 68-86 bytes a
+/// triangle on large meshes, PERF.md session 4).
 pub const BYTES_PER_TRIANGLE: u64 = 200;
 
 /// The estimate, by part, in bytes.
