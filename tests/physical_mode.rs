@@ -91,6 +91,18 @@ fn diffuse_furnace_adds_one_per_bounce() {
     );
 }
 
+/// Illum 0: no BSDF, Kd is the radiance seen (the furnace's Ke is not added to it): exactly
+/// Kd, no bounce.
+#[test]
+fn constant_furnace_is_its_colour() {
+    check_furnace(
+        "constant Kd 0.7",
+        kind(MaterialKind::Constant, 0.7, 0.0, 1.0),
+        0.7,
+        0.7,
+    );
+}
+
 /// Illum 3: Kd/π + Ks·δ(mirror), no highlight: albedo Kd + Ks exactly.
 #[test]
 fn mirror_furnace_is_kd_plus_ks() {
