@@ -21,6 +21,8 @@
 //! `weight × local shading` straight into the tile's accumulators.
 
 mod batches;
+#[doc(hidden)]
+pub mod passes;
 mod prepare;
 mod sampled;
 mod shade;
@@ -256,80 +258,93 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     sc.path.clear();
     sc.path.resize(n, 0);
     sc.tile = (x0, y0, tw);
-    let eye = scene.camera.eye.as_vec3();
-    let sample_weight = Vec3::splat(1.0 / s.spp as f32);
     let max_level = if prep.secondary { s.max_depth } else { 0 };
     for sample in 0..s.spp {
-        sc.current.reset(n, L::N);
-        let mut k = 0;
-        {
-            let mut rays = sc.current.rays.slices();
-            // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels, directions
-            // computed a block at a time in f32 lanes (the reference computes the same
-            // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
-            let (bw, bh) = match L::N {
-                4 => (2, 2),
-                8 => (4, 2),
-                _ => (4, 4),
-            };
-            let (right, up, forward) = scene.camera.frame();
-            let tan = scene.camera.tan_half_fov();
-            let aspect = s.width as f64 / s.height as f64;
-            let (kx, ky) = (
-                2.0 * tan * aspect / s.width as f64,
-                2.0 * tan / s.height as f64,
-            );
-            // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
-            let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
-            let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
-            let mut fxs = [0.0f32; 16];
-            let mut fys = [0.0f32; 16];
-            for by in (0..th).step_by(bh) {
-                for bx in (0..tw).step_by(bw) {
-                    let start = k;
-                    let mut c = 0;
-                    for yy in by..(by + bh as u32).min(th) {
-                        for xx in bx..(bx + bw as u32).min(tw) {
-                            let (dx, dy) = pixel_sample(s.seed, x0 + xx, y0 + yy, sample, s.spp);
-                            fxs[c] = ((x0 + xx) as f64 + dx) as f32;
-                            fys[c] = ((y0 + yy) as f64 + dy) as f32;
-                            sc.current.info[k] = RayInfo {
-                                pixel: yy * tw + xx,
-                                weight: sample_weight,
-                            };
-                            if prep.sampled {
-                                sc.current.keys[k] = root_key(sample);
-                                sc.current.diffuse[k] = false;
-                            }
-                            c += 1;
-                            k += 1;
-                        }
-                    }
-                    let (fx, fy) = (L::load(&fxs), L::load(&fys));
-                    let d = arr3(|a| {
-                        fx.mul_add(
-                            L::splat(rx[a]),
-                            fy.mul_add(L::splat(uy[a]), L::splat(base[a])),
-                        )
-                    });
-                    let inv =
-                        L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
-                    let mut lanes = [[0.0f32; 16]; 3];
-                    for a in 0..3 {
-                        (d[a] * inv).store(&mut lanes[a]);
-                    }
-                    let [lx, ly, lz] = &lanes;
-                    for (i, ((x, y), z)) in lx.iter().zip(ly).zip(lz).take(c).enumerate() {
-                        rays.set(start + i, eye, Vec3::new(*x, *y, *z), f32::INFINITY);
-                    }
-                }
-            }
-        }
-        sc.current.finish(k, L::N);
+        camera_batch::<L>(prep, sc, (x0, y0, tw, th), sample);
         sc.rays.primary += sc.current.len() as u64;
         trace_levels::<L>(prep, sc, max_level);
     }
     sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// Sample `sample`'s camera rays of the `tw` x `th` tile at (`x0`, `y0`) into `sc.current`.
+pub(super) fn camera_batch<L: Lanes>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    (x0, y0, tw, th): (u32, u32, u32, u32),
+    sample: u32,
+) {
+    let scene = prep.scene;
+    let s = &scene.settings;
+    let n = (tw * th) as usize;
+    let eye = scene.camera.eye.as_vec3();
+    let sample_weight = Vec3::splat(1.0 / s.spp as f32);
+    sc.current.reset(n, L::N);
+    let mut k = 0;
+    {
+        let mut rays = sc.current.rays.slices();
+        // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels, directions
+        // computed a block at a time in f32 lanes (the reference computes the same
+        // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
+        let (bw, bh) = match L::N {
+            4 => (2, 2),
+            8 => (4, 2),
+            _ => (4, 4),
+        };
+        let (right, up, forward) = scene.camera.frame();
+        let tan = scene.camera.tan_half_fov();
+        let aspect = s.width as f64 / s.height as f64;
+        let (kx, ky) = (
+            2.0 * tan * aspect / s.width as f64,
+            2.0 * tan / s.height as f64,
+        );
+        // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
+        let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
+        let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
+        let mut fxs = [0.0f32; 16];
+        let mut fys = [0.0f32; 16];
+        for by in (0..th).step_by(bh) {
+            for bx in (0..tw).step_by(bw) {
+                let start = k;
+                let mut c = 0;
+                for yy in by..(by + bh as u32).min(th) {
+                    for xx in bx..(bx + bw as u32).min(tw) {
+                        let (dx, dy) = pixel_sample(s.seed, x0 + xx, y0 + yy, sample, s.spp);
+                        fxs[c] = ((x0 + xx) as f64 + dx) as f32;
+                        fys[c] = ((y0 + yy) as f64 + dy) as f32;
+                        sc.current.info[k] = RayInfo {
+                            pixel: yy * tw + xx,
+                            weight: sample_weight,
+                        };
+                        if prep.sampled {
+                            sc.current.keys[k] = root_key(sample);
+                            sc.current.diffuse[k] = false;
+                        }
+                        c += 1;
+                        k += 1;
+                    }
+                }
+                let (fx, fy) = (L::load(&fxs), L::load(&fys));
+                let d = arr3(|a| {
+                    fx.mul_add(
+                        L::splat(rx[a]),
+                        fy.mul_add(L::splat(uy[a]), L::splat(base[a])),
+                    )
+                });
+                let inv =
+                    L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                let mut lanes = [[0.0f32; 16]; 3];
+                for a in 0..3 {
+                    (d[a] * inv).store(&mut lanes[a]);
+                }
+                let [lx, ly, lz] = &lanes;
+                for (i, ((x, y), z)) in lx.iter().zip(ly).zip(lz).take(c).enumerate() {
+                    rays.set(start + i, eye, Vec3::new(*x, *y, *z), f32::INFINITY);
+                }
+            }
+        }
+    }
+    sc.current.finish(k, L::N);
 }
 
 /// Most rays a thread traces at once in one level, children included: a level with more is
