@@ -68,6 +68,16 @@ impl AccelOptions {
             self.max_leaf
         }
     }
+
+    /// The tree over `triangles` these options ask for: nodes, triangle order, depth.
+    fn tree(&self, triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, usize) {
+        bvh::build(
+            triangles,
+            self.quality,
+            self.leaf_size(triangles.len()),
+            self.pre_split,
+        )
+    }
 }
 
 /// Triangles in leaf order and the tree over them (empty for a flat scene).
@@ -101,12 +111,7 @@ impl Accel {
             subset = kept.iter().map(|&i| triangles[i as usize]).collect();
             &subset
         };
-        let (nodes, order, depth) = bvh::build(
-            build_over,
-            options.quality,
-            options.leaf_size(build_over.len()),
-            options.pre_split,
-        );
+        let (nodes, order, depth) = options.tree(build_over);
         let order: Vec<u32> = order.iter().map(|&j| kept[j as usize]).collect();
         Accel {
             tris: TriangleSoa::gather(triangles, materials, &order),
@@ -128,12 +133,7 @@ impl Accel {
         if !all_kept || triangles.len() <= options.flat_max {
             return Self::build(&triangles, &materials, options);
         }
-        let (nodes, order, depth) = bvh::build(
-            &triangles,
-            options.quality,
-            options.leaf_size(triangles.len()),
-            options.pre_split,
-        );
+        let (nodes, order, depth) = options.tree(&triangles);
         Accel {
             tris: TriangleSoa::from_owned(triangles, materials, order),
             nodes,

@@ -8,7 +8,7 @@
 //! then puts the arrays in the tree's order one at a time, so that the list and the arrays
 //! never both exist whole (the peak of a large mesh is then about one copy of it, PERF.md).
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
@@ -54,7 +54,7 @@ impl TriangleSoa {
     pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
         let material = order.iter().map(|&i| materials[i as usize]).collect();
         let mut s = Self::zeroed(order.len(), order.to_vec(), material);
-        fill(s.slices(0..order.len()), &|slot| {
+        fill(s.slices(0..order.len()), 0, &|slot| {
             triangles[order[slot] as usize]
         });
         s
@@ -74,7 +74,7 @@ impl TriangleSoa {
         while end > 0 {
             let start = end.saturating_sub(BLOCK);
             let block = &triangles[start..end];
-            fill(s.slices(start..end), &|slot| block[slot]);
+            fill(s.slices(start..end), 0, &|slot| block[slot]);
             triangles.truncate(start);
             triangles.shrink_to_fit();
             end = start;
@@ -100,15 +100,14 @@ impl TriangleSoa {
         let [a, b, c] = &mut self.v0;
         let [d, e, f] = &mut self.e1;
         let [g, h, i] = &mut self.e2;
-        let r = range.clone();
         let normal = if self.normal[0].is_empty() {
             None
         } else {
             let [x, y, z] = &mut self.normal;
-            Some([&mut x[r.clone()], &mut y[r.clone()], &mut z[r.clone()]])
+            Some([x, y, z].map(|v| &mut v[range.clone()]))
         };
         SoaMut {
-            floats: [a, b, c, d, e, f, g, h, i, &mut self.edge_tol].map(|v| &mut v[r.clone()]),
+            floats: [a, b, c, d, e, f, g, h, i, &mut self.edge_tol].map(|v| &mut v[range.clone()]),
             normal,
         }
     }
@@ -204,21 +203,17 @@ impl<'a> SoaMut<'a> {
     }
 }
 
-/// Writes triangle `triangle(slot)` into slot `slot` of `dst` for every slot, halving the
-/// range onto both threads of a join while it is large.
-fn fill(dst: SoaMut<'_>, triangle: &(dyn Fn(usize) -> [Vec3; 3] + Sync)) {
-    fill_from(dst, 0, triangle)
-}
-
-fn fill_from(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 3] + Sync)) {
+/// Writes triangle `triangle(first + slot)` into slot `slot` of `dst` for every slot, halving
+/// the range onto both threads of a join while it is large.
+fn fill(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 3] + Sync)) {
     const SEQUENTIAL: usize = 1 << 14;
     let n = dst.len();
     if n > SEQUENTIAL {
         let mid = n / 2;
         let (l, r) = dst.split_at(mid);
         rayon::join(
-            || fill_from(l, first, triangle),
-            || fill_from(r, first + mid, triangle),
+            || fill(l, first, triangle),
+            || fill(r, first + mid, triangle),
         );
         return;
     }
@@ -226,7 +221,7 @@ fn fill_from(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 
     for slot in 0..n {
         let [a, b, c] = triangle(first + slot);
         // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
-        let (a64, b64, c64): (DVec3, DVec3, DVec3) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+        let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
         let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
         for k in 0..3 {
             floats[k][slot] = a[k];
@@ -247,9 +242,9 @@ fn fill_from(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 
 mod tests {
     use super::*;
 
-    /// Triangles from a scrambled order: `from_owned` (in-place permutation, conversion from
-    /// the end in blocks) must give exactly `gather`'s arrays, for a scene that stores its
-    /// normals and for one that computes them, whatever the permutation's cycles.
+    /// Triangles from a scrambled order: `from_owned` (conversion from the end in blocks, then
+    /// each array put in order) must give exactly `gather`'s arrays, for a scene that stores its
+    /// normals and for one that computes them.
     #[test]
     fn owned_conversion_equals_gather() {
         for n in [1usize, 7, 1000, super::super::LARGE_SCENE + 3000] {
@@ -264,7 +259,7 @@ mod tests {
                 })
                 .collect();
             let materials: Vec<u32> = (0..n as u32).map(|i| i % 5).collect();
-            // A permutation with cycles of many lengths: multiply by a unit modulo n.
+            // A scrambling permutation: multiply by a unit modulo n.
             let order: Vec<u32> = (0..n as u64)
                 .map(|i| ((i * 7919 + 13) % n as u64) as u32)
                 .collect();

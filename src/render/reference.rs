@@ -269,22 +269,22 @@ impl<'s> Reference<'s> {
         let entering = tri.normal.dot(d) < 0.0;
         let n = if entering { tri.normal } else { -tri.normal };
         let (ks, ns) = (m.ks.as_dvec3(), m.ns as f64);
-        let kd = if s.physical {
+        // Fresnel mirrors and glass split the light at their surface (once, for the diffuse
+        // share below and the rays they spawn).
+        let fresnel =
+            matches!(m.kind, MaterialKind::FresnelMirror | MaterialKind::Glass).then(|| {
+                let ni = m.ni as f64;
+                let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
+                refract(d, n, n1, n2)
+            });
+        let kd = match (s.physical, &fresnel) {
+            (false, _) => m.kd.as_dvec3(),
             // Physical mode: glass has no diffuse part, a Fresnel mirror's is what the
             // reflection leaves, (1 − F)·Kd/π.
-            let kd = m.physical_kd().as_dvec3();
-            if m.kind == MaterialKind::FresnelMirror {
-                let (n1, n2) = if entering {
-                    (1.0, m.ni as f64)
-                } else {
-                    (m.ni as f64, 1.0)
-                };
-                kd * (1.0 - refract(d, n, n1, n2).reflectance)
-            } else {
-                kd
+            (true, Some(r)) if m.kind == MaterialKind::FresnelMirror => {
+                m.kd.as_dvec3() * (1.0 - r.reflectance)
             }
-        } else {
-            m.kd.as_dvec3()
+            (true, _) => m.physical_kd().as_dvec3(),
         };
         let sp = ShadingPoint {
             p,
@@ -398,14 +398,12 @@ impl<'s> Reference<'s> {
             }
             sum
         };
-        match m.kind {
-            MaterialKind::Mirror if ks != DVec3::ZERO => {
+        match (m.kind, fresnel) {
+            (MaterialKind::Mirror, _) if ks != DVec3::ZERO => {
                 colour += reflection(ks, rays, &mut child);
             }
-            MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let ni = m.ni as f64;
-                let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
-                let r = refract(d, n, n1, n2);
+            // Fresnel mirrors and glass.
+            (_, Some(r)) => {
                 if r.reflectance > 0.0 {
                     colour += reflection(DVec3::splat(r.reflectance), rays, &mut child);
                 }

@@ -131,13 +131,16 @@ impl Material {
     /// mirrors Kd + Ks ≤ 1 (both scaled by one factor, keeping their hues), glass Tf ≤ 1.
     pub fn energy_conserving(&self) -> Option<(Material, String)> {
         let mut m = self.clone();
-        let (what, sum) = match self.kind {
+        // What must stay at most 1, its value, and the parameters scaled by one factor.
+        let (what, sum, scaled) = match self.kind {
             MaterialKind::Constant => return None,
-            MaterialKind::Diffuse | MaterialKind::FresnelMirror => ("Kd", self.kd.max_element()),
-            MaterialKind::Phong | MaterialKind::Mirror => {
-                ("Kd + Ks", (self.kd + self.ks).max_element())
+            MaterialKind::Diffuse | MaterialKind::FresnelMirror => {
+                ("Kd", self.kd.max_element(), "Kd")
             }
-            MaterialKind::Glass => ("Tf", self.tf.max_element()),
+            MaterialKind::Phong | MaterialKind::Mirror => {
+                ("Kd + Ks", (self.kd + self.ks).max_element(), "Kd and Ks")
+            }
+            MaterialKind::Glass => ("Tf", self.tf.max_element(), "Tf"),
         };
         if sum <= 1.0 {
             return None;
@@ -145,12 +148,12 @@ impl Material {
         let scale = 1.0 / sum;
         match self.kind {
             MaterialKind::Glass => m.tf *= scale,
+            MaterialKind::Diffuse | MaterialKind::FresnelMirror => m.kd *= scale,
             _ => {
                 m.kd *= scale;
                 m.ks *= scale;
             }
         }
-        let scaled = if what == "Kd + Ks" { "Kd and Ks" } else { what };
         let message = format!(
             "material '{}': {what} reaches {sum} > 1, which would reflect more light than it \
              receives in physical mode; {scaled} scaled by {scale}",

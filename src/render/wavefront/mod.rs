@@ -250,6 +250,18 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
 fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw: u32, th: u32) {
     let scene = prep.scene;
     let s = &scene.settings;
+    begin_tile(sc, (x0, y0, tw, th));
+    let max_level = if prep.secondary { s.max_depth } else { 0 };
+    for sample in 0..s.spp {
+        camera_batch::<L>(prep, sc, (x0, y0, tw, th), sample);
+        sc.rays.primary += sc.current.len() as u64;
+        trace_levels::<L>(prep, sc, max_level);
+    }
+    sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// Clears the per-pixel accumulators for the `tw` x `th` tile at (`x0`, `y0`).
+pub(super) fn begin_tile(sc: &mut Scratch, (x0, y0, tw, th): (u32, u32, u32, u32)) {
     let n = (tw * th) as usize;
     sc.accum.clear();
     sc.accum.resize(n, Vec3::ZERO);
@@ -258,13 +270,6 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     sc.path.clear();
     sc.path.resize(n, 0);
     sc.tile = (x0, y0, tw);
-    let max_level = if prep.secondary { s.max_depth } else { 0 };
-    for sample in 0..s.spp {
-        camera_batch::<L>(prep, sc, (x0, y0, tw, th), sample);
-        sc.rays.primary += sc.current.len() as u64;
-        trace_levels::<L>(prep, sc, max_level);
-    }
-    sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
 }
 
 /// Sample `sample`'s camera rays of the `tw` x `th` tile at (`x0`, `y0`) into `sc.current`.
@@ -449,35 +454,36 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
     if prep.occlusion || !prep.scene.area_lights.is_empty() {
         scattered_shadows::<L>(prep, sc, level);
     }
-    // Children one surface can spawn at this level (the reset sizes the next batch for all).
-    let per_surface = children_per_surface(prep, level);
-    let n = if spawn {
-        sc.surfaces.len() * per_surface
+    if spawn {
+        spawn_level::<L>(prep, sc, level);
     } else {
-        0
-    };
-    sc.next.reset(n, L::N);
-    let len = match (spawn, prep.sampled) {
-        (false, _) => 0,
+        sc.next.reset(0, L::N);
+        sc.next.finish(0, L::N);
+    }
+}
+
+/// The children of the current level's surfaces into `sc.next` (reset for as many as they
+/// can spawn), regrouped by direction octant where that measured faster.
+pub(super) fn spawn_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+    sc.next
+        .reset(sc.surfaces.len() * children_per_surface(prep, level), L::N);
+    let len = if prep.sampled {
+        let len = spawn_sampled(prep, sc, level);
+        // Only batches that can hold glossy or inter-reflection rays: mirror and glass
+        // rays alone measured slower regrouped (PERF.md).
+        if prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0) {
+            regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+        }
+        len
+    } else {
+        let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
         // Whitted batches are regrouped in large scenes only: in the seed room their mirror
         // and glass rays stay coherent in tile order and regrouping measured slower (1.02),
         // on the 1 M-triangle sphere, whose reflections scatter, faster (0.89; PERF.md).
-        (true, false) => {
-            let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
-            if prep.regroup_whitted {
-                regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
-            }
-            len
+        if prep.regroup_whitted {
+            regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
         }
-        (true, true) => {
-            let len = spawn_sampled(prep, sc, level);
-            // Only batches that can hold glossy or inter-reflection rays: mirror and glass
-            // rays alone measured slower regrouped (PERF.md).
-            if prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0) {
-                regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
-            }
-            len
-        }
+        len
     };
     sc.next.finish(len, L::N);
 }

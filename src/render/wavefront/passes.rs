@@ -19,13 +19,8 @@ impl<'a, 's, L: Lanes> PassBench<'a, 's, L> {
     /// and shaded level by level until the batch of `level` is current. `None` when no ray
     /// reaches that level.
     pub fn new(prep: &'a Prepared<'s>, window: (u32, u32, u32, u32), level: u32) -> Option<Self> {
-        let (x0, y0, tw, th) = window;
-        let n = (tw * th) as usize;
         let mut sc = Scratch::default();
-        sc.accum.resize(n, Vec3::ZERO);
-        sc.any_hit.resize(n, false);
-        sc.path.resize(n, 0);
-        sc.tile = (x0, y0, tw);
+        begin_tile(&mut sc, window);
         camera_batch::<L>(prep, &mut sc, window, 0);
         for l in 0..level {
             trace_and_shade::<L>(prep, &mut sc, l, true);
@@ -79,21 +74,8 @@ impl<'a, 's, L: Lanes> PassBench<'a, 's, L> {
         trace_occluded_from::<L>(accel, position, &sh.rays, &sh.t_min, &mut self.sc.blocked);
     }
 
-    /// The next level's rays (`spawn_whitted`, or `spawn_sampled` for scenes that sample),
-    /// into a batch sized as `shade_level` sizes it.
+    /// The next level's rays, regrouped where the renderer regroups them (`spawn_level`).
     pub fn spawn(&mut self) {
-        let n = self.sc.surfaces.len() * children_per_surface(self.prep, self.level);
-        self.sc.next.reset(n, L::N);
-        let len = if self.prep.sampled {
-            spawn_sampled(self.prep, &mut self.sc, self.level)
-        } else {
-            spawn_whitted(
-                self.prep,
-                &self.sc.surfaces,
-                &mut self.sc.next,
-                &mut self.sc.rays,
-            )
-        };
-        self.sc.next.finish(len, L::N);
+        spawn_level::<L>(self.prep, &mut self.sc, self.level);
     }
 }

@@ -24,10 +24,29 @@ pub(super) struct ShadeMaterial {
     pub(super) ke: Vec3,
     /// Physical mode, Phong kind: inter-reflection samples the lobe with the diffuse part.
     pub(super) lobe: bool,
+    /// Physical mode, Fresnel mirror: the diffuse part is what the reflection leaves.
+    pub(super) fresnel_diffuse: bool,
     /// What every hit adds at once: emission, and the ambient term unless occlusion rays
     /// decide it.
     pub(super) at_hit: Vec3,
     pub(super) glossy: bool,
+}
+
+impl ShadeMaterial {
+    /// The share of the diffuse part a hit keeps: 1, or for a physical Fresnel mirror what
+    /// its reflection leaves, 1 − F, met along `d` with normal `n` facing the ray.
+    pub(super) fn diffuse_share(&self, d: Vec3, n: Vec3, entering: bool) -> f32 {
+        if !self.fresnel_diffuse {
+            return 1.0;
+        }
+        let (n1, n2) = refraction_indices(entering, self.ni);
+        1.0 - refract_f32(d, n, n1, n2).0
+    }
+}
+
+/// The indices of refraction (from, to) at a surface of index `ni`.
+pub(super) fn refraction_indices(entering: bool, ni: f32) -> (f32, f32) {
+    if entering { (1.0, ni) } else { (ni, 1.0) }
 }
 
 /// A scene prepared once for the packet engine: what it contains decides what is skipped.
@@ -171,6 +190,7 @@ impl<'s> Prepared<'s> {
                     at_hit: m.ke + m.ka * ambient,
                     glossy: m.glossy,
                     lobe: s.physical && m.kind == MaterialKind::Phong,
+                    fresnel_diffuse: s.physical && m.kind == MaterialKind::FresnelMirror,
                 }
             })
             .collect();
@@ -186,10 +206,9 @@ impl<'s> Prepared<'s> {
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
         let regroup_whitted = options.regroup && accel.tris.len() > crate::accel::LARGE_SCENE;
-        let fresnel_diffuse = s.physical
-            && materials
-                .iter()
-                .any(|m| m.kind == MaterialKind::FresnelMirror && m.kd != Vec3::ZERO);
+        let fresnel_diffuse = materials
+            .iter()
+            .any(|m| m.fresnel_diffuse && m.kd != Vec3::ZERO);
         Prepared {
             scene,
             accel,

@@ -111,11 +111,7 @@ fn scattered_chunk<L: Lanes>(
                 p: p.as_dvec3(),
                 n: n64,
                 d: d.as_dvec3(),
-                kd: if s.physical && m.kind == MaterialKind::FresnelMirror {
-                    (m.kd * (1.0 - fresnel_reflectance(d, n, si.entering, m.ni))).as_dvec3()
-                } else {
-                    m.kd.as_dvec3()
-                },
+                kd: (m.kd * m.diffuse_share(d, n, si.entering)).as_dvec3(),
                 ks: m.ks.as_dvec3(),
                 ns: m.ns as f64,
                 highlight: m.ks_light != Vec3::ZERO,

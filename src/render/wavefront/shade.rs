@@ -118,10 +118,9 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
                     continue;
                 }
                 let m = &prep.materials[info.material as usize];
-                if m.kind == MaterialKind::FresnelMirror {
+                if m.fresnel_diffuse {
                     let at = |a: &[&mut [f32]; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
-                    let keep =
-                        1.0 - fresnel_reflectance(at(&out_d), at(&out_n), info.entering, m.ni);
+                    let keep = m.diffuse_share(at(&out_d), at(&out_n), info.entering);
                     for k in 0..3 {
                         out_kd[k][i] *= keep;
                     }
@@ -129,13 +128,6 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
             }
         }
     }
-}
-
-/// The Fresnel reflectance at a surface of index `ni` met along `d` (normal `n` facing the
-/// ray), as the spawn pass weighs the reflected ray.
-pub(super) fn fresnel_reflectance(d: Vec3, n: Vec3, entering: bool, ni: f32) -> f32 {
-    let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
-    refract_f32(d, n, n1, n2).0
 }
 
 /// The three coordinate arrays as slices.

@@ -211,11 +211,7 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
         }
         if gi_here {
             let n64 = n.as_dvec3();
-            let kd = if s.physical && m.kind == MaterialKind::FresnelMirror {
-                m.kd * (1.0 - shade::fresnel_reflectance(d, n, si.entering, m.ni))
-            } else {
-                m.kd
-            };
+            let kd = m.kd * m.diffuse_share(d, n, si.entering);
             let lobe = m.lobe.then(|| SpecularLobe {
                 r: (d - n * (2.0 * d.dot(n))).as_dvec3(),
                 ks: m.ks.as_dvec3(),
@@ -235,9 +231,4 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
         }
     }
     k
-}
-
-/// The indices of refraction (from, to) at a glass surface of index `ni`.
-fn refraction_indices(entering: bool, ni: f32) -> (f32, f32) {
-    if entering { (1.0, ni) } else { (ni, 1.0) }
 }
