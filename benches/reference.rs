@@ -22,6 +22,7 @@ fn sphere_scene() -> Scene {
     Scene {
         triangle_material: vec![0; triangles.len()],
         triangles,
+        normals: Vec::new(),
         materials: vec![m],
         lights: vec![PointLight {
             position: Vec3::new(2.0, 3.0, 4.0),
@@ -37,6 +38,7 @@ fn sphere_scene() -> Scene {
         },
         warnings: vec![],
         world_offset: DVec3::ZERO,
+        framed: false,
     }
 }
 

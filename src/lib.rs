@@ -3,13 +3,13 @@
 //! Data flow (see README.md for the user's view):
 //!
 //! ```text
-//! scene file (TOML) + OBJ/MTL ── scene::Scene::load ──> Scene { triangles, materials, lights, area lights, camera, settings }
+//! scene file (TOML) + OBJ/MTL ── scene::Scene::load ──> Scene { triangles, normals, materials, lights, area lights, camera, settings }
 //!                                                          │
 //!                                  render::render(scene, engine)
 //!      packet (default): accel::Accel::build ──> TriangleSoa (leaf order) + flattened BVH nodes
 //!                        (+ per point light, a tree of only the triangles that can block it)
 //!                        render::wavefront: per 16x16 tile, per recursion level:
-//!                          RaySoa ─ trace_closest ─> HitSoa ─ gather ─> SurfaceSoa
+//!                          RaySoa ─ trace_closest ─> HitSoa ─ gather ─> SurfaceSoa (shading normals in SIMD)
 //!                          per light: shadow rays (N·L > 0) ─ trace_occluded_from ─> Phong in bulk
 //!                          area-light samples, occlusion rays ─ trace_occluded ─> added if open
 //!                          mirrors/glass/glossy/diffuse ─> next level's RaySoa (compacted, reused)

@@ -30,8 +30,9 @@ enum Command {
     /// Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.
     #[command(
         long_about = "Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.\n\n\
-SCENE is a TOML scene file, or a bare .obj or .ply mesh: then the camera frames the mesh's bounding box from \
-its +z side (40 degree vertical field of view, slightly above), one white point light (0.9) sits \
+SCENE is a TOML scene file, or a bare .obj or .ply mesh: then the camera frames the mesh's bounding box in a \
+three-quarter view from the front (+z), right (+x) and above (+y), 40 degree vertical field of view \
+(--eye, --look-at and --vfov change it), one white point light (0.9) sits \
 at the eye, ambient is 0.1, the background black, and the image 640x480 at max depth 5, unless \
 flags say otherwise. Settings given as flags override the scene file's [render] table."
     )]
@@ -153,6 +154,21 @@ struct RenderArgs {
     /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
     #[arg(long)]
     strict: bool,
+    /// Smooth every mesh's shading normals at ANGLE degrees (0 to 180; 0 is flat): faces
+    /// meeting at more than ANGLE keep a sharp crease. Replaces the files' normals and the
+    /// scene file's `smooth` keys.
+    #[arg(long, value_name = "ANGLE")]
+    smooth: Option<f64>,
+    /// Camera position X,Y,Z (the scene's coordinates); a light at the old eye (a bare mesh's
+    /// headlight) moves with it.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    eye: Option<glam::DVec3>,
+    /// The point the camera looks at, X,Y,Z.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    look_at: Option<glam::DVec3>,
+    /// Vertical field of view in degrees (between 0 and 180).
+    #[arg(long, value_name = "DEG")]
+    vfov: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -253,7 +269,10 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
         );
     }
 
-    let mut scene = Scene::load(&args.scene)?;
+    let load = lancer::scene::LoadOptions {
+        smooth: args.smooth,
+    };
+    let mut scene = Scene::load_with(&args.scene, &load)?;
     for w in &scene.warnings {
         if args.strict {
             return Err(Error::Strict(w.clone()));
@@ -269,7 +288,9 @@ fn run_render(args: RenderArgs) -> Result<(), Error> {
     if args.crop.is_some() {
         s.crop = args.crop;
     }
-    let settings = *s;
+    // Once the image size is known: a bare mesh's view is framed for it.
+    scene.set_view(args.eye, args.look_at, args.vfov)?;
+    let settings = scene.settings;
     let load_ms = ms(start);
     let peak_rss_load_bytes = lancer::peak_rss_bytes();
 
@@ -402,6 +423,7 @@ fn run_bench(args: BenchArgs) -> Result<(), Error> {
     let mut scene = Scene::load(&args.scene)?;
     scene.settings.width = args.width.unwrap_or(scene.settings.width);
     scene.settings.height = args.height.unwrap_or(scene.settings.height);
+    scene.set_view(None, None, None)?;
     let rows = match args.sampling {
         None => lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?,
         Some(count) => {
@@ -502,6 +524,22 @@ fn parse_crop(s: &str) -> Result<lancer::scene::Crop, String> {
         }),
         _ => Err(format!(
             "expected X,Y,W,H (four whole numbers), got {} values",
+            v.len()
+        )),
+    }
+}
+
+fn parse_vec3(s: &str) -> Result<glam::DVec3, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected X,Y,Z (three numbers): {e}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(glam::DVec3::new(x, y, z)),
+        [_, _, _] => Err("expected X,Y,Z (three finite numbers)".to_string()),
+        _ => Err(format!(
+            "expected X,Y,Z (three numbers), got {} values",
             v.len()
         )),
     }

@@ -720,3 +720,42 @@ fn crop_windows_are_checked() {
     let img = lancer::film::read_image(&out).unwrap();
     assert_eq!((img.width, img.height), (8, 6));
 }
+
+#[test]
+fn a_bare_mesh_renders_smooth_from_a_view_given_by_flags() {
+    let d = Dir::new();
+    let mesh = repo("scenes/shapes/sphere.obj");
+    let out = d.path("s.png");
+    let o = lancer(&[
+        "render",
+        mesh.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--smooth",
+        "80",
+        "--eye",
+        "0,-3,0.5",
+        "--look-at",
+        "0,0,0",
+        "--vfov",
+        "50",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.exists());
+    // Bad values: the flag or setting is named, nothing is written.
+    expect_failure(&d, &mesh, &["--smooth", "200"], 1, &["smooth", "180"]);
+    expect_failure(&d, &mesh, &["--smooth", "nan"], 1, &["smooth"]);
+    expect_failure(&d, &mesh, &["--eye", "1,2"], 2, &["--eye", "X,Y,Z"]);
+    expect_failure(
+        &d,
+        &mesh,
+        &["--eye", "1,1,1", "--look-at", "1,1,1"],
+        1,
+        &["view", "same point"],
+    );
+    expect_failure(&d, &mesh, &["--vfov", "0"], 1, &["view", "vfov"]);
+}

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use glam::Vec3;
 use lancer::scene::obj::{MaterialTable, MeshTransform, load_obj, load_obj_tobj};
 
 fn both_ways(path: &Path) {
@@ -34,6 +35,11 @@ fn both_ways(path: &Path) {
         path.display()
     );
     assert_eq!(fast.materials, slow.materials, "{}", path.display());
+    assert!(
+        fast.normals == slow.normals,
+        "{}: the vertex normals differ",
+        path.display()
+    );
     assert_eq!(t1.list, t2.list, "{}", path.display());
     assert_eq!(w1, w2, "{}", path.display());
 }
@@ -85,6 +91,10 @@ fn every_statement_loads_as_with_tobj() {
         "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\ng a\nf 1 2 3\no b\nl 1 2\np 1\nf 3 2 1\n",
         // texture coordinates and normals in corners
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvn 0 0 1\nf 1/1/1 2/2/1 3/1/1\nf 1//1 2//1 3//1\nf 1/2 2/1 3/2\n",
+        // normals: relative, some corners without, one zero-length, a file naming normals it
+        // does not have, a quad fanned
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nvn 0 0.6 0.8\nvn 0 0 0\nf 1//-2 2//-1 3//1\nf 1 2 3\nf 2//1 4 3//2\nf 1//3 2//1 3//1\nf 1//1 2//2 4//1 3//2\n",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2//1 3//1\n",
         // materials: switching, unknown, before the library, a missing library, two libraries
         "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\nusemtl blue\nf 1 3 2\nusemtl nope\nf 2 1 3\nusemtl red\nf 3 1 2\n",
         "usemtl red\nmtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\n",
@@ -98,6 +108,25 @@ fn every_statement_loads_as_with_tobj() {
         std::fs::write(&path, text).unwrap();
         both_ways(&path);
     }
+    // The normals case, read: a zero-length normal (the first and fourth faces), no normal
+    // (the second), a corner without (the third) shade flat; the quad keeps its normals.
+    let path = dir.path().join("case6.obj");
+    let mut warnings = Vec::new();
+    let mesh = load_obj(
+        &path,
+        &MeshTransform::default(),
+        &mut MaterialTable::default(),
+        &mut warnings,
+    )
+    .unwrap();
+    let (z, tilted) = (Vec3::Z, Vec3::new(0.0, 0.6, 0.8));
+    let flat = [Vec3::ZERO; 3];
+    assert_eq!(
+        mesh.normals,
+        vec![flat, flat, flat, flat, [z, tilted, z], [z, z, tilted]]
+    );
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("4 triangle(s)"), "{warnings:?}");
 }
 
 #[test]

@@ -34,6 +34,7 @@ impl PixelKey {
 #[derive(Clone, Copy, Debug)]
 pub struct ShadingPoint {
     pub p: DVec3,
+    /// The shading normal (interpolated, or the geometric one on flat triangles).
     pub n: DVec3,
     pub d: DVec3,
     pub kd: DVec3,
@@ -106,9 +107,10 @@ pub struct SpecularLobe {
     pub ns: f64,
 }
 
-/// Inter-reflection sample `i` of `samples` at a hit of `level` with normal `n` and diffuse
-/// colour `kd`: the child's key, direction and weight relative to the parent's, or `None` when
-/// the roulette ends it or a lobe sample points below the surface. Without `lobe`: a
+/// Inter-reflection sample `i` of `samples` at a hit of `level` with shading normal `n`,
+/// geometric normal `ng` and diffuse colour `kd`: the child's key, direction and weight
+/// relative to the parent's, or `None` when the roulette ends it or the sample points below
+/// the geometric surface (a lobe's may; a cosine one about a shading normal may too). Without `lobe`: a
 /// cosine-weighted direction about `n` of weight `kd / samples`. With it, the BSDF
 /// Kd/π + Ks·P/cos is sampled as a mixture: the diffuse part with probability
 /// p = max(Kd) / (max(Kd) + max(Ks)) (weight Kd / p), else the lobe (density P, weight
@@ -122,7 +124,7 @@ pub fn diffuse_child(
     i: u32,
     samples: u32,
     level: u32,
-    n: DVec3,
+    (n, ng): (DVec3, DVec3),
     kd: DVec3,
     lobe: Option<SpecularLobe>,
 ) -> Option<(u64, DVec3, DVec3)> {
@@ -151,8 +153,8 @@ pub fn diffuse_child(
     }
     let (u1, u2) = pk.pair(key, 0);
     let dir = cosine_power(axis, exponent, u1, u2);
-    // A diffuse direction is above the surface by construction; a lobe's may not be.
-    (axis == n || dir.dot(n) > 0.0).then_some((key, dir, weight))
+    // A diffuse direction about the geometric normal is above the surface by construction.
+    (axis == ng || dir.dot(ng) > 0.0).then_some((key, dir, weight))
 }
 
 /// Direction of ambient-occlusion ray `i` at a hit of normal `n` (cosine-weighted).
@@ -380,8 +382,8 @@ mod tests {
                 let count = 200_000;
                 let (mut sum, mut sum2) = (0.0, 0.0);
                 for k in 0..count {
-                    let w =
-                        diffuse_child(&pk, k, 0, 1, 0, n, sp.kd, lobe_in).map_or(0.0, |c| c.2.x);
+                    let w = diffuse_child(&pk, k, 0, 1, 0, (n, n), sp.kd, lobe_in)
+                        .map_or(0.0, |c| c.2.x);
                     sum += w;
                     sum2 += w * w;
                 }
@@ -450,7 +452,18 @@ mod tests {
         let kd = DVec3::splat(0.4);
         let n = 20_000;
         let total: DVec3 = (0..n)
-            .filter_map(|k| diffuse_child(&pk, k, 0, 1, RUSSIAN_ROULETTE_LEVEL, DVec3::Z, kd, None))
+            .filter_map(|k| {
+                diffuse_child(
+                    &pk,
+                    k,
+                    0,
+                    1,
+                    RUSSIAN_ROULETTE_LEVEL,
+                    (DVec3::Z, DVec3::Z),
+                    kd,
+                    None,
+                )
+            })
             .map(|c| c.2)
             .sum();
         let mean = total.x / n as f64;

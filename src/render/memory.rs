@@ -4,7 +4,8 @@
 //! The bound, as README.md ("Memory") states it:
 //! - the film: 12 bytes per pixel of the window (16 more with path signatures), plus 3 per
 //!   pixel for a PNG's 8-bit copy;
-//! - the scene and its trees: about [`BYTES_PER_TRIANGLE`] per triangle;
+//! - the scene and its trees: about [`BYTES_PER_TRIANGLE`] per triangle, and the shading
+//!   normals (36 bytes a triangle) of scenes that have them;
 //! - per thread (packet engine): the tile's camera rays, and per level at most one chunk of
 //!   [`LEVEL_RAYS`] rays waiting (or one packet's children, when a ray can branch
 //!   into more than `LEVEL_RAYS / lanes`), plus one chunk's hits, surfaces and scattered
@@ -17,9 +18,10 @@ use crate::error::{Error, Result};
 use crate::scene::Scene;
 
 /// Bytes of one ray in a level batch (origin, direction, t_max, pixel and weight, path key
-/// and flags) and of its hit and surface in the shading passes, rounded up.
+/// and flags) and of its hit and surface in the shading passes (with the geometric normal and
+/// shadow point of smooth scenes), rounded up.
 const RAY_BYTES: u64 = 64;
-const SURFACE_BYTES: u64 = 112;
+const SURFACE_BYTES: u64 = 136;
 /// Scattered shadow rays are traced in chunks of this many (`wavefront::sampled`).
 const SCATTERED_RAYS: u64 = 1 << 16;
 const SCATTERED_BYTES: u64 = 48;
@@ -56,7 +58,8 @@ pub fn estimate(
     let window = s.window();
     let pixels = window.width as u64 * window.height as u64;
     let film = pixels * (12 + 3 + if options.record_paths { 16 } else { 0 });
-    let scene_bytes = scene.triangles.len() as u64 * BYTES_PER_TRIANGLE;
+    let scene_bytes = scene.triangles.len() as u64 * BYTES_PER_TRIANGLE
+        + std::mem::size_of_val(&scene.normals[..]) as u64;
     let per_thread = if packet {
         let lanes = options.width.lanes() as u64;
         let tile = options.tile.max(1) as u64;

@@ -23,10 +23,10 @@ use super::effects::{
     PixelKey, ShadingPoint, SpecularLobe, area_light_point, area_light_term, diffuse_child,
     emitter_seen, glossy_direction, occlusion_direction, phong_term,
 };
-use super::offset::{shadow_segment, spawn_origin};
+use super::offset::{offset_distance, shadow_segment, spawn_origin};
 use super::reference_tree::median_split_tree;
 use super::sampling::{child_key, pixel_sample, root_key, slot};
-use super::shading::{reflect, refract};
+use super::shading::{fresnel_normal, mirror_normal, reflect};
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::film::Image;
 use crate::scene::{MaterialKind, Scene};
@@ -43,6 +43,8 @@ const BOX_PADDING: f32 = 1e-5;
 struct Triangle {
     v: [DVec3; 3],
     normal: DVec3,
+    /// Shading normals at the corners, when the triangle has its own (`Scene::normals`).
+    shading: Option<[DVec3; 3]>,
     /// Within `scene::MAX_COORDINATE`: the engines skip triangles beyond it alike.
     in_range: bool,
 }
@@ -108,6 +110,44 @@ impl Triangle {
         let t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
         (t > 0.0 && t < t_max).then_some(t)
     }
+
+    /// Barycentric coordinates of a point `p` of the triangle's plane: the weights of its
+    /// three vertices, from p − v0 = b1·e1 + b2·e2 (crossed with e2 and e1).
+    fn barycentrics(&self, p: DVec3) -> [f64; 3] {
+        let (e1, e2) = (self.v[1] - self.v[0], self.v[2] - self.v[0]);
+        let n = e1.cross(e2);
+        let q = p - self.v[0];
+        let b1 = q.cross(e2).dot(n) / n.dot(n);
+        let b2 = e1.cross(q).dot(n) / n.dot(n);
+        [1.0 - b1 - b2, b1, b2]
+    }
+
+    /// At a hit point `p` with geometric normal `ng` facing the ray: the shading normal and
+    /// the point shadow rays start from. Flat: `ng` and `p`. Smooth: the corner normals
+    /// interpolated at `p` and normalised, turned to `ng`'s side (the geometric normal decides
+    /// the side), and `p` moved out of the flat facet towards the smooth surface the normals
+    /// describe (Hanika, "Hacking the shadow terminator", Ray Tracing Gems II, 2021): the
+    /// barycentric mean of `p` projected onto each corner's tangent plane where it lies below
+    /// it, so that a coarse mesh's own facets do not shadow its lit side in steps.
+    fn shading_at(&self, p: DVec3, ng: DVec3) -> (DVec3, DVec3) {
+        let Some(corner) = self.shading else {
+            return (ng, p);
+        };
+        let b = self.barycentrics(p);
+        let sum = corner[0] * b[0] + corner[1] * b[1] + corner[2] * b[2];
+        let side = if sum.dot(ng) < 0.0 { -1.0 } else { 1.0 };
+        let ns = (sum * side).normalize_or_zero();
+        if ns == DVec3::ZERO {
+            return (ng, p);
+        }
+        let mut shifted = p;
+        for k in 0..3 {
+            let nk = corner[k] * side;
+            let below = (p - self.v[k]).dot(nk).min(0.0);
+            shifted -= nk * (below * b[k]);
+        }
+        (ns, shifted)
+    }
 }
 
 /// The scene prepared for the reference renderer.
@@ -128,10 +168,17 @@ impl<'s> Reference<'s> {
                 Triangle {
                     v,
                     normal: (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero(),
+                    shading: None,
                     in_range: crate::scene::in_range(t),
                 }
             })
             .collect();
+        let mut triangles = triangles;
+        for (tri, n) in triangles.iter_mut().zip(&scene.normals) {
+            if !crate::scene::normals::is_flat(n) {
+                tri.shading = Some(n.map(|v| v.as_dvec3()));
+            }
+        }
         let bvh = (triangles.len() > BRUTE_FORCE_MAX_TRIANGLES).then(|| {
             let (lo, hi) = scene.bounds().expect("non-empty scene");
             let magnitude = lo
@@ -267,15 +314,21 @@ impl<'s> Reference<'s> {
         }
         let p = o + d * t;
         let entering = tri.normal.dot(d) < 0.0;
-        let n = if entering { tri.normal } else { -tri.normal };
+        // The geometric normal decides the side (entering, offsets, what light can reach);
+        // the shading normal `n` the shading.
+        let ng = if entering { tri.normal } else { -tri.normal };
+        let (n, shadow_p) = tri.shading_at(p, ng);
         let (ks, ns) = (m.ks.as_dvec3(), m.ns as f64);
         // Fresnel mirrors and glass split the light at their surface (once, for the diffuse
-        // share below and the rays they spawn).
+        // share below and the rays they spawn), about `mirror_n`.
+        let mut mirror_n = mirror_normal(d, n, ng);
         let fresnel =
             matches!(m.kind, MaterialKind::FresnelMirror | MaterialKind::Glass).then(|| {
                 let ni = m.ni as f64;
                 let (n1, n2) = if entering { (1.0, ni) } else { (ni, 1.0) };
-                refract(d, n, n1, n2)
+                let (normal, split) = fresnel_normal(d, n, ng, n1, n2);
+                mirror_n = normal;
+                split
             });
         let kd = match (s.physical, &fresnel) {
             (false, _) => m.kd.as_dvec3(),
@@ -296,7 +349,8 @@ impl<'s> Reference<'s> {
             highlight: m.lit_highlight(s.physical),
         };
         let pk = ray.pixel;
-        let so = spawn_origin(p, o, n);
+        // Shadow rays leave from the terminator-corrected point, by the offset of the hit's.
+        let so = shadow_p + ng * offset_distance(p.abs().max_element().max(o.abs().max_element()));
         let mut colour = m.ke.as_dvec3();
 
         // Ambient, times the unoccluded fraction of the occlusion rays when they are on.
@@ -306,7 +360,7 @@ impl<'s> Reference<'s> {
             if s.ao_samples > 0 {
                 let mut unblocked = 0;
                 for i in 0..s.ao_samples {
-                    let dir = occlusion_direction(&pk, ray.key, i, n);
+                    let dir = occlusion_direction(&pk, ray.key, i, ng);
                     rays.occlusion += 1;
                     let blocked = self.occluded(so, dir, 0.0, s.ao_distance as f64);
                     *sig = sig.wrapping_add(path::occlusion(level, i, blocked));
@@ -321,6 +375,8 @@ impl<'s> Reference<'s> {
             let lp = light.position.as_dvec3();
             let l = (lp - p).normalize_or_zero();
             let n_dot_l = n.dot(l);
+            // The shading normal decides what faces the light; light from behind the geometric
+            // surface is left to the shadow ray (README, "Smooth shading").
             if n_dot_l <= 0.0 {
                 continue;
             }
@@ -382,18 +438,18 @@ impl<'s> Reference<'s> {
         // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
         let glossy = m.glossy && level < s.glossy_depth;
         let reflection = |w: DVec3, rays: &mut RayCounts, child: &mut SpawnChild| {
-            let r = reflect(d, n);
+            let r = reflect(d, mirror_n);
             if !glossy {
                 rays.reflection += 1;
-                return child(w, r, n, child_key(ray.key, slot::REFLECT), false, rays);
+                return child(w, r, ng, child_key(ray.key, slot::REFLECT), false, rays);
             }
             let mut sum = DVec3::ZERO;
             let share = w / s.glossy_samples as f64;
             for i in 0..s.glossy_samples {
-                let (key, dir) = glossy_direction(&pk, ray.key, i, r, n, ns);
+                let (key, dir) = glossy_direction(&pk, ray.key, i, r, ng, ns);
                 if let Some(dir) = dir {
                     rays.glossy += 1;
-                    sum += child(share, dir, n, key, false, rays);
+                    sum += child(share, dir, ng, key, false, rays);
                 }
             }
             sum
@@ -412,7 +468,7 @@ impl<'s> Reference<'s> {
                     if weight != DVec3::ZERO {
                         rays.refraction += 1;
                         let key = child_key(ray.key, slot::REFRACT);
-                        colour += child(weight, dir, -n, key, false, rays);
+                        colour += child(weight, dir, -ng, key, false, rays);
                     }
                 }
             }
@@ -420,7 +476,7 @@ impl<'s> Reference<'s> {
         }
         // Physical mode samples a Phong material's lobe with its diffuse part.
         let lobe = (s.physical && m.kind == MaterialKind::Phong).then(|| SpecularLobe {
-            r: reflect(d, n),
+            r: reflect(d, mirror_n),
             ks,
             ns,
         });
@@ -428,10 +484,10 @@ impl<'s> Reference<'s> {
         if s.gi_samples > 0 && level < s.gi_depth && (kd != DVec3::ZERO || lobe_ks != DVec3::ZERO) {
             for i in 0..s.gi_samples {
                 if let Some((key, dir, w)) =
-                    diffuse_child(&pk, ray.key, i, s.gi_samples, level, n, kd, lobe)
+                    diffuse_child(&pk, ray.key, i, s.gi_samples, level, (n, ng), kd, lobe)
                 {
                     rays.diffuse += 1;
-                    colour += child(w, dir, n, key, true, rays);
+                    colour += child(w, dir, ng, key, true, rays);
                 }
             }
         }

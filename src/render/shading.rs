@@ -9,6 +9,60 @@ pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
     d - n * (2.0 * d.dot(n))
 }
 
+/// The normal a mirror reflection at a smooth-shaded point uses: the shading normal `ns`, or
+/// the geometric normal `ng` (both facing the ray) when the mirror direction about `ns` would
+/// leave below the geometric surface. (A reflection into the surface cannot be traced; the
+/// geometric mirror is the nearest direction that can. Flat points have `ns = ng`.)
+pub fn mirror_normal(d: DVec3, ns: DVec3, ng: DVec3) -> DVec3 {
+    if reflect(d, ns).dot(ng) > 0.0 { ns } else { ng }
+}
+
+/// The normal and split of a Fresnel event (reflection and refraction from index `n1` into
+/// `n2`) at a smooth-shaded point: about the shading normal `ns`, or about the geometric `ng`
+/// when about `ns` the reflection would leave below the geometric surface or the transmission
+/// stay above it (so that both rays cross, or stay on, the side they must, with weights that
+/// still sum to one).
+pub fn fresnel_normal(d: DVec3, ns: DVec3, ng: DVec3, n1: f64, n2: f64) -> (DVec3, Refraction) {
+    let r = refract(d, ns, n1, n2);
+    let reflected_ok = reflect(d, ns).dot(ng) > 0.0;
+    let transmitted_ok = r.transmitted.is_none_or(|t| t.dot(ng) < 0.0);
+    if ns == ng || (reflected_ok && transmitted_ok) {
+        (ns, r)
+    } else {
+        (ng, refract(d, ng, n1, n2))
+    }
+}
+
+/// [`mirror_normal`] in f32.
+#[inline]
+pub fn mirror_normal_f32(d: Vec3, ns: Vec3, ng: Vec3) -> Vec3 {
+    if (d - ns * (2.0 * d.dot(ns))).dot(ng) > 0.0 {
+        ns
+    } else {
+        ng
+    }
+}
+
+/// [`fresnel_normal`] in f32: (normal, reflectance, transmitted direction).
+#[inline]
+pub fn fresnel_normal_f32(
+    d: Vec3,
+    ns: Vec3,
+    ng: Vec3,
+    n1: f32,
+    n2: f32,
+) -> (Vec3, f32, Option<Vec3>) {
+    let (f, t) = refract_f32(d, ns, n1, n2);
+    let reflected_ok = (d - ns * (2.0 * d.dot(ns))).dot(ng) > 0.0;
+    let transmitted_ok = t.is_none_or(|t| t.dot(ng) < 0.0);
+    if ns == ng || (reflected_ok && transmitted_ok) {
+        (ns, f, t)
+    } else {
+        let (f, t) = refract_f32(d, ng, n1, n2);
+        (ng, f, t)
+    }
+}
+
 /// Refraction at a dielectric boundary.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Refraction {
@@ -89,6 +143,46 @@ pub fn refract_f32(d: Vec3, n: Vec3, n1: f32, n2: f32) -> (f32, Option<Vec3>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn smooth_normals_never_send_a_ray_to_the_wrong_side() {
+        // A grazing ray on a facet whose shading normal leans away from it: about the shading
+        // normal the mirror direction would go below the facet, so the geometric one is used.
+        let ng = DVec3::Z;
+        let ns = DVec3::new(0.3, 0.0, 1.0).normalize();
+        let d = DVec3::new(1.0, 0.0, -0.1).normalize();
+        assert!(
+            reflect(d, ns).dot(ng) < 0.0,
+            "the case must need the fallback"
+        );
+        assert_eq!(mirror_normal(d, ns, ng), ng);
+        // A ray where the shading normal is harmless keeps it.
+        let steep = DVec3::new(0.2, 0.0, -1.0).normalize();
+        assert_eq!(mirror_normal(steep, ns, ng), ns);
+        // Fresnel: both rays on their sides, weights from the same normal.
+        for (d, n1, n2) in [(d, 1.0, 1.5), (steep, 1.0, 1.5), (d, 1.5, 1.0)] {
+            let (n, r) = fresnel_normal(d, ns, ng, n1, n2);
+            assert!(reflect(d, n).dot(ng) > 0.0);
+            if let Some(t) = r.transmitted {
+                assert!(t.dot(ng) < 0.0);
+            }
+            assert_eq!(r, refract(d, n, n1, n2));
+            let (n32, f32_r, _) = fresnel_normal_f32(
+                d.as_vec3(),
+                ns.as_vec3(),
+                ng.as_vec3(),
+                n1 as f32,
+                n2 as f32,
+            );
+            assert!((n32.as_dvec3() - n).length() < 1e-6);
+            assert!((f32_r as f64 - r.reflectance).abs() < 1e-5);
+        }
+        assert_eq!(fresnel_normal(d, ns, ng, 1.0, 1.5).0, ng);
+        assert_eq!(
+            mirror_normal_f32(d.as_vec3(), ns.as_vec3(), ng.as_vec3()),
+            ng.as_vec3()
+        );
+    }
 
     #[test]
     fn normal_incidence_fresnel_of_glass_is_four_percent() {

@@ -11,8 +11,8 @@ use serde::Deserialize;
 
 use super::obj::{self, MeshTransform};
 use super::{
-    Camera, MaterialKind, PointLight, QuadLight, RenderSettings, Scene, frame_bounds,
-    invalid_setting,
+    Camera, LoadOptions, MaterialKind, PointLight, QuadLight, RenderSettings, Scene, frame_mesh,
+    invalid_setting, normals,
 };
 use crate::error::{Error, Result};
 
@@ -101,6 +101,8 @@ struct MeshTable {
     rotate: Option<[f64; 3]>,
     translate: Option<[f64; 3]>,
     material: Option<String>,
+    /// Smoothing angle in degrees (`scene::normals::smooth_normals`); 0 is flat.
+    smooth: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -150,7 +152,7 @@ fn parse_toml(path: &Path, text: &str) -> Result<SceneFile> {
     })
 }
 
-pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
+pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
     let text = super::input::read_text_checked(path, "scene file", super::input::MAX_TEXT_BYTES)?;
     // Counted before parsing: the TOML parser holds a tree of the whole file (some 35 bytes
     // per byte of text), so a file of a million lights is refused before it is built.
@@ -309,7 +311,15 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
                 "scale, rotate and translate must be finite, and scale non-zero",
             ));
         }
-        let mesh = obj::load_mesh(&file, &transform, &mut table, &mut warnings)?;
+        let mut mesh = obj::load_mesh(&file, &transform, &mut table, &mut warnings)?;
+        if let Some(angle) = options.smooth.or(m.smooth) {
+            let key = if options.smooth.is_some() {
+                None
+            } else {
+                key("smooth")
+            };
+            apply_smoothing(path, key, &mut mesh, angle)?;
+        }
         let start = all.triangles.len();
         all.append(mesh);
         if let Some(name) = &m.material {
@@ -335,6 +345,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let super::Rounded {
         triangles,
         materials: triangle_material,
+        normals,
         ..
     } = rounded;
     if triangles.is_empty() {
@@ -377,6 +388,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
     let scene = Scene {
         triangles,
         triangle_material,
+        normals,
         materials,
         lights,
         area_lights,
@@ -384,6 +396,7 @@ pub(super) fn load_scene_file(path: &Path) -> Result<Scene> {
         settings,
         warnings,
         world_offset: offset,
+        framed: false,
     };
     scene
         .check_branching()
@@ -468,12 +481,18 @@ fn apply_material_table(
     Ok(())
 }
 
+/// The vertical field of view of a bare mesh's first view, in degrees.
+pub const BARE_MESH_VFOV: f64 = 40.0;
+
 /// A bare mesh (OBJ or PLY): default settings, a camera framing its bounds, one white light at
 /// the eye.
-pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
+pub(super) fn load_bare_mesh(path: &Path, options: &LoadOptions) -> Result<Scene> {
     let mut table = obj::MaterialTable::default();
     let mut warnings = Vec::new();
-    let mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
+    let mut mesh = obj::load_mesh(path, &MeshTransform::default(), &mut table, &mut warnings)?;
+    if let Some(angle) = options.smooth {
+        apply_smoothing(path, None, &mut mesh, angle)?;
+    }
     let (offset, rounded) = place_and_round(path, mesh, &mut warnings)?;
     let (lo, hi) = rounded
         .bounds
@@ -481,20 +500,25 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
     let super::Rounded {
         triangles,
         materials: triangle_material,
+        normals,
         ..
     } = rounded;
     let probe = Scene {
         triangles,
         triangle_material,
+        normals,
         world_offset: offset,
         materials: Vec::new(),
         lights: Vec::new(),
         area_lights: Vec::new(),
-        camera: frame_bounds(Vec3::ZERO, Vec3::ONE),
+        camera: frame_mesh(&[], Vec3::ZERO, Vec3::ONE, BARE_MESH_VFOV, 1.0),
+        framed: true,
         settings: RenderSettings::default(),
         warnings,
     };
-    let camera = frame_bounds(lo, hi);
+    let s = RenderSettings::default();
+    let aspect = s.width as f64 / s.height as f64;
+    let camera = frame_mesh(&probe.triangles, lo, hi, BARE_MESH_VFOV, aspect);
     Ok(Scene {
         camera,
         lights: vec![PointLight {
@@ -504,6 +528,28 @@ pub(super) fn load_bare_mesh(path: &Path) -> Result<Scene> {
         materials: table.list,
         ..probe
     })
+}
+
+/// Replaces `mesh`'s normals by smoothing at `angle` degrees (0: flat); an angle outside
+/// 0..=180 is an error naming `key` (the `[[mesh]]` key, or none for `--smooth`).
+fn apply_smoothing(
+    path: &Path,
+    key: Option<String>,
+    mesh: &mut obj::LoadedMesh,
+    angle: f64,
+) -> Result<()> {
+    if !(0.0..=normals::MAX_SMOOTH_ANGLE).contains(&angle) {
+        let message = format!(
+            "the smoothing angle must be between 0 and {} degrees, got {angle}",
+            normals::MAX_SMOOTH_ANGLE
+        );
+        return Err(match key {
+            Some(_) => Error::input(path, key, message),
+            None => Error::setting("smooth", message),
+        });
+    }
+    mesh.normals = normals::smooth_normals(&mesh.positions, &mesh.triangles, angle);
+    Ok(())
 }
 
 /// The loaded meshes placed ([`super::place`]) and rounded, with the warnings for what the

@@ -11,6 +11,7 @@ pub mod file;
 pub mod input;
 pub mod light_tables;
 pub mod material;
+pub mod normals;
 pub mod obj;
 pub mod obj_parse;
 pub mod ply;
@@ -276,6 +277,10 @@ pub struct Scene {
     pub triangles: Vec<[Vec3; 3]>,
     /// Index into `materials` for each triangle.
     pub triangle_material: Vec<u32>,
+    /// Shading normals at each triangle's corners (unit, any side: the engines turn them to
+    /// the side of the geometric normal that faces the ray), [`normals::FLAT`] for a triangle
+    /// shaded with its face normal; empty when every triangle is (`normals`).
+    pub normals: Vec<[Vec3; 3]>,
     pub materials: Vec<Material>,
     pub lights: Vec<PointLight>,
     pub area_lights: Vec<QuadLight>,
@@ -286,21 +291,93 @@ pub struct Scene {
     /// Where the scene file's origin went: every position here (triangles, camera, lights) is
     /// the file's position minus this offset (see [`place`]). Zero for most scenes.
     pub world_offset: DVec3,
+    /// The camera was framed automatically (a bare mesh): [`Scene::set_view`] frames it again
+    /// for the image's proportions.
+    pub framed: bool,
+}
+
+/// What a caller may change about how a scene is loaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    /// Smoothing angle in degrees for every mesh, replacing the `[[mesh]] smooth` keys and the
+    /// files' normals (0: flat); `None` keeps what the scene says.
+    pub smooth: Option<f64>,
 }
 
 impl Scene {
     /// Loads a TOML scene file, or a bare mesh (`.obj`, `.ply`) framed with default camera and
     /// light.
     pub fn load(path: &Path) -> Result<Scene> {
+        Self::load_with(path, &LoadOptions::default())
+    }
+
+    /// [`Scene::load`] with `options`.
+    pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Scene> {
         let is_mesh = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("obj") || e.eq_ignore_ascii_case("ply"));
         // Each loader checks the extent from the bounds its rounding pass folded.
         if is_mesh {
-            file::load_bare_mesh(path)
+            file::load_bare_mesh(path, options)
         } else {
-            file::load_scene_file(path)
+            file::load_scene_file(path, options)
         }
+    }
+
+    /// Replaces the camera's eye, look-at point and vertical field of view (each `None` keeps
+    /// the scene's), given in the scene file's coordinates (before [`place`]); call it once the
+    /// image size is set. A camera framed automatically ([`Scene::framed`]) is framed again
+    /// for the image's proportions and the field of view when neither point is given. A point
+    /// light at the old eye (a bare mesh's headlight) moves with the eye. A degenerate view is
+    /// an error naming the `view` setting, and changes nothing.
+    pub fn set_view(
+        &mut self,
+        eye: Option<DVec3>,
+        look_at: Option<DVec3>,
+        vfov: Option<f64>,
+    ) -> Result<()> {
+        let c = self.camera;
+        let vfov = vfov.unwrap_or(c.vfov);
+        let camera = if self.framed && eye.is_none() && look_at.is_none() {
+            if !(vfov > 0.0 && vfov < 180.0) {
+                return Err(Error::setting(
+                    "view",
+                    format!("vfov must be in (0, 180) degrees, got {vfov}"),
+                ));
+            }
+            let (lo, hi) = self.bounds().unwrap_or((Vec3::ZERO, Vec3::ONE));
+            let s = &self.settings;
+            frame_mesh(
+                &self.triangles,
+                lo,
+                hi,
+                vfov,
+                s.width as f64 / s.height as f64,
+            )
+        } else {
+            let placed = |p: DVec3| p - self.world_offset;
+            Camera::new(
+                eye.map_or(c.eye, placed),
+                look_at.map_or(c.look_at, placed),
+                c.up,
+                vfov,
+            )
+            .map_err(|m| Error::setting("view", m))?
+        };
+        let new_eye = camera.eye;
+        let old_eye = c.eye.as_vec3();
+        for light in &mut self.lights {
+            if light.position == old_eye {
+                light.position = new_eye.as_vec3();
+            }
+        }
+        self.camera = camera;
+        Ok(())
+    }
+
+    /// Whether some triangle has shading normals of its own.
+    pub fn has_shading_normals(&self) -> bool {
+        !self.normals.is_empty()
     }
 
     /// Axis-aligned bounds of all triangles (min, max), or `None` for an empty scene.
@@ -390,6 +467,8 @@ pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
 pub struct Rounded {
     pub triangles: Vec<[Vec3; 3]>,
     pub materials: Vec<u32>,
+    /// The kept triangles' shading normals (empty when flat).
+    pub normals: Vec<[Vec3; 3]>,
     /// Triangles that rounding made zero-area, dropped.
     pub dropped: usize,
     /// Triangles beyond [`MAX_COORDINATE`], dropped.
@@ -444,15 +523,19 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
     drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
-    let mut mats = mesh.materials;
+    let (mut mats, mut normals) = (mesh.materials, mesh.normals);
     if dropped + too_far > 0 {
         keep_kept(&mut out, &fate);
         keep_kept(&mut mats, &fate);
+        if !normals.is_empty() {
+            keep_kept(&mut normals, &fate);
+        }
     }
     Rounded {
         bounds: (!out.is_empty()).then_some((lo, hi)),
         triangles: out,
         materials: mats,
+        normals,
         dropped,
         too_far,
     }
@@ -478,16 +561,89 @@ pub(crate) fn keep_kept<T>(v: &mut Vec<T>, fate: &[u8]) {
     v.retain(|_| keep.next().unwrap_or(false));
 }
 
-/// A camera framing `bounds` from the front (+z side), slightly above, with a 40 degree field of
-/// view: used for bare OBJ files.
-pub fn frame_bounds(lo: Vec3, hi: Vec3) -> Camera {
-    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-    let centre = (lo + hi) * 0.5;
-    let radius = ((hi - lo).length() * 0.5).max(1e-6);
-    let vfov: f64 = 40.0;
-    let distance = radius / (vfov.to_radians() * 0.5).sin();
-    let eye = centre + DVec3::new(0.0, 0.25, 1.0).normalize() * distance;
-    Camera::new(eye, centre, DVec3::Y, vfov).expect("a framed camera is never degenerate")
+/// The first view of a bare mesh: from the front (+z), 30 degrees to the right (+x) and 20
+/// degrees above (+y up, as OBJ files are written), with a vertical field of view of `vfov`
+/// degrees, as close as every vertex of `triangles` allows in an image of `aspect` (width
+/// over height) with a 5 % margin each side, and the model centred. A three-quarter view
+/// shows the model's depth, which a view along an axis hides.
+///
+/// The camera looks along −`dir` from `look_at + dir·D`, `look_at = c + a·right + b·up` for
+/// the bounds' centre `c`. A vertex at `c + q` with frame coordinates (x, y, z) = (q·right,
+/// q·up, q·dir) is in the frame when |x − a| ≤ t·(D − z) and |y − b| ≤ t_v·(D − z), t_v the
+/// frame's half-height over its distance and t = t_v·aspect its half-width's. For a fixed D some `a` fits every vertex iff
+/// max(x − t(D − z)) ≤ min(x + t(D − z)): the smallest such D is
+/// (max(x/t + z) + max(−x/t + z))/2, and the middle of the interval,
+/// a = (max(x + tz) + min(x − tz))/2, centres the model; the same for y, t_v and b.
+pub fn frame_mesh(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3, vfov: f64, aspect: f64) -> Camera {
+    let centre = (lo.as_dvec3() + hi.as_dvec3()) * 0.5;
+    let (azimuth, elevation) = (30f64.to_radians(), 20f64.to_radians());
+    let dir = DVec3::new(
+        azimuth.sin() * elevation.cos(),
+        elevation.sin(),
+        azimuth.cos() * elevation.cos(),
+    );
+    let right = DVec3::Y.cross(dir).normalize();
+    let up = dir.cross(right);
+    let tv = (vfov.to_radians() * 0.5).tan() / 1.1;
+    let th = tv * aspect;
+    // Per axis (x with th, y with tv): max(u/t + z), max(−u/t + z), max(u + tz), −min(u − tz).
+    type Extremes = [f64; 8];
+    let of_vertex = |v: Vec3| -> Extremes {
+        let q = v.as_dvec3() - centre;
+        let (x, y, z) = (q.dot(right), q.dot(up), q.dot(dir));
+        [
+            x / th + z,
+            -x / th + z,
+            x + th * z,
+            -(x - th * z),
+            y / tv + z,
+            -y / tv + z,
+            y + tv * z,
+            -(y - tv * z),
+        ]
+    };
+    let join = |a: Extremes, b: Extremes| std::array::from_fn(|k| a[k].max(b[k]));
+    let e = triangles
+        .par_iter()
+        .map(|tri| {
+            join(
+                join(of_vertex(tri[0]), of_vertex(tri[1])),
+                of_vertex(tri[2]),
+            )
+        })
+        .reduce(|| [f64::NEG_INFINITY; 8], join);
+    let extent = (hi - lo).max_element() as f64;
+    if triangles.is_empty() || !e.iter().all(|v| v.is_finite()) {
+        return Camera::new(centre + dir * (1.0 + extent), centre, DVec3::Y, vfov)
+            .expect("a framed camera is never degenerate");
+    }
+    let distance = ((e[0] + e[1]) * 0.5).max((e[4] + e[5]) * 0.5);
+    let distance = distance.max(1e-6 * (1.0 + extent));
+    let (mut a, mut b) = ((e[2] - e[3]) * 0.5, (e[6] - e[7]) * 0.5);
+    // The axis that sets the distance is centred on the screen by the choice above; the other
+    // only within its slack: centre its projection (x − a)/(D − z) too, in a few steps (each
+    // shift changes the projection a little; the extent fits, so centring keeps it inside).
+    for _ in 0..4 {
+        let screen = |v: Vec3| {
+            let q = v.as_dvec3() - centre;
+            let depth = distance - q.dot(dir);
+            [(q.dot(right) - a) / depth, (q.dot(up) - b) / depth]
+        };
+        let bounds = |v: Vec3| {
+            let [x, y] = screen(v);
+            [x, -x, y, -y]
+        };
+        let join4 = |p: [f64; 4], q: [f64; 4]| std::array::from_fn(|k| p[k].max(q[k]));
+        let m = triangles
+            .par_iter()
+            .map(|tri| join4(join4(bounds(tri[0]), bounds(tri[1])), bounds(tri[2])))
+            .reduce(|| [f64::NEG_INFINITY; 4], join4);
+        a += (m[0] - m[1]) * 0.5 * distance;
+        b += (m[2] - m[3]) * 0.5 * distance;
+    }
+    let look_at = centre + right * a + up * b;
+    Camera::new(look_at + dir * distance, look_at, DVec3::Y, vfov)
+        .expect("a framed camera is never degenerate")
 }
 
 pub(crate) fn invalid_setting(file: &Path, key: &str, message: String) -> Error {

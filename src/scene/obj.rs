@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::input;
 use super::material::{Material, MaterialKind};
-use super::obj_parse::{Statement, parse_obj, quote};
+use super::obj_parse::{NO_INDEX, Statement, parse_obj, quote};
+use super::{input, normals};
 use crate::error::{Error, Result};
 
 /// All materials of a scene, looked up by name. The first definition of a name wins.
@@ -100,6 +100,8 @@ pub struct LoadedMesh {
     pub positions: Vec<DVec3>,
     pub triangles: Vec<[u32; 3]>,
     pub materials: Vec<u32>,
+    /// Shading normals per triangle (`super::normals`), or empty when the mesh is flat.
+    pub normals: Vec<[Vec3; 3]>,
 }
 
 impl LoadedMesh {
@@ -131,7 +133,12 @@ impl LoadedMesh {
                 mut positions,
                 mut triangles,
                 mut materials,
+                mut normals,
             } = other;
+            if !(normals.is_empty() && mine.normals.is_empty()) {
+                normals = normals::or_flat(normals, triangles.len());
+                normals.splice(0..0, normals::or_flat(mine.normals, mine.triangles.len()));
+            }
             positions.extend(mine.positions);
             triangles.splice(0..0, mine.triangles.iter().map(|t| t.map(|i| i + shift)));
             materials.splice(0..0, mine.materials);
@@ -139,8 +146,15 @@ impl LoadedMesh {
                 positions,
                 triangles,
                 materials,
+                normals,
             };
         } else {
+            if !(self.normals.is_empty() && other.normals.is_empty()) {
+                let count = self.triangles.len();
+                self.normals = normals::or_flat(std::mem::take(&mut self.normals), count);
+                let theirs = other.triangles.len();
+                self.normals.extend(normals::or_flat(other.normals, theirs));
+            }
             let base = self.positions.len() as u32;
             self.positions.extend(other.positions);
             self.triangles
@@ -222,14 +236,33 @@ pub fn load_obj(
             material_of.resize(end, id);
         }
     }
+    let file_normals = FileNormals {
+        normals: &parsed.normals,
+        corners: parsed.triangle_normals,
+    };
     Ok(transform_mesh(
         path,
         &parsed.positions,
         parsed.triangles,
         material_of,
+        file_normals,
         transform,
         warnings,
     ))
+}
+
+/// A mesh file's vertex normals: the normals, and each triangle's corner indices into them
+/// ([`NO_INDEX`] for none; empty when the file names none).
+pub struct FileNormals<'a> {
+    pub normals: &'a [[f32; 3]],
+    pub corners: Vec<[u32; 3]>,
+}
+
+impl FileNormals<'_> {
+    pub const NONE: FileNormals<'static> = FileNormals {
+        normals: &[],
+        corners: Vec::new(),
+    };
 }
 
 /// Loads a mesh file by its extension: `.ply` ([`super::ply`]; every face gets the default grey
@@ -255,6 +288,7 @@ pub fn load_mesh(
         &ply.positions,
         ply.triangles,
         material,
+        FileNormals::NONE,
         transform,
         warnings,
     ))
@@ -366,10 +400,25 @@ pub(super) fn transform_mesh(
     positions: &[[f32; 3]],
     mut triangles: Vec<[u32; 3]>,
     mut materials: Vec<u32>,
+    file_normals: FileNormals,
     transform: &MeshTransform,
     warnings: &mut Vec<String>,
 ) -> LoadedMesh {
     let m = transform.matrix();
+    let mut normals = Vec::new();
+    if !file_normals.corners.is_empty() {
+        let bad;
+        (normals, bad) = normals::file_normals(m, file_normals.normals, &file_normals.corners);
+        if bad > 0 {
+            warnings.push(format!(
+                "{}: {bad} triangle(s) have a corner without a usable vertex normal (none named, index out of range, zero length or not finite): they are shaded flat",
+                path.display()
+            ));
+        }
+        if bad == normals.len() {
+            normals.clear();
+        }
+    }
     let positions: Vec<DVec3> = positions
         .par_iter()
         .map(|&p| m * DVec3::from(p.map(f64::from)) + transform.translate)
@@ -396,6 +445,9 @@ pub(super) fn transform_mesh(
     if non_finite + zero_area > 0 {
         super::keep_kept(&mut triangles, &fate);
         super::keep_kept(&mut materials, &fate);
+        if !normals.is_empty() {
+            super::keep_kept(&mut normals, &fate);
+        }
     }
     if non_finite > 0 {
         warnings.push(format!(
@@ -413,6 +465,7 @@ pub(super) fn transform_mesh(
         positions,
         triangles,
         materials,
+        normals,
     }
 }
 
@@ -480,7 +533,11 @@ pub fn load_obj_tobj(
         .filter(|n| !n.is_empty());
     warn_undefined(path, used, mtl_missing, &materials, warnings);
 
+    // tobj gives a corner without a normal its previous corner's: which corners name one is
+    // read from the text (the faces, fanned, in tobj's triangle order).
+    let named = corners_naming_normals(&text);
     let (mut positions, mut triangles, mut material_of) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut normals, mut normal_corners) = (Vec::new(), Vec::new());
     for model in &models {
         let mesh = &model.mesh;
         let material = match mesh.material_id {
@@ -488,20 +545,65 @@ pub fn load_obj_tobj(
             _ => table.default_id(),
         };
         let base = positions.len() as u32;
+        let normal_base = (normals.len() / 3) as u32;
         positions.extend(mesh.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
-        for tri in mesh.indices.chunks_exact(3) {
+        normals.extend_from_slice(&mesh.normals);
+        for (k, tri) in mesh.indices.chunks_exact(3).enumerate() {
+            if !named.is_empty() {
+                let named = named[triangles.len()];
+                let corner = |c: usize| match mesh.normal_indices.get(3 * k + c) {
+                    _ if !named[c] => NO_INDEX,
+                    Some(&i) => normal_base + i,
+                    // Named, but the file has no normals: out of range.
+                    None => NO_INDEX - 1,
+                };
+                normal_corners.push([corner(0), corner(1), corner(2)]);
+            }
             triangles.push([tri[0] + base, tri[1] + base, tri[2] + base]);
             material_of.push(material);
         }
     }
+    let normals: Vec<[f32; 3]> = normals
+        .chunks_exact(3)
+        .map(|n| [n[0], n[1], n[2]])
+        .collect();
+    let file_normals = FileNormals {
+        normals: &normals,
+        corners: normal_corners,
+    };
     Ok(transform_mesh(
         path,
         &positions,
         triangles,
         material_of,
+        file_normals,
         transform,
         warnings,
     ))
+}
+
+/// For every triangle of the text's faces (fanned from the first corner), whether each corner
+/// names a normal (`v//vn`, `v/vt/vn`); empty when none does.
+fn corners_naming_normals(text: &str) -> Vec<[bool; 3]> {
+    let mut out = Vec::new();
+    let mut any = false;
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        if words.next() != Some("f") {
+            continue;
+        }
+        let corners: Vec<bool> = words
+            .map(|w| w.split('/').nth(2).is_some_and(|n| !n.is_empty()))
+            .collect();
+        any |= corners.iter().any(|&c| c);
+        for i in 1..corners.len().saturating_sub(1) {
+            out.push([corners[0], corners[i], corners[i + 1]]);
+        }
+    }
+    if !any {
+        out.clear();
+    }
+    out
 }
 
 /// Where an MTL file's statements are, to name the line of a value that is ignored: for each
@@ -817,9 +919,19 @@ mod tests {
             positions: (0..n + 2).map(|i| DVec3::new(x, i as f64, 0.0)).collect(),
             triangles: (0..n).map(|i| [i, i + 1, i + 2]).collect(),
             materials: (0..n).map(|i| i + x as u32).collect(),
+            // Only the second mesh is smooth.
+            normals: if x > 150.0 {
+                (0..n).map(|i| [Vec3::splat(i as f32 + 1.0); 3]).collect()
+            } else {
+                Vec::new()
+            },
         };
         for (a, b) in [(2, 9), (9, 2), (5, 5)] {
             let (first, second) = (mesh(a, 100.0), mesh(b, 200.0));
+            let want_n: Vec<[Vec3; 3]> = (0..a)
+                .map(|_| normals::FLAT)
+                .chain((0..b).map(|i| [Vec3::splat(i as f32 + 1.0); 3]))
+                .collect();
             let want: Vec<_> = first
                 .corners()
                 .into_iter()
@@ -836,6 +948,7 @@ mod tests {
             all.append(second);
             assert_eq!(all.corners(), want, "{a} then {b}");
             assert_eq!(all.materials, want_m);
+            assert_eq!(all.normals, want_n);
         }
     }
 

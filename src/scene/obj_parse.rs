@@ -24,13 +24,44 @@ pub enum Statement {
     UseMtl(String),
 }
 
-/// A parsed OBJ: positions, triangles as position indices (checked to be in range), and the
-/// material statements with the number of triangles read before each.
+/// A parsed OBJ: positions, triangles as position indices (checked to be in range), the
+/// vertex normals and which of them each triangle's corners name, and the material statements
+/// with the number of triangles read before each.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ObjText {
     pub positions: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
+    /// The `vn` statements, in order.
+    pub normals: Vec<[f32; 3]>,
+    /// Per triangle, the `normals` index of each corner ([`NO_INDEX`] for a corner without
+    /// one); empty when no face of the file names a normal (most large meshes), so that such
+    /// files cost nothing for it.
+    pub triangle_normals: Vec<[u32; 3]>,
     pub statements: Vec<(usize, Statement)>,
+}
+
+/// A face corner that names no normal, in [`ObjText::triangle_normals`].
+pub const NO_INDEX: u32 = u32::MAX;
+
+impl ObjText {
+    /// Appends the fan of a face's corners (positions `corners`, normals `normals`, one per
+    /// corner), keeping `triangle_normals` empty until some corner names a normal.
+    fn push_face(&mut self, corners: &[u32], normals: &[u32]) {
+        let named = normals.iter().any(|&n| n != NO_INDEX);
+        if named {
+            self.triangle_normals
+                .resize(self.triangles.len(), [NO_INDEX; 3]);
+        }
+        let keep = named || !self.triangle_normals.is_empty();
+        for i in 1..corners.len() - 1 {
+            self.triangles
+                .push([corners[0], corners[i], corners[i + 1]]);
+            if keep {
+                self.triangle_normals
+                    .push([normals[0], normals[i], normals[i + 1]]);
+            }
+        }
+    }
 }
 
 /// A problem with the text: the 1-based line and what is wrong.
@@ -169,10 +200,20 @@ fn join(parts: Vec<ObjText>) -> ObjText {
         .reserve_exact(parts.iter().map(|p| p.positions.len()).sum());
     out.triangles
         .reserve_exact(parts.iter().map(|p| p.triangles.len()).sum());
+    let named = parts.iter().any(|p| !p.triangle_normals.is_empty());
     for p in parts {
         let before = out.triangles.len();
         out.positions.extend_from_slice(&p.positions);
         out.triangles.extend_from_slice(&p.triangles);
+        out.normals.extend_from_slice(&p.normals);
+        if named {
+            // A chunk's normal indices are empty or cover all its triangles.
+            out.triangle_normals.resize(
+                before + p.triangles.len() - p.triangle_normals.len(),
+                [NO_INDEX; 3],
+            );
+            out.triangle_normals.extend_from_slice(&p.triangle_normals);
+        }
         out.statements
             .extend(p.statements.into_iter().map(|(t, s)| (before + t, s)));
     }
@@ -340,13 +381,20 @@ fn fast_vertex(rest: &str) -> Option<[f32; 3]> {
 
 /// The corners of a face line (after `f `) in the plainest form: at least three corners
 /// `v`, `v/vt`, `v//vn` or `v/vt/vn` of 1-based indices below 2³², separated by ASCII
-/// blanks; updates the largest index of each kind. `false` (with `max_index` untouched) sends
-/// the line to the general path, which accepts the same lines with the same result.
+/// blanks, into `corners` (positions) and `normals` (0-based, [`NO_INDEX`] where a corner
+/// has none); updates the largest index of each kind. `false` (with `max_index` untouched)
+/// sends the line to the general path, which accepts the same lines with the same result.
 #[inline]
-fn fast_face(rest: &str, corners: &mut Vec<u32>, max_index: &mut [i64; 3]) -> bool {
+fn fast_face(
+    rest: &str,
+    corners: &mut Vec<u32>,
+    normals: &mut Vec<u32>,
+    max_index: &mut [i64; 3],
+) -> bool {
     let b = rest.as_bytes();
     let blank = |c: u8| c == b' ' || c == b'\t';
     corners.clear();
+    normals.clear();
     let mut seen = [-1i64; 3];
     let mut i = 0;
     loop {
@@ -377,8 +425,10 @@ fn fast_face(rest: &str, corners: &mut Vec<u32>, max_index: &mut [i64; 3]) -> bo
                     return false;
                 }
                 seen[slot] = seen[slot].max(x as i64 - 1);
-                if slot == 0 {
-                    corners.push((x - 1) as u32);
+                match slot {
+                    0 => corners.push((x - 1) as u32),
+                    2 => normals.push((x - 1) as u32),
+                    _ => {}
                 }
             }
             if i < b.len() && b[i] == b'/' {
@@ -394,6 +444,9 @@ fn fast_face(rest: &str, corners: &mut Vec<u32>, max_index: &mut [i64; 3]) -> bo
         // A corner ends at a blank or the line's end; anything else takes the general path.
         if i < b.len() && !blank(b[i]) {
             return false;
+        }
+        if normals.len() < corners.len() {
+            normals.push(NO_INDEX);
         }
     }
     if corners.len() < 3 {
@@ -449,7 +502,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
     let base = known.map_or(Counts::default(), |k| k.0);
     let (mut v, mut vt, mut vn) = (base.v, base.vt, base.vn);
     let mut max_index = [-1i64; 3];
-    let mut corners: Vec<u32> = Vec::new();
+    let (mut corners, mut normals): (Vec<u32>, Vec<u32>) = (Vec::new(), Vec::new());
     for (k, line) in lines(text).enumerate() {
         // The common lines (`v x y z`, `f a b c` with 1-based indices) in a few byte steps;
         // anything else, or anything unusual in them, takes the general path below.
@@ -463,12 +516,19 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     v += 1;
                     continue;
                 }
-                if b[0] == b'f' && fast_face(&line[2..], &mut corners, &mut max_index) {
-                    for i in 1..corners.len() - 1 {
-                        out.triangles.push([corners[0], corners[i], corners[i + 1]]);
-                    }
+                if b[0] == b'f' && fast_face(&line[2..], &mut corners, &mut normals, &mut max_index)
+                {
+                    out.push_face(&corners, &normals);
                     continue;
                 }
+            }
+            if b.len() > 3
+                && b[..3] == *b"vn "
+                && let Some(n) = fast_vertex(&line[3..])
+            {
+                out.normals.push(n);
+                vn += 1;
+                continue;
             }
         }
         let fail = |message: String| {
@@ -516,8 +576,15 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
             }
             Some(key @ ("vt" | "vn")) => {
                 let need = if key == "vt" { 2 } else { 3 };
-                let ok = words.take(need).filter(|w| parse_f32(w).is_some()).count() == need;
-                if !ok {
+                let mut values = [0.0f32; 3];
+                let mut ok = 0;
+                for (value, w) in values.iter_mut().zip(words.take(need)) {
+                    if let Some(x) = parse_f32(w) {
+                        *value = x;
+                        ok += 1;
+                    }
+                }
+                if ok != need {
                     let what = if key == "vt" {
                         "texture coordinate"
                     } else {
@@ -531,11 +598,13 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                 if key == "vt" {
                     vt += 1;
                 } else {
+                    out.normals.push(values);
                     vn += 1;
                 }
             }
             Some("f") => {
                 corners.clear();
+                normals.clear();
                 for word in words {
                     let mut parts = word.split('/');
                     let mut index = |slot: usize, seen: usize| -> Result<Option<u32>, ChunkFail> {
@@ -579,7 +648,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         unreachable!("split yields at least one part")
                     };
                     index(1, vt)?;
-                    index(2, vn)?;
+                    let normal = index(2, vn)?;
                     if parts.next().is_some() {
                         return Err(fail(format!(
                             "bad face corner `{}` in `{}`: at most v/vt/vn",
@@ -588,6 +657,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         )));
                     }
                     corners.push(p);
+                    normals.push(normal.unwrap_or(NO_INDEX));
                 }
                 if corners.len() < 3 {
                     return Err(fail(format!(
@@ -595,9 +665,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         quote(line)
                     )));
                 }
-                for k in 1..corners.len() - 1 {
-                    out.triangles.push([corners[0], corners[k], corners[k + 1]]);
-                }
+                out.push_face(&corners, &normals);
             }
             Some("mtllib") => {
                 let rest = line.split_once(' ').unwrap_or_default().1.trim();
@@ -670,6 +738,25 @@ mod tests {
         }
         let ok = parse_obj(&bad.as_bytes()[..bad.len() - 9]).unwrap();
         assert_eq!(ok.statements, vec![(0, Statement::UseMtl("a".into()))]);
+    }
+
+    #[test]
+    fn normal_indices_resolve_and_pad_across_chunks() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nvn 0 0 1\nvn 0 1 0\n\
+                    f 1//1 2//-1 3//2 4//1\nf 1 2 3\nf 2/1/2 3 4\nvt 0 0\n";
+        let whole = parse_obj(text.as_bytes()).unwrap();
+        assert_eq!(whole.normals, vec![[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]);
+        let none = NO_INDEX;
+        assert_eq!(
+            whole.triangle_normals,
+            vec![[none; 3], [0, 1, 1], [0, 1, 0], [none; 3], [1, none, none]]
+        );
+        for size in 1..text.len() {
+            assert_eq!(parse_obj_in_chunks(text.as_bytes(), size).unwrap(), whole);
+        }
+        // No face names a normal: nothing is stored for them.
+        let plain = parse_obj(b"vn 0 0 1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert!(plain.triangle_normals.is_empty());
     }
 
     #[test]
@@ -817,13 +904,17 @@ mod tests {
                 text.push_str(["\n", "\r\n", " \n"][next(3)]);
             }
             text.push_str("vt 0 0\nvn 0 0 1\n");
+            if next(2) == 0 {
+                text.push_str("vn 0 1 0\nvn 1 0 0\n");
+            }
             let chunks = split_at_lines(text.as_bytes(), CHUNK_BYTES);
             // Bits, so that NaN coordinates compare equal.
             let bits = |r: Result<ObjText, ParseError>| {
                 r.map(|t| {
                     let p: Vec<[u32; 3]> =
                         t.positions.iter().map(|p| p.map(f32::to_bits)).collect();
-                    (p, t.triangles, t.statements)
+                    let n: Vec<[u32; 3]> = t.normals.iter().map(|p| p.map(f32::to_bits)).collect();
+                    (p, t.triangles, n, t.triangle_normals, t.statements)
                 })
             };
             assert_eq!(

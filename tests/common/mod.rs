@@ -68,6 +68,7 @@ pub fn scene(
     Scene {
         triangles,
         triangle_material,
+        normals: Vec::new(),
         materials,
         lights,
         area_lights: Vec::new(),
@@ -75,6 +76,7 @@ pub fn scene(
         settings,
         warnings: Vec::new(),
         world_offset: glam::DVec3::ZERO,
+        framed: false,
     }
 }
 

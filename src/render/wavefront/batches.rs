@@ -69,8 +69,13 @@ impl RayBatch {
 #[derive(Default)]
 pub(super) struct SurfaceSoa {
     pub(super) p: [Vec<f32>; 3],
-    /// Geometric normal turned to face the incoming ray.
+    /// Shading normal turned to the side the incoming ray meets: the geometric normal, or in
+    /// scenes with shading normals (`Prepared::smooth`) the interpolated one.
     pub(super) n: [Vec<f32>; 3],
+    /// Scenes with shading normals only (else empty: `n` and `p` are these): the geometric
+    /// normal facing the ray, and the point shadow rays leave from (`shade::smooth_lanes`).
+    pub(super) ng: [Vec<f32>; 3],
+    pub(super) shadow_p: [Vec<f32>; 3],
     pub(super) d: [Vec<f32>; 3],
     /// How far spawned rays start off the surface (the offset rule, computed once per hit).
     pub(super) offset: Vec<f32>,
@@ -95,9 +100,17 @@ pub(super) struct SurfaceInfo {
 }
 
 impl SurfaceSoa {
-    /// Room for `n` surfaces padded to whole packets; the arrays only grow.
-    pub(super) fn reset(&mut self, n: usize, lanes: usize) {
+    /// Room for `n` surfaces padded to whole packets (with the smooth-shading arrays when
+    /// `smooth`); the arrays only grow.
+    pub(super) fn reset(&mut self, n: usize, lanes: usize, smooth: bool) {
         let cap = n.next_multiple_of(lanes);
+        if smooth {
+            for a in self.ng.iter_mut().chain(self.shadow_p.iter_mut()) {
+                if a.len() < cap {
+                    a.resize(cap, 0.0);
+                }
+            }
+        }
         let arrays = self
             .p
             .iter_mut()
@@ -127,6 +140,29 @@ impl SurfaceSoa {
 
     pub(super) fn n(&self, j: usize) -> Vec3 {
         Vec3::new(self.n[0][j], self.n[1][j], self.n[2][j])
+    }
+
+    /// The geometric normal facing the ray (the shading normal in flat scenes).
+    pub(super) fn ng(&self, j: usize, smooth: bool) -> Vec3 {
+        let a = if smooth { &self.ng } else { &self.n };
+        Vec3::new(a[0][j], a[1][j], a[2][j])
+    }
+
+    /// Where shadow rays leave from, before the offset (the hit point in flat scenes).
+    pub(super) fn shadow_p(&self, j: usize, smooth: bool) -> Vec3 {
+        let a = if smooth { &self.shadow_p } else { &self.p };
+        Vec3::new(a[0][j], a[1][j], a[2][j])
+    }
+
+    /// The geometric-normal and shadow-point arrays the passes read: the smooth ones, or `n`
+    /// and `p`.
+    pub(super) fn geometric(&self, smooth: bool) -> ([&[f32]; 3], [&[f32]; 3]) {
+        let (n, p) = if smooth {
+            (&self.ng, &self.shadow_p)
+        } else {
+            (&self.n, &self.p)
+        };
+        (n.each_ref().map(|v| &v[..]), p.each_ref().map(|v| &v[..]))
     }
 
     pub(super) fn d(&self, j: usize) -> Vec3 {

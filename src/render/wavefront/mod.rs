@@ -49,7 +49,7 @@ use super::effects::{
 use super::offset::{offset_distance, offset_distance_lanes, shadow_segment};
 use super::sampling::pixel_sample;
 use super::sampling::{child_key, root_key, slot};
-use super::shading::refract_f32;
+use super::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32};
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
@@ -160,6 +160,7 @@ fn finish_render(
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
         accel_bytes: prepared.accel.bytes()
+            + std::mem::size_of_val(&prepared.scene.normals[..])
             + prepared
                 .shadow_accel
                 .iter()

@@ -34,13 +34,14 @@ pub(super) struct ShadeMaterial {
 
 impl ShadeMaterial {
     /// The share of the diffuse part a hit keeps: 1, or for a physical Fresnel mirror what
-    /// its reflection leaves, 1 − F, met along `d` with normal `n` facing the ray.
-    pub(super) fn diffuse_share(&self, d: Vec3, n: Vec3, entering: bool) -> f32 {
+    /// its reflection leaves, 1 − F, met along `d` with shading normal `n` and geometric
+    /// normal `ng` facing the ray (`shading::fresnel_normal`).
+    pub(super) fn diffuse_share(&self, d: Vec3, n: Vec3, ng: Vec3, entering: bool) -> f32 {
         if !self.fresnel_diffuse {
             return 1.0;
         }
         let (n1, n2) = refraction_indices(entering, self.ni);
-        1.0 - refract_f32(d, n, n1, n2).0
+        1.0 - fresnel_normal_f32(d, n, ng, n1, n2).1
     }
 }
 
@@ -67,6 +68,9 @@ pub struct Prepared<'s> {
     pub(super) glossy: bool,
     /// Whitted batches are regrouped by direction octant before tracing (large scenes).
     pub(super) regroup_whitted: bool,
+    /// Some triangle has shading normals: surfaces carry a geometric normal and a shadow
+    /// point apart from the shading normal and the hit point.
+    pub(super) smooth: bool,
     /// Physical mode with a Fresnel mirror of some diffuse colour: its diffuse part is scaled
     /// per hit by what the reflection leaves, 1 − F.
     pub(super) fresnel_diffuse: bool,
@@ -220,6 +224,10 @@ impl<'s> Prepared<'s> {
             glossy,
             fresnel_diffuse,
             regroup_whitted,
+            smooth: scene
+                .normals
+                .iter()
+                .any(|n| !crate::scene::normals::is_flat(n)),
             options,
         }
     }

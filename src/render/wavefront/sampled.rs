@@ -94,12 +94,13 @@ fn scattered_chunk<L: Lanes>(
             let pk = pixel_key(prep, sc.tile, si.pixel);
             let key = batch.keys[j];
             let (p, n, d) = (sf.p(j), sf.n(j), sf.d(j));
-            let so = p + n * sf.offset[j];
-            let (n64, so64) = (n.as_dvec3(), so.as_dvec3());
+            let ng = sf.ng(j, prep.smooth);
+            let so = sf.shadow_p(j, prep.smooth) + ng * sf.offset[j];
+            let (n64, ng64, so64) = (n.as_dvec3(), ng.as_dvec3(), so.as_dvec3());
             if ao > 0 && m.ambient != Vec3::ZERO {
                 let share = si.weight * m.ambient / ao as f32;
                 for i in 0..ao {
-                    let dir = occlusion_direction(&pk, key, i, n64).as_vec3();
+                    let dir = occlusion_direction(&pk, key, i, ng64).as_vec3();
                     rays.set(k, so, dir, s.ao_distance);
                     ex.pixel.push(si.pixel);
                     ex.contribution.push(share);
@@ -111,7 +112,7 @@ fn scattered_chunk<L: Lanes>(
                 p: p.as_dvec3(),
                 n: n64,
                 d: d.as_dvec3(),
-                kd: (m.kd * m.diffuse_share(d, n, si.entering)).as_dvec3(),
+                kd: (m.kd * m.diffuse_share(d, n, ng, si.entering)).as_dvec3(),
                 ks: m.ks.as_dvec3(),
                 ns: m.ns as f64,
                 highlight: m.ks_light != Vec3::ZERO,

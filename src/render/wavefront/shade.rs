@@ -8,10 +8,22 @@ use super::*;
 /// Adds the background, constant colours and ambient terms of the current batch's rays, and
 /// fills `sc.surfaces` (one per ray), `L` rays at a time: a scalar gather of each lane's
 /// triangle and material, then the geometry in SIMD.
+#[inline]
+pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+    if prep.smooth {
+        gather_surfaces_as::<L, true>(prep, sc, level)
+    } else {
+        gather_surfaces_as::<L, false>(prep, sc, level)
+    }
+}
+
+/// [`gather_surfaces`] compiled for scenes with shading normals (`SMOOTH`) or without (whose
+/// code is then what it was before shading normals existed: measured 5 % faster on the seed
+/// room than one version testing a flag).
 #[inline(never)]
 // The lane index addresses a dozen per-lane arrays at once; an iterator would hide that.
 #[allow(clippy::needless_range_loop)]
-pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
@@ -19,10 +31,16 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
     let count = batch.len();
     let sf = &mut sc.surfaces;
     let accum = &mut sc.accum[..];
-    sf.reset(count, L::N);
+    let smooth = SMOOTH;
+    sf.reset(count, L::N, smooth);
     // Every array as a slice bound once: reached through the structs, each store made the
     // compiler reload the other arrays' pointers.
     let (out_p, out_n, out_d) = (slices(&mut sf.p), slices(&mut sf.n), slices(&mut sf.d));
+    let (out_ng, out_shadow_p) = (slices(&mut sf.ng), slices(&mut sf.shadow_p));
+    let corner_normals = &prep.scene.normals[..];
+    // Smooth scenes, per lane: the triangle (v0, e1, e2) and its corner normals (9 + 9), and
+    // whether it has normals of its own.
+    let mut gs = [[0.0f32; 16]; 19];
     let (out_kd, out_ks) = (slices(&mut sf.w_kd), slices(&mut sf.w_ks));
     let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
     let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
@@ -35,6 +53,9 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
         let lanes = (count - start).min(L::N);
         for row in g.iter_mut() {
             row[..L::N].fill(0.0);
+        }
+        if smooth {
+            gs[18][..L::N].fill(0.0);
         }
         for lane in 0..lanes {
             let i = start + lane;
@@ -68,6 +89,20 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
                         g[10 + k][lane] = w[k];
                     }
                     g[9][lane] = m.ns;
+                    if smooth {
+                        let corners = &corner_normals[tri_source[t] as usize];
+                        if !crate::scene::normals::is_flat(corners) {
+                            for k in 0..3 {
+                                gs[k][lane] = tris.v0[k][t];
+                                gs[3 + k][lane] = tris.e1[k][t];
+                                gs[6 + k][lane] = tris.e2[k][t];
+                                for (c, corner) in corners.iter().enumerate() {
+                                    gs[9 + 3 * c + k][lane] = corner[k];
+                                }
+                            }
+                            gs[18][lane] = 1.0;
+                        }
+                    }
                 }
             }
             out_info[i] = SurfaceInfo {
@@ -93,10 +128,20 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
             .max(p[2].abs())
             .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
         let offset = offset_distance_lanes(magnitude);
+        let ns = if smooth {
+            let (ns, shadow_p) = smooth_lanes::<L>(&gs, o, d, p, nf);
+            for k in 0..3 {
+                nf[k].store(&mut out_ng[k][start..]);
+                shadow_p[k].store(&mut out_shadow_p[k][start..]);
+            }
+            ns
+        } else {
+            nf
+        };
         for k in 0..3 {
             let w = L::load(&g[10 + k]);
             p[k].store(&mut out_p[k][start..]);
-            nf[k].store(&mut out_n[k][start..]);
+            ns[k].store(&mut out_n[k][start..]);
             d[k].store(&mut out_d[k][start..]);
             (w * L::load(&g[3 + k])).store(&mut out_kd[k][start..]);
             (w * L::load(&g[6 + k])).store(&mut out_ks[k][start..]);
@@ -120,7 +165,8 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
                 let m = &prep.materials[info.material as usize];
                 if m.fresnel_diffuse {
                     let at = |a: &[&mut [f32]; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
-                    let keep = m.diffuse_share(at(&out_d), at(&out_n), info.entering);
+                    let ng = if smooth { at(&out_ng) } else { at(&out_n) };
+                    let keep = m.diffuse_share(at(&out_d), at(&out_n), ng, info.entering);
                     for k in 0..3 {
                         out_kd[k][i] *= keep;
                     }
@@ -128,6 +174,73 @@ pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level
             }
         }
     }
+}
+
+/// Smooth shading of `L` hits at once (the packet form of the reference's
+/// `Triangle::shading_at`): from the lanes' triangles and corner normals in `gs` (see
+/// `gather_surfaces`; lane flag `gs[18]` = 1 where the triangle has normals), rays `o`, `d`,
+/// hit points `p` and geometric normals `ng` facing the rays, the shading normal (the corner
+/// normals interpolated at the hit's barycentrics, recomputed here by Möller–Trumbore,
+/// normalised and turned to `ng`'s side) and the shadow rays' start (`p` moved out of the
+/// facet, Hanika's terminator fix). Lanes without normals keep `ng` and `p`.
+#[inline(always)]
+fn smooth_lanes<L: Lanes>(
+    gs: &[[f32; 16]; 19],
+    o: [L; 3],
+    d: [L; 3],
+    p: [L; 3],
+    ng: [L; 3],
+) -> ([L; 3], [L; 3]) {
+    let has = L::load(&gs[18]).gt(L::splat(0.5));
+    if !has.any() {
+        return (ng, p);
+    }
+    let row = |r: usize| arr3(|k| L::load(&gs[r + k]));
+    let (v0, e1, e2) = (row(0), row(3), row(6));
+    let corner = [row(9), row(12), row(15)];
+    let dot = |a: [L; 3], b: [L; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
+    let cross = |a: [L; 3], b: [L; 3]| {
+        [
+            a[1].mul_sub(b[2], a[2] * b[1]),
+            a[2].mul_sub(b[0], a[0] * b[2]),
+            a[0].mul_sub(b[1], a[1] * b[0]),
+        ]
+    };
+    let s = arr3(|k| o[k] - v0[k]);
+    let pvec = cross(d, e2);
+    let det = dot(e1, pvec);
+    let one = L::splat(1.0);
+    let inv = has.select(one / det, L::splat(0.0));
+    let u = dot(s, pvec) * inv;
+    let q = cross(s, e1);
+    let v = dot(d, q) * inv;
+    let b = [one - u - v, u, v];
+    let sum = arr3(|k| {
+        b[0].mul_add(
+            corner[0][k],
+            b[1].mul_add(corner[1][k], b[2] * corner[2][k]),
+        )
+    });
+    let side = dot(sum, ng).lt(L::splat(0.0)).select(-one, one);
+    let len = dot(sum, sum).sqrt();
+    let ok = has & len.gt(L::splat(0.0));
+    let scale = side / len;
+    let ns = arr3(|k| ok.select(sum[k] * scale, ng[k]));
+    let mut shifted = p;
+    for (c, nc) in corner.iter().enumerate() {
+        let vertex = match c {
+            0 => v0,
+            1 => arr3(|k| v0[k] + e1[k]),
+            _ => arr3(|k| v0[k] + e2[k]),
+        };
+        let nk = arr3(|k| nc[k] * side);
+        let below = dot(arr3(|k| p[k] - vertex[k]), nk).min(L::splat(0.0)) * b[c];
+        for k in 0..3 {
+            shifted[k] = nk[k].mul_add(-below, shifted[k]);
+        }
+    }
+    let shifted = arr3(|k| ok.select(shifted[k], p[k]));
+    (ns, shifted)
 }
 
 /// The three coordinate arrays as slices.
@@ -138,8 +251,23 @@ pub(super) fn slices(a: &mut [Vec<f32>; 3]) -> [&mut [f32]; 3] {
 /// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
 /// shadow ray and the Phong term (`I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`); the shadow rays of
 /// the lanes facing the light are traced for occlusion, and unblocked ones add their term.
-#[inline(never)]
+#[inline]
 pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, li: usize) {
+    if prep.smooth {
+        light_surfaces_as::<L, true>(prep, sc, level, li)
+    } else {
+        light_surfaces_as::<L, false>(prep, sc, level, li)
+    }
+}
+
+/// [`light_surfaces`] for scenes with shading normals (`SMOOTH`) or without.
+#[inline(never)]
+fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    level: u32,
+    li: usize,
+) {
     let light = prep.scene.lights[li];
     let sf = &sc.surfaces;
     let sh = &mut sc.shadow;
@@ -164,6 +292,8 @@ pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level:
         sf.w_ks.each_ref().map(|v| &v[..]),
     );
     let (s_offset, s_ns) = (&sf.offset[..], &sf.ns[..]);
+    let smooth = SMOOTH;
+    let (s_ng, s_shadow_p) = sf.geometric(smooth);
     let (facing_out, t_min_out) = (&mut sh.facing[..], &mut sh.t_min[..]);
     let contribution_out = slices(&mut sh.contribution);
     let lp = arr3(|k| L::splat(light.position[k]));
@@ -199,7 +329,12 @@ pub(super) fn light_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level:
             // Shadow segment: from the light to the offset origin, trimmed at both ends by the
             // offset rule (`offset::shadow_segment`, as the reference's, reversed).
             let off = L::load(&s_offset[start..]);
-            let so = arr3(|k| n[k].mul_add(off, p[k]));
+            // Smooth: from the terminator-corrected point, off the geometric surface.
+            let so = if smooth {
+                arr3(|k| L::load(&s_ng[k][start..]).mul_add(off, L::load(&s_shadow_p[k][start..])))
+            } else {
+                arr3(|k| n[k].mul_add(off, p[k]))
+            };
             let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
             let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
             let inv_dist = L::splat(1.0) / dist;

@@ -49,8 +49,23 @@ pub(super) fn regroup_by_octant(
 /// returns how many were written. For scenes that sample nothing: [`spawn_sampled`] does the
 /// same and more, but its closures, which the compiler does not inline, made this pass twice
 /// as slow on the seed room.
-#[inline(never)]
+#[inline]
 pub(super) fn spawn_whitted(
+    prep: &Prepared,
+    sf: &SurfaceSoa,
+    next: &mut RayBatch,
+    counts: &mut RayCounts,
+) -> usize {
+    if prep.smooth {
+        spawn_whitted_as::<true>(prep, sf, next, counts)
+    } else {
+        spawn_whitted_as::<false>(prep, sf, next, counts)
+    }
+}
+
+/// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without.
+#[inline(never)]
+fn spawn_whitted_as<const SMOOTH: bool>(
     prep: &Prepared,
     sf: &SurfaceSoa,
     next: &mut RayBatch,
@@ -73,6 +88,8 @@ pub(super) fn spawn_whitted(
         sf.d.each_ref().map(|v| &v[..]),
     );
     let (s_offset, materials) = (&sf.offset[..], &prep.materials[..]);
+    let smooth = SMOOTH;
+    let (s_ng, _) = sf.geometric(smooth);
     let at = |a: &[&[f32]; 3], j: usize| Vec3::new(a[0][j], a[1][j], a[2][j]);
     for (j, si) in sf.info[..sf.len()].iter().enumerate() {
         if si.material == NO_MATERIAL {
@@ -83,28 +100,42 @@ pub(super) fn spawn_whitted(
             continue;
         }
         let (p, n, d, off) = (at(&sp, j), at(&sn, j), at(&sd, j), s_offset[j]);
+        // Directions about the shading normal `n` (or the geometric `ng` where about `n` they
+        // would cross the surface the wrong way: `shading::mirror_normal`), origins off the
+        // geometric surface.
+        let ng = if smooth { at(&s_ng, j) } else { n };
         match m.kind {
             MaterialKind::Mirror => {
                 let cw = si.weight * m.ks;
                 if keep(cw) {
-                    let r = d - n * (2.0 * d.dot(n));
-                    emit(p + n * off, r, si.pixel, cw);
+                    let mn = if smooth {
+                        mirror_normal_f32(d, n, ng)
+                    } else {
+                        n
+                    };
+                    let r = d - mn * (2.0 * d.dot(mn));
+                    emit(p + ng * off, r, si.pixel, cw);
                     counts.reflection += 1;
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
                 let (n1, n2) = refraction_indices(si.entering, m.ni);
-                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
+                let (mn, reflectance, transmitted) = if smooth {
+                    fresnel_normal_f32(d, n, ng, n1, n2)
+                } else {
+                    let (f, t) = refract_f32(d, n, n1, n2);
+                    (n, f, t)
+                };
                 let rw = si.weight * reflectance;
                 if reflectance > 0.0 && keep(rw) {
-                    let r = d - n * (2.0 * d.dot(n));
-                    emit(p + n * off, r, si.pixel, rw);
+                    let r = d - mn * (2.0 * d.dot(mn));
+                    emit(p + ng * off, r, si.pixel, rw);
                     counts.reflection += 1;
                 }
                 if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
                     let tw = si.weight * m.tf * (1.0 - reflectance);
                     if keep(tw) {
-                        emit(p - n * off, t, si.pixel, tw);
+                        emit(p - ng * off, t, si.pixel, tw);
                         counts.refraction += 1;
                     }
                 }
@@ -117,8 +148,18 @@ pub(super) fn spawn_whitted(
 
 /// Reflected, refracted, glossy and inter-reflection rays of the current level's surfaces into
 /// `sc.next` (reset for enough rays), with their path keys; returns how many were written.
-#[inline(never)]
+#[inline]
 pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
+    if prep.smooth {
+        spawn_sampled_as::<true>(prep, sc, level)
+    } else {
+        spawn_sampled_as::<false>(prep, sc, level)
+    }
+}
+
+/// [`spawn_sampled`] for scenes with shading normals (`SMOOTH`) or without.
+#[inline(never)]
+fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
     let s = &prep.scene.settings;
     let min_weight = prep.options.min_weight;
     let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
@@ -158,6 +199,21 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
             continue;
         }
         let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
+        // As in `spawn_whitted`: directions about the shading normal, origins off the
+        // geometric surface.
+        let ng = sf.ng(j, SMOOTH);
+        let (n1, n2) = refraction_indices(si.entering, m.ni);
+        let (mn, reflectance, transmitted) = match m.kind {
+            MaterialKind::FresnelMirror | MaterialKind::Glass if SMOOTH => {
+                fresnel_normal_f32(d, n, ng, n1, n2)
+            }
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                let (f, t) = refract_f32(d, n, n1, n2);
+                (n, f, t)
+            }
+            _ if SMOOTH => (mirror_normal_f32(d, n, ng), 0.0, None),
+            _ => (n, 0.0, None),
+        };
         let key = if sampled { current.keys[j] } else { 0 };
         let pk = pixel_key(prep, tile, si.pixel);
         // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
@@ -167,30 +223,28 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
                 if !keep(share) {
                     return;
                 }
-                let r = (d - n * (2.0 * d.dot(n))).as_dvec3();
+                let r = (d - mn * (2.0 * d.dot(mn))).as_dvec3();
                 for i in 0..s.glossy_samples {
-                    let (child, dir) = glossy_direction(&pk, key, i, r, n.as_dvec3(), m.ns as f64);
+                    let (child, dir) = glossy_direction(&pk, key, i, r, ng.as_dvec3(), m.ns as f64);
                     if let Some(dir) = dir {
-                        emit(p + n * off, dir.as_vec3(), si.pixel, share, child, false);
+                        emit(p + ng * off, dir.as_vec3(), si.pixel, share, child, false);
                         counts.glossy += 1;
                     }
                 }
             } else if keep(w) {
-                let r = d - n * (2.0 * d.dot(n));
+                let r = d - mn * (2.0 * d.dot(mn));
                 let child = if sampled {
                     child_key(key, slot::REFLECT)
                 } else {
                     0
                 };
-                emit(p + n * off, r, si.pixel, w, child, false);
+                emit(p + ng * off, r, si.pixel, w, child, false);
                 counts.reflection += 1;
             }
         };
         match m.kind {
             MaterialKind::Mirror => reflect(si.weight * m.ks, counts),
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let (n1, n2) = refraction_indices(si.entering, m.ni);
-                let (reflectance, transmitted) = refract_f32(d, n, n1, n2);
                 if reflectance > 0.0 {
                     reflect(si.weight * reflectance, counts);
                 }
@@ -202,7 +256,7 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
                         } else {
                             0
                         };
-                        emit(p - n * off, t, si.pixel, tw, child, false);
+                        emit(p - ng * off, t, si.pixel, tw, child, false);
                         counts.refraction += 1;
                     }
                 }
@@ -210,20 +264,27 @@ pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> us
             _ => {}
         }
         if gi_here {
-            let n64 = n.as_dvec3();
-            let kd = m.kd * m.diffuse_share(d, n, si.entering);
+            let kd = m.kd * m.diffuse_share(d, n, ng, si.entering);
             let lobe = m.lobe.then(|| SpecularLobe {
-                r: (d - n * (2.0 * d.dot(n))).as_dvec3(),
+                r: (d - mn * (2.0 * d.dot(mn))).as_dvec3(),
                 ks: m.ks.as_dvec3(),
                 ns: m.ns as f64,
             });
+            let normals = (n.as_dvec3(), ng.as_dvec3());
             for i in 0..s.gi_samples {
-                if let Some((child, dir, w)) =
-                    diffuse_child(&pk, key, i, s.gi_samples, level, n64, kd.as_dvec3(), lobe)
-                {
+                if let Some((child, dir, w)) = diffuse_child(
+                    &pk,
+                    key,
+                    i,
+                    s.gi_samples,
+                    level,
+                    normals,
+                    kd.as_dvec3(),
+                    lobe,
+                ) {
                     let cw = si.weight * w.as_vec3();
                     if keep(cw) {
-                        emit(p + n * off, dir.as_vec3(), si.pixel, cw, child, true);
+                        emit(p + ng * off, dir.as_vec3(), si.pixel, cw, child, true);
                         counts.diffuse += 1;
                     }
                 }
