@@ -23,6 +23,8 @@ fn sphere_scene() -> Scene {
         triangle_material: vec![0; triangles.len()],
         triangles,
         normals: Vec::new(),
+        uvs: Vec::new(),
+        textures: Vec::new(),
         materials: vec![m],
         lights: vec![PointLight {
             position: Vec3::new(2.0, 3.0, 4.0),

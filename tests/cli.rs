@@ -520,7 +520,7 @@ fn bench_reports_time_against_error() {
 }
 
 #[test]
-fn unsupported_material_features_warn() {
+fn unusable_textures_warn() {
     let d = Dir::new();
     d.file(
         "t.mtl",
@@ -536,13 +536,13 @@ fn unsupported_material_features_warn() {
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("t.obj: material tex: texture maps not supported"),
+        err.contains("t.mtl: line 3: material tex: `map_Kd wood.png`: wood.png: cannot open"),
         "{err}"
     );
     // Emission (Ke) is supported: no warning for the lamp.
     assert!(!err.contains("material lamp"), "{err}");
     std::fs::remove_file(&out).unwrap();
-    expect_failure(&d, &scene, &["--strict"], 1, &["texture maps"]);
+    expect_failure(&d, &scene, &["--strict"], 1, &["wood.png", "--strict"]);
 }
 
 #[test]

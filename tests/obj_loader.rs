@@ -40,6 +40,20 @@ fn both_ways(path: &Path) {
         "{}: the vertex normals differ",
         path.display()
     );
+    // Bits: a triangle without texture coordinates has NaN ones.
+    let bits = |uvs: &[[glam::Vec2; 3]]| -> Vec<[u32; 6]> {
+        uvs.iter()
+            .map(|t| {
+                let f = [t[0].x, t[0].y, t[1].x, t[1].y, t[2].x, t[2].y];
+                f.map(f32::to_bits)
+            })
+            .collect()
+    };
+    assert!(
+        bits(&fast.uvs) == bits(&slow.uvs),
+        "{}: the texture coordinates differ",
+        path.display()
+    );
     assert_eq!(t1.list, t2.list, "{}", path.display());
     assert_eq!(w1, w2, "{}", path.display());
 }

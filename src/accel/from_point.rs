@@ -83,7 +83,7 @@ fn intersect<L: Lanes>(
 /// at its first hit, the packet when every lane has. Children are visited nearer-the-light
 /// first along the first live lane's direction, as the closest-hit packets order them
 /// (measured against a fixed order: seed room 0.95-0.99, the 1 M case 0.986, PERF.md).
-struct OccludedFrom<'a, L: Lanes> {
+struct OccludedFrom<'a, L: Lanes, const CUT: bool> {
     p: &'a FromPoint<L>,
     accel: &'a Accel,
     t_min: L,
@@ -92,7 +92,7 @@ struct OccludedFrom<'a, L: Lanes> {
     blocked: L,
 }
 
-impl<L: Lanes> PacketQuery<L> for OccludedFrom<'_, L> {
+impl<L: Lanes, const CUT: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT> {
     #[inline(always)]
     fn live(&self) -> L {
         self.remaining
@@ -105,8 +105,15 @@ impl<L: Lanes> PacketQuery<L> for OccludedFrom<'_, L> {
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
         for i in first..first + count {
-            let hit = intersect(self.p, self.accel, i, mask, self.t_min, self.t_max);
+            let mut hit = intersect(self.p, self.accel, i, mask, self.t_min, self.t_max);
             if hit.any() {
+                if CUT && let Some(cut) = &self.accel.cutouts {
+                    let o = arr3(|k| L::splat(self.p.o[k]));
+                    hit = cut.keep(&self.accel.tris, i, hit, o, self.p.d);
+                    if hit.none() {
+                        continue;
+                    }
+                }
                 self.blocked = self.blocked | hit;
                 self.remaining = self.remaining & !hit;
                 mask = mask & !hit;
@@ -146,22 +153,23 @@ pub fn trace_occluded_from<L: Lanes>(
     if blocked.len() < n {
         blocked.resize(n, 0);
     }
+    let cut = accel.cutouts.is_some();
     if accel.depth > ARRAY_STACK_DEPTH {
-        batch::<L, _>(
-            accel,
-            from,
-            rays,
-            t_min,
-            blocked,
-            &mut Vec::with_capacity(accel.depth + 2),
-        );
+        let mut stack = Vec::with_capacity(accel.depth + 2);
+        if cut {
+            batch::<L, _, true>(accel, from, rays, t_min, blocked, &mut stack);
+        } else {
+            batch::<L, _, false>(accel, from, rays, t_min, blocked, &mut stack);
+        }
+    } else if cut {
+        batch::<L, _, true>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
     } else {
-        batch::<L, _>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
+        batch::<L, _, false>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
     }
 }
 
 #[inline(always)]
-fn batch<L: Lanes, S: NodeStack>(
+fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
     accel: &Accel,
     from: Vec3,
     rays: &RaySoa,
@@ -186,7 +194,7 @@ fn batch<L: Lanes, S: NodeStack>(
         let bits = if p.active.none() {
             0
         } else {
-            let mut q = OccludedFrom {
+            let mut q = OccludedFrom::<L, CUT> {
                 p: &p,
                 accel,
                 t_min: L::load(&t_min[start..]),

@@ -8,6 +8,7 @@
 
 pub mod build;
 pub mod bvh;
+pub mod cutout;
 pub mod from_point;
 pub mod lane_stats;
 pub mod lanes;
@@ -87,6 +88,8 @@ pub struct Accel {
     pub nodes: Vec<Node>,
     /// Depth of the tree (1 for a single leaf, 0 when flat); sizes the traversal stack.
     pub depth: usize,
+    /// The cut-out triangles (`map_d`), when some are: the kernels alpha-test their hits.
+    pub cutouts: Option<Box<cutout::Cutouts>>,
 }
 
 impl Accel {
@@ -102,6 +105,7 @@ impl Accel {
                 tris: TriangleSoa::gather(triangles, materials, &kept),
                 nodes: Vec::new(),
                 depth: 0,
+                cutouts: None,
             };
         }
         let subset: Vec<[Vec3; 3]>;
@@ -117,6 +121,7 @@ impl Accel {
             tris: TriangleSoa::gather(triangles, materials, &order),
             nodes,
             depth,
+            cutouts: None,
         }
     }
 
@@ -138,12 +143,15 @@ impl Accel {
             tris: TriangleSoa::from_owned(triangles, materials, order),
             nodes,
             depth,
+            cutouts: None,
         }
     }
 
-    /// Bytes of triangle and node data.
+    /// Bytes of triangle and node data (and cut-out tests).
     pub fn bytes(&self) -> usize {
-        self.tris.bytes() + self.nodes.len() * std::mem::size_of::<Node>()
+        self.tris.bytes()
+            + self.nodes.len() * std::mem::size_of::<Node>()
+            + self.cutouts.as_ref().map_or(0, |c| c.bytes())
     }
 }
 

@@ -14,6 +14,7 @@
 //! conservative; Möller–Trumbore's edge tests allow for their own rounding error (see
 //! [`intersect`]), so rays cannot slip between triangles that share an edge.
 
+use super::cutout::Cutouts;
 use super::lanes::{Lanes, arr3};
 use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
 
@@ -273,14 +274,16 @@ pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
 /// Nearest hits of one packet: `t_best` and `id_best` (leaf-order triangle ids as lane bits)
 /// are updated where a lane finds a closer triangle. Children are visited in the order the
 /// first active lane's direction gives along the axis that separates them.
-struct Closest<'a, L: Lanes> {
+struct Closest<'a, L: Lanes, const CUT: bool> {
     p: &'a Packet<L>,
     tris: &'a TriangleSoa,
+    /// With `CUT`: the accel's cut-out triangles, whose candidate hits are alpha-tested.
+    cut: Option<&'a Cutouts>,
     t_best: L,
     id_best: L,
 }
 
-impl<L: Lanes> PacketQuery<L> for Closest<'_, L> {
+impl<L: Lanes, const CUT: bool> PacketQuery<L> for Closest<'_, L, CUT> {
     #[inline(always)]
     fn live(&self) -> L {
         self.p.active
@@ -292,8 +295,14 @@ impl<L: Lanes> PacketQuery<L> for Closest<'_, L> {
     #[inline(always)]
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         for i in first..first + count {
-            let (hit, t) = intersect(self.p, self.tris, i, mask, self.t_best);
+            let (mut hit, t) = intersect(self.p, self.tris, i, mask, self.t_best);
             if hit.any() {
+                if CUT && let Some(cut) = self.cut {
+                    hit = cut.keep(self.tris, i, hit, self.p.o, self.p.d);
+                    if hit.none() {
+                        continue;
+                    }
+                }
                 self.t_best = hit.select(t, self.t_best);
                 self.id_best = hit.select(L::splat_bits(i as u32), self.id_best);
             }
@@ -311,15 +320,16 @@ impl<L: Lanes> PacketQuery<L> for Closest<'_, L> {
 
 /// Which lanes of a packet are blocked strictly between 0 and `t_max`: a lane retires at its
 /// first hit, the packet when every lane has.
-struct Occluded<'a, L: Lanes> {
+struct Occluded<'a, L: Lanes, const CUT: bool> {
     p: &'a Packet<L>,
     tris: &'a TriangleSoa,
+    cut: Option<&'a Cutouts>,
     t_max: L,
     remaining: L,
     blocked: L,
 }
 
-impl<L: Lanes> PacketQuery<L> for Occluded<'_, L> {
+impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
     #[inline(always)]
     fn live(&self) -> L {
         self.remaining
@@ -332,8 +342,14 @@ impl<L: Lanes> PacketQuery<L> for Occluded<'_, L> {
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
         for i in first..first + count {
-            let (hit, _) = intersect(self.p, self.tris, i, mask, self.t_max);
+            let (mut hit, _) = intersect(self.p, self.tris, i, mask, self.t_max);
             if hit.any() {
+                if CUT && let Some(cut) = self.cut {
+                    hit = cut.keep(self.tris, i, hit, self.p.o, self.p.d);
+                    if hit.none() {
+                        continue;
+                    }
+                }
                 self.blocked = self.blocked | hit;
                 self.remaining = self.remaining & !hit;
                 mask = mask & !hit;
@@ -362,11 +378,17 @@ pub fn trace_closest<L: Lanes>(accel: &Accel, rays: &RaySoa, hits: &mut HitSoa) 
         "ray batch not padded to the packet width"
     );
     hits.ensure(n);
-    if accel.depth > ARRAY_STACK_DEPTH {
-        let mut stack = Vec::with_capacity(accel.depth + 2);
-        closest_batch::<L, _>(accel, rays, hits, &mut stack);
-    } else {
-        closest_batch::<L, _>(accel, rays, hits, &mut ArrayStack::new());
+    match (accel.depth > ARRAY_STACK_DEPTH, accel.cutouts.is_some()) {
+        (true, cut) => {
+            let mut stack = Vec::with_capacity(accel.depth + 2);
+            if cut {
+                closest_batch::<L, _, true>(accel, rays, hits, &mut stack);
+            } else {
+                closest_batch::<L, _, false>(accel, rays, hits, &mut stack);
+            }
+        }
+        (false, true) => closest_batch::<L, _, true>(accel, rays, hits, &mut ArrayStack::new()),
+        (false, false) => closest_batch::<L, _, false>(accel, rays, hits, &mut ArrayStack::new()),
     }
 }
 
@@ -382,16 +404,24 @@ pub fn trace_occluded<L: Lanes>(accel: &Accel, rays: &RaySoa, blocked: &mut Vec<
     if blocked.len() < n {
         blocked.resize(n, 0);
     }
-    if accel.depth > ARRAY_STACK_DEPTH {
-        let mut stack = Vec::with_capacity(accel.depth + 2);
-        occluded_batch::<L, _>(accel, rays, blocked, &mut stack);
-    } else {
-        occluded_batch::<L, _>(accel, rays, blocked, &mut ArrayStack::new());
+    match (accel.depth > ARRAY_STACK_DEPTH, accel.cutouts.is_some()) {
+        (true, cut) => {
+            let mut stack = Vec::with_capacity(accel.depth + 2);
+            if cut {
+                occluded_batch::<L, _, true>(accel, rays, blocked, &mut stack);
+            } else {
+                occluded_batch::<L, _, false>(accel, rays, blocked, &mut stack);
+            }
+        }
+        (false, true) => occluded_batch::<L, _, true>(accel, rays, blocked, &mut ArrayStack::new()),
+        (false, false) => {
+            occluded_batch::<L, _, false>(accel, rays, blocked, &mut ArrayStack::new())
+        }
     }
 }
 
 #[inline(always)]
-fn closest_batch<L: Lanes, S: NodeStack>(
+fn closest_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     accel: &Accel,
     rays: &RaySoa,
     hits: &mut HitSoa,
@@ -399,9 +429,10 @@ fn closest_batch<L: Lanes, S: NodeStack>(
 ) {
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
-        let mut q = Closest {
+        let mut q = Closest::<L, CUT> {
             p: &p,
             tris: &accel.tris,
+            cut: accel.cutouts.as_deref(),
             t_best: L::load(&rays.t_max[start..]),
             id_best: L::splat_bits(NO_HIT),
         };
@@ -412,7 +443,7 @@ fn closest_batch<L: Lanes, S: NodeStack>(
 }
 
 #[inline(always)]
-fn occluded_batch<L: Lanes, S: NodeStack>(
+fn occluded_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     accel: &Accel,
     rays: &RaySoa,
     blocked: &mut [u8],
@@ -421,9 +452,10 @@ fn occluded_batch<L: Lanes, S: NodeStack>(
     for start in (0..rays.len()).step_by(L::N) {
         let p = Packet::<L>::load(rays, start);
         let t_max = L::load(&rays.t_max[start..]);
-        let mut q = Occluded {
+        let mut q = Occluded::<L, CUT> {
             p: &p,
             tris: &accel.tris,
+            cut: accel.cutouts.as_deref(),
             t_max,
             remaining: p.active,
             blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
@@ -497,11 +529,13 @@ mod tests {
             tris: tris.clone(),
             nodes,
             depth: depth + 1,
+            cutouts: None,
         };
         let flat = Accel {
             tris,
             nodes: Vec::new(),
             depth: 0,
+            cutouts: None,
         };
         assert!(deep.depth > ARRAY_STACK_DEPTH);
         let mut rays = RaySoa::default();

@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use glam::{DVec3, Vec3A};
+use glam::{DVec2, DVec3, Vec3A};
 use obvhs::{
     aabb::Aabb,
     bvh2::Bvh2,
@@ -29,6 +29,7 @@ use super::sampling::{child_key, pixel_sample, root_key, slot};
 use super::shading::{fresnel_normal, mirror_normal, reflect};
 use super::{Progress, RayCounts, RenderOutput, path};
 use crate::film::Image;
+use crate::scene::texture::TextureMap;
 use crate::scene::{MaterialKind, Scene};
 
 /// Up to this many triangles, every ray tests every triangle.
@@ -45,6 +46,11 @@ struct Triangle {
     normal: DVec3,
     /// Shading normals at the corners, when the triangle has its own (`Scene::normals`).
     shading: Option<[DVec3; 3]>,
+    /// Texture coordinates at the corners, when its material has texture maps and the
+    /// triangle coordinates (`Scene::uvs`).
+    uv: Option<[DVec2; 3]>,
+    /// Its material has a cut-out map (`map_d`): a hit where its alpha is below 0.5 is not one.
+    cutout: bool,
     /// Within `scene::MAX_COORDINATE`: the engines skip triangles beyond it alike.
     in_range: bool,
 }
@@ -122,6 +128,13 @@ impl Triangle {
         [1.0 - b1 - b2, b1, b2]
     }
 
+    /// The texture coordinates at a point `p` of the triangle, if it has any.
+    fn uv_at(&self, p: DVec3) -> Option<DVec2> {
+        let uv = self.uv?;
+        let b = self.barycentrics(p);
+        Some(uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2])
+    }
+
     /// At a hit point `p` with geometric normal `ng` facing the ray: the shading normal and
     /// the point shadow rays start from. Flat: `ng` and `p`. Smooth: the corner normals
     /// interpolated at `p` and normalised, turned to `ng`'s side (the geometric normal decides
@@ -169,6 +182,8 @@ impl<'s> Reference<'s> {
                     v,
                     normal: (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero(),
                     shading: None,
+                    uv: None,
+                    cutout: false,
                     in_range: crate::scene::in_range(t),
                 }
             })
@@ -177,6 +192,17 @@ impl<'s> Reference<'s> {
         for (tri, n) in triangles.iter_mut().zip(&scene.normals) {
             if !crate::scene::normals::is_flat(n) {
                 tri.shading = Some(n.map(|v| v.as_dvec3()));
+            }
+        }
+        for ((tri, uv), &m) in triangles
+            .iter_mut()
+            .zip(&scene.uvs)
+            .zip(&scene.triangle_material)
+        {
+            let maps = scene.materials[m as usize].maps;
+            if maps.any() && !uv[0].x.is_nan() {
+                tri.uv = Some(uv.map(|t| t.as_dvec2()));
+                tri.cutout = maps.d.is_some();
             }
         }
         let bvh = (triangles.len() > BRUTE_FORCE_MAX_TRIANGLES).then(|| {
@@ -213,7 +239,9 @@ impl<'s> Reference<'s> {
             None => {
                 for (i, tri) in self.triangles.iter().enumerate() {
                     let t_max = best.map_or(f64::INFINITY, |b| b.0);
-                    if let Some(t) = tri.intersect(&r, t_max) {
+                    if let Some(t) = tri.intersect(&r, t_max)
+                        && self.opaque(i, o, d, t)
+                    {
                         best = Some((t, i));
                     }
                 }
@@ -225,17 +253,32 @@ impl<'s> Reference<'s> {
                     let i = bvh.primitive_indices[id] as usize;
                     let t_max = best.map_or(f64::INFINITY, |b| b.0);
                     match self.triangles[i].intersect(&r, t_max) {
-                        Some(t) => {
+                        Some(t) if self.opaque(i, o, d, t) => {
                             best = Some((t, i));
                             // Round up so the traversal never prunes a box the f64 hit needs.
                             (t as f32) * (1.0 + 8.0 * f32::EPSILON)
                         }
-                        None => f32::INFINITY,
+                        _ => f32::INFINITY,
                     }
                 });
             }
         }
         best
+    }
+
+    /// Whether the hit at distance `t` along the ray from `o` along `d` on triangle `i` is
+    /// there: always, but on a cut-out where the `map_d` alpha is below 0.5.
+    fn opaque(&self, i: usize, o: DVec3, d: DVec3, t: f64) -> bool {
+        let tri = &self.triangles[i];
+        if !tri.cutout {
+            return true;
+        }
+        let m = &self.scene.materials[self.scene.triangle_material[i] as usize];
+        let (Some(map), Some(uv)) = (m.maps.d, tri.uv_at(o + d * t)) else {
+            return true;
+        };
+        let (u, v) = map.at(uv.x, uv.y);
+        self.scene.textures[map.texture as usize].sample(u, v)[3] >= 0.5
     }
 
     /// Whether anything lies along the ray strictly between `t_min` and `t_max`.
@@ -244,16 +287,16 @@ impl<'s> Reference<'s> {
             return false;
         };
         match &self.bvh {
-            None => self
-                .triangles
-                .iter()
-                .any(|tri| tri.intersect(&r, t_max).is_some_and(|t| t > t_min)),
+            None => self.triangles.iter().enumerate().any(|(i, tri)| {
+                tri.intersect(&r, t_max)
+                    .is_some_and(|t| t > t_min && self.opaque(i, o, d, t))
+            }),
             Some(bvh) => {
                 let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, t_max as f32 * 1.0001);
                 !bvh.ray_traverse_miss(ray, |_, id| {
                     let i = bvh.primitive_indices[id] as usize;
                     match self.triangles[i].intersect(&r, t_max) {
-                        Some(t) if t > t_min => 0.0,
+                        Some(t) if t > t_min && self.opaque(i, o, d, t) => 0.0,
                         _ => f32::INFINITY,
                     }
                 })
@@ -309,16 +352,30 @@ impl<'s> Reference<'s> {
         *sig = sig.wrapping_add(path::hit(level, id as u64));
         let tri = &self.triangles[id];
         let m = &scene.materials[scene.triangle_material[id] as usize];
-        if m.kind == MaterialKind::Constant {
-            return (m.kd.as_dvec3(), true);
-        }
         let p = o + d * t;
         let entering = tri.normal.dot(d) < 0.0;
         // The geometric normal decides the side (entering, offsets, what light can reach);
         // the shading normal `n` the shading.
         let ng = if entering { tri.normal } else { -tri.normal };
         let (n, shadow_p) = tri.shading_at(p, ng);
-        let (ks, ns) = (m.ks.as_dvec3(), m.ns as f64);
+        // Texture maps multiply Kd, Ka (map_Ka, else map_Kd) and Ks at the hit.
+        let (mut kd_map, mut ka_map, mut ks_map) = (DVec3::ONE, DVec3::ONE, DVec3::ONE);
+        if let Some(uv) = tri.uv_at(p) {
+            let sample = |map: Option<TextureMap>| {
+                map.map_or(DVec3::ONE, |map| {
+                    let (u, v) = map.at(uv.x, uv.y);
+                    let c = scene.textures[map.texture as usize].sample(u, v);
+                    DVec3::new(c[0], c[1], c[2])
+                })
+            };
+            kd_map = sample(m.maps.kd);
+            ka_map = sample(m.maps.ka.or(m.maps.kd));
+            ks_map = sample(m.maps.ks);
+        }
+        if m.kind == MaterialKind::Constant {
+            return (m.kd.as_dvec3() * kd_map, true);
+        }
+        let (ks, ns) = (m.ks.as_dvec3() * ks_map, m.ns as f64);
         // Fresnel mirrors and glass split the light at their surface (once, for the diffuse
         // share below and the rays they spawn), about `mirror_n`.
         let mut mirror_n = mirror_normal(d, n, ng);
@@ -330,15 +387,16 @@ impl<'s> Reference<'s> {
                 mirror_n = normal;
                 split
             });
-        let kd = match (s.physical, &fresnel) {
-            (false, _) => m.kd.as_dvec3(),
-            // Physical mode: glass has no diffuse part, a Fresnel mirror's is what the
-            // reflection leaves, (1 − F)·Kd/π.
-            (true, Some(r)) if m.kind == MaterialKind::FresnelMirror => {
-                m.kd.as_dvec3() * (1.0 - r.reflectance)
-            }
-            (true, _) => m.physical_kd().as_dvec3(),
-        };
+        let kd = kd_map
+            * match (s.physical, &fresnel) {
+                (false, _) => m.kd.as_dvec3(),
+                // Physical mode: glass has no diffuse part, a Fresnel mirror's is what the
+                // reflection leaves, (1 − F)·Kd/π.
+                (true, Some(r)) if m.kind == MaterialKind::FresnelMirror => {
+                    m.kd.as_dvec3() * (1.0 - r.reflectance)
+                }
+                (true, _) => m.physical_kd().as_dvec3(),
+            };
         let sp = ShadingPoint {
             p,
             n,
@@ -354,7 +412,7 @@ impl<'s> Reference<'s> {
         let mut colour = m.ke.as_dvec3();
 
         // Ambient, times the unoccluded fraction of the occlusion rays when they are on.
-        let ambient = m.ka.as_dvec3() * s.ambient.as_dvec3();
+        let ambient = m.ka.as_dvec3() * ka_map * s.ambient.as_dvec3();
         if !s.physical && ambient != DVec3::ZERO {
             let mut open = 1.0;
             if s.ao_samples > 0 {

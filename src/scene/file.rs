@@ -346,6 +346,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
         triangles,
         materials: triangle_material,
         normals,
+        uvs,
         ..
     } = rounded;
     if triangles.is_empty() {
@@ -376,6 +377,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
             radiance,
         })
         .collect();
+    let textures = std::mem::take(&mut table.textures.list);
     let mut materials = table.list;
     if settings.physical {
         for m in &mut materials {
@@ -389,7 +391,9 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
         triangles,
         triangle_material,
         normals,
+        uvs,
         materials,
+        textures,
         lights,
         area_lights,
         camera,
@@ -501,12 +505,15 @@ pub(super) fn load_bare_mesh(path: &Path, options: &LoadOptions) -> Result<Scene
         triangles,
         materials: triangle_material,
         normals,
+        uvs,
         ..
     } = rounded;
     let probe = Scene {
         triangles,
         triangle_material,
         normals,
+        uvs,
+        textures: Vec::new(),
         world_offset: offset,
         materials: Vec::new(),
         lights: Vec::new(),
@@ -525,6 +532,7 @@ pub(super) fn load_bare_mesh(path: &Path, options: &LoadOptions) -> Result<Scene
             position: camera.eye.as_vec3(),
             color: Vec3::splat(0.9),
         }],
+        textures: std::mem::take(&mut table.textures.list),
         materials: table.list,
         ..probe
     })

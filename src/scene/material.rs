@@ -99,6 +99,9 @@ pub struct Material {
     /// Emitted radiance (MTL `Ke`): added to every ray that sees the surface, except the rays
     /// of diffuse inter-reflection, whose light is gathered by sampling the lights instead.
     pub ke: Vec3,
+    /// Texture maps (MTL `map_Kd`, `map_Ka`, `map_Ks`, `map_d`), indices into
+    /// `Scene::textures`.
+    pub maps: super::texture::MaterialMaps,
 }
 
 impl Material {
@@ -177,6 +180,7 @@ impl Material {
             kind: MaterialKind::Diffuse,
             glossy: false,
             ke: Vec3::ZERO,
+            maps: Default::default(),
         }
     }
 }

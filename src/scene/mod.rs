@@ -16,6 +16,7 @@ pub mod obj;
 pub mod obj_parse;
 pub mod ply;
 pub mod procedural;
+pub mod texture;
 
 use std::path::Path;
 
@@ -281,7 +282,12 @@ pub struct Scene {
     /// the side of the geometric normal that faces the ray), [`normals::FLAT`] for a triangle
     /// shaded with its face normal; empty when every triangle is (`normals`).
     pub normals: Vec<[Vec3; 3]>,
+    /// Texture coordinates at each triangle's corners ([`obj::NO_UV`] for a triangle
+    /// without), empty when no triangle has any.
+    pub uvs: Vec<[glam::Vec2; 3]>,
     pub materials: Vec<Material>,
+    /// The images materials' texture maps index (`Material::maps`).
+    pub textures: Vec<texture::Texture>,
     pub lights: Vec<PointLight>,
     pub area_lights: Vec<QuadLight>,
     pub camera: Camera,
@@ -467,8 +473,10 @@ pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
 pub struct Rounded {
     pub triangles: Vec<[Vec3; 3]>,
     pub materials: Vec<u32>,
-    /// The kept triangles' shading normals (empty when flat).
+    /// The kept triangles' shading normals (empty when flat) and texture coordinates (empty
+    /// when none).
     pub normals: Vec<[Vec3; 3]>,
+    pub uvs: Vec<[glam::Vec2; 3]>,
     /// Triangles that rounding made zero-area, dropped.
     pub dropped: usize,
     /// Triangles beyond [`MAX_COORDINATE`], dropped.
@@ -523,12 +531,15 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
     drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
-    let (mut mats, mut normals) = (mesh.materials, mesh.normals);
+    let (mut mats, mut normals, mut uvs) = (mesh.materials, mesh.normals, mesh.uvs);
     if dropped + too_far > 0 {
         keep_kept(&mut out, &fate);
         keep_kept(&mut mats, &fate);
         if !normals.is_empty() {
             keep_kept(&mut normals, &fate);
+        }
+        if !uvs.is_empty() {
+            keep_kept(&mut uvs, &fate);
         }
     }
     Rounded {
@@ -536,6 +547,7 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
         triangles: out,
         materials: mats,
         normals,
+        uvs,
         dropped,
         too_far,
     }

@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use glam::{DMat3, DVec3, Vec3};
+use glam::{DMat3, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::material::{Material, MaterialKind};
@@ -23,6 +23,8 @@ use crate::error::{Error, Result};
 #[derive(Clone, Debug, Default)]
 pub struct MaterialTable {
     pub list: Vec<Material>,
+    /// The texture files the materials name, each decoded once.
+    pub textures: super::texture::TextureCache,
     by_name: HashMap<String, u32>,
     default_id: Option<u32>,
 }
@@ -102,6 +104,9 @@ pub struct LoadedMesh {
     pub materials: Vec<u32>,
     /// Shading normals per triangle (`super::normals`), or empty when the mesh is flat.
     pub normals: Vec<[Vec3; 3]>,
+    /// Texture coordinates per triangle ([`NO_UV`] for one without), or empty when the mesh
+    /// has none.
+    pub uvs: Vec<[Vec2; 3]>,
 }
 
 impl LoadedMesh {
@@ -123,44 +128,88 @@ impl LoadedMesh {
             *self = other;
             return;
         }
-        if other.triangles.len() > self.triangles.len() {
+        let (mine, theirs) = (self.triangles.len(), other.triangles.len());
+        let normals = join_per_triangle(
+            std::mem::take(&mut self.normals),
+            mine,
+            other.normals,
+            theirs,
+            normals::FLAT,
+        );
+        let uvs = join_per_triangle(
+            std::mem::take(&mut self.uvs),
+            mine,
+            other.uvs,
+            theirs,
+            NO_UV,
+        );
+        if theirs > mine {
             // Into the larger mesh's arrays: its positions keep their indices (ours follow
             // them), and our few triangles are spliced in front of its own (one move of its
             // arrays in place, no new allocation to fault in).
-            let mine = std::mem::take(self);
+            let small = std::mem::take(self);
             let shift = other.positions.len() as u32;
             let LoadedMesh {
                 mut positions,
                 mut triangles,
                 mut materials,
-                mut normals,
+                ..
             } = other;
-            if !(normals.is_empty() && mine.normals.is_empty()) {
-                normals = normals::or_flat(normals, triangles.len());
-                normals.splice(0..0, normals::or_flat(mine.normals, mine.triangles.len()));
-            }
-            positions.extend(mine.positions);
-            triangles.splice(0..0, mine.triangles.iter().map(|t| t.map(|i| i + shift)));
-            materials.splice(0..0, mine.materials);
+            positions.extend(small.positions);
+            triangles.splice(0..0, small.triangles.iter().map(|t| t.map(|i| i + shift)));
+            materials.splice(0..0, small.materials);
             *self = LoadedMesh {
                 positions,
                 triangles,
                 materials,
                 normals,
+                uvs,
             };
         } else {
-            if !(self.normals.is_empty() && other.normals.is_empty()) {
-                let count = self.triangles.len();
-                self.normals = normals::or_flat(std::mem::take(&mut self.normals), count);
-                let theirs = other.triangles.len();
-                self.normals.extend(normals::or_flat(other.normals, theirs));
-            }
             let base = self.positions.len() as u32;
             self.positions.extend(other.positions);
             self.triangles
                 .extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
             self.materials.extend(other.materials);
+            self.normals = normals;
+            self.uvs = uvs;
         }
+    }
+}
+
+/// Texture coordinates of a triangle that has none (its material's textures are not used
+/// there: the constant colours are).
+pub const NO_UV: [Vec2; 3] = [Vec2::NAN; 3];
+
+/// Per-triangle attributes of two meshes joined, `first` (of `n_first` triangles) then
+/// `second`: empty when both are, else each empty one filled with `fill`; the larger array
+/// is the one moved into.
+fn join_per_triangle<T: Copy>(
+    mut first: Vec<T>,
+    n_first: usize,
+    mut second: Vec<T>,
+    n_second: usize,
+    fill: T,
+) -> Vec<T> {
+    if first.is_empty() && second.is_empty() {
+        return Vec::new();
+    }
+    if n_first >= n_second {
+        first.resize(n_first, fill);
+        if second.is_empty() {
+            first.resize(n_first + n_second, fill);
+        } else {
+            first.extend(second);
+        }
+        first
+    } else {
+        second.resize(n_second, fill);
+        if first.is_empty() {
+            second.splice(0..0, std::iter::repeat_n(fill, n_first));
+        } else {
+            second.splice(0..0, first);
+        }
+        second
     }
 }
 
@@ -236,9 +285,11 @@ pub fn load_obj(
             material_of.resize(end, id);
         }
     }
-    let file_normals = FileNormals {
+    let file_normals = FileAttributes {
         normals: &parsed.normals,
-        corners: parsed.triangle_normals,
+        normal_corners: parsed.triangle_normals,
+        texcoords: &parsed.texcoords,
+        texcoord_corners: parsed.triangle_texcoords,
     };
     Ok(transform_mesh(
         path,
@@ -251,17 +302,21 @@ pub fn load_obj(
     ))
 }
 
-/// A mesh file's vertex normals: the normals, and each triangle's corner indices into them
-/// ([`NO_INDEX`] for none; empty when the file names none).
-pub struct FileNormals<'a> {
+/// A mesh file's vertex normals and texture coordinates, each with every triangle's corner
+/// indices into it ([`NO_INDEX`] for none; empty when the file names none).
+pub struct FileAttributes<'a> {
     pub normals: &'a [[f32; 3]],
-    pub corners: Vec<[u32; 3]>,
+    pub normal_corners: Vec<[u32; 3]>,
+    pub texcoords: &'a [[f32; 2]],
+    pub texcoord_corners: Vec<[u32; 3]>,
 }
 
-impl FileNormals<'_> {
-    pub const NONE: FileNormals<'static> = FileNormals {
+impl FileAttributes<'_> {
+    pub const NONE: FileAttributes<'static> = FileAttributes {
         normals: &[],
-        corners: Vec::new(),
+        normal_corners: Vec::new(),
+        texcoords: &[],
+        texcoord_corners: Vec::new(),
     };
 }
 
@@ -288,7 +343,7 @@ pub fn load_mesh(
         &ply.positions,
         ply.triangles,
         material,
-        FileNormals::NONE,
+        FileAttributes::NONE,
         transform,
         warnings,
     ))
@@ -350,7 +405,7 @@ fn add_materials(
         .flat_map(|(lines, n)| std::iter::repeat_n(lines, *n));
     let mut ids = Vec::with_capacity(materials.len());
     for (m, origin) in materials.iter().zip(origins) {
-        let converted = convert_mtl(path, m, origin, warnings);
+        let converted = convert_mtl(path, m, origin, &mut table.textures, warnings);
         if table
             .find(&m.name)
             .is_some_and(|id| table.list[id as usize] != converted)
@@ -400,15 +455,15 @@ pub(super) fn transform_mesh(
     positions: &[[f32; 3]],
     mut triangles: Vec<[u32; 3]>,
     mut materials: Vec<u32>,
-    file_normals: FileNormals,
+    file: FileAttributes,
     transform: &MeshTransform,
     warnings: &mut Vec<String>,
 ) -> LoadedMesh {
     let m = transform.matrix();
     let mut normals = Vec::new();
-    if !file_normals.corners.is_empty() {
+    if !file.normal_corners.is_empty() {
         let bad;
-        (normals, bad) = normals::file_normals(m, file_normals.normals, &file_normals.corners);
+        (normals, bad) = normals::file_normals(m, file.normals, &file.normal_corners);
         if bad > 0 {
             warnings.push(format!(
                 "{}: {bad} triangle(s) have a corner without a usable vertex normal (none named, index out of range, zero length or not finite): they are shaded flat",
@@ -419,6 +474,17 @@ pub(super) fn transform_mesh(
             normals.clear();
         }
     }
+    // Texture coordinates are not transformed; a corner without one (or out of range) leaves
+    // its triangle untextured.
+    let uv = |i: u32| file.texcoords.get(i as usize).map(|&t| Vec2::from(t));
+    let mut uvs: Vec<[Vec2; 3]> = file
+        .texcoord_corners
+        .par_iter()
+        .map(|c| match (uv(c[0]), uv(c[1]), uv(c[2])) {
+            (Some(a), Some(b), Some(c)) if (a + b + c).is_finite() => [a, b, c],
+            _ => NO_UV,
+        })
+        .collect();
     let positions: Vec<DVec3> = positions
         .par_iter()
         .map(|&p| m * DVec3::from(p.map(f64::from)) + transform.translate)
@@ -448,6 +514,9 @@ pub(super) fn transform_mesh(
         if !normals.is_empty() {
             super::keep_kept(&mut normals, &fate);
         }
+        if !uvs.is_empty() {
+            super::keep_kept(&mut uvs, &fate);
+        }
     }
     if non_finite > 0 {
         warnings.push(format!(
@@ -466,6 +535,7 @@ pub(super) fn transform_mesh(
         triangles,
         materials,
         normals,
+        uvs,
     }
 }
 
@@ -533,11 +603,21 @@ pub fn load_obj_tobj(
         .filter(|n| !n.is_empty());
     warn_undefined(path, used, mtl_missing, &materials, warnings);
 
-    // tobj gives a corner without a normal its previous corner's: which corners name one is
-    // read from the text (the faces, fanned, in tobj's triangle order).
-    let named = corners_naming_normals(&text);
+    // tobj gives a corner without a normal (or texture coordinate) its previous corner's:
+    // which corners name one is read from the text (the faces, fanned, in tobj's order).
+    let (named_n, named_t) = (corners_naming(&text, 2), corners_naming(&text, 1));
     let (mut positions, mut triangles, mut material_of) = (Vec::new(), Vec::new(), Vec::new());
     let (mut normals, mut normal_corners) = (Vec::new(), Vec::new());
+    let (mut texcoords, mut texcoord_corners) = (Vec::new(), Vec::new());
+    // Corner c of triangle k: its index into the joined array (from `base`), NO_INDEX when the
+    // corner names none, out of range when it names one the file does not have.
+    let corner = |named: &[bool; 3], indices: &[u32], base: u32, k: usize, c: usize| match indices
+        .get(3 * k + c)
+    {
+        _ if !named[c] => NO_INDEX,
+        Some(&i) => base + i,
+        None => NO_INDEX - 1,
+    };
     for model in &models {
         let mesh = &model.mesh;
         let material = match mesh.material_id {
@@ -545,19 +625,18 @@ pub fn load_obj_tobj(
             _ => table.default_id(),
         };
         let base = positions.len() as u32;
-        let normal_base = (normals.len() / 3) as u32;
+        let (normal_base, uv_base) = ((normals.len() / 3) as u32, (texcoords.len() / 2) as u32);
         positions.extend(mesh.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
         normals.extend_from_slice(&mesh.normals);
+        texcoords.extend_from_slice(&mesh.texcoords);
         for (k, tri) in mesh.indices.chunks_exact(3).enumerate() {
-            if !named.is_empty() {
-                let named = named[triangles.len()];
-                let corner = |c: usize| match mesh.normal_indices.get(3 * k + c) {
-                    _ if !named[c] => NO_INDEX,
-                    Some(&i) => normal_base + i,
-                    // Named, but the file has no normals: out of range.
-                    None => NO_INDEX - 1,
-                };
-                normal_corners.push([corner(0), corner(1), corner(2)]);
+            if let Some(named) = named_n.get(triangles.len()) {
+                let c = |c| corner(named, &mesh.normal_indices, normal_base, k, c);
+                normal_corners.push([c(0), c(1), c(2)]);
+            }
+            if let Some(named) = named_t.get(triangles.len()) {
+                let c = |c| corner(named, &mesh.texcoord_indices, uv_base, k, c);
+                texcoord_corners.push([c(0), c(1), c(2)]);
             }
             triangles.push([tri[0] + base, tri[1] + base, tri[2] + base]);
             material_of.push(material);
@@ -567,24 +646,28 @@ pub fn load_obj_tobj(
         .chunks_exact(3)
         .map(|n| [n[0], n[1], n[2]])
         .collect();
-    let file_normals = FileNormals {
+    let texcoords: Vec<[f32; 2]> = texcoords.chunks_exact(2).map(|t| [t[0], t[1]]).collect();
+    let file = FileAttributes {
         normals: &normals,
-        corners: normal_corners,
+        normal_corners,
+        texcoords: &texcoords,
+        texcoord_corners,
     };
     Ok(transform_mesh(
         path,
         &positions,
         triangles,
         material_of,
-        file_normals,
+        file,
         transform,
         warnings,
     ))
 }
 
 /// For every triangle of the text's faces (fanned from the first corner), whether each corner
-/// names a normal (`v//vn`, `v/vt/vn`); empty when none does.
-fn corners_naming_normals(text: &str) -> Vec<[bool; 3]> {
+/// names a texture coordinate (`slot` 1: `v/vt`) or a normal (`slot` 2: `v//vn`); empty when
+/// none does.
+fn corners_naming(text: &str, slot: usize) -> Vec<[bool; 3]> {
     let mut out = Vec::new();
     let mut any = false;
     for line in text.lines() {
@@ -593,7 +676,7 @@ fn corners_naming_normals(text: &str) -> Vec<[bool; 3]> {
             continue;
         }
         let corners: Vec<bool> = words
-            .map(|w| w.split('/').nth(2).is_some_and(|n| !n.is_empty()))
+            .map(|w| w.split('/').nth(slot).is_some_and(|n| !n.is_empty()))
             .collect();
         any |= corners.iter().any(|&c| c);
         for i in 1..corners.len().saturating_sub(1) {
@@ -635,6 +718,25 @@ impl MtlLines {
         }
     }
 
+    /// Where `key` of `material` is: the file, line and statement, and the material
+    /// (`path: line N: material M: \`statement\``), or the file and material.
+    fn at(&self, material: &str, key: &str) -> String {
+        match self.lines.get(&(material.to_string(), key.to_string())) {
+            Some((line, text)) => format!(
+                "{}: line {line}: material {material}: `{}`",
+                self.path.display(),
+                super::obj_parse::quote(text)
+            ),
+            None => format!("{}: material {material}: {key}", self.path.display()),
+        }
+    }
+
+    /// Whether `material` has a statement `key`.
+    fn has(&self, material: &str, key: &str) -> bool {
+        self.lines
+            .contains_key(&(material.to_string(), key.to_string()))
+    }
+
     /// The warning for an invalid `key` of `material`: file, line, the statement, the rule.
     fn invalid(&self, material: &str, key: &str, rule: &str) -> String {
         match self.lines.get(&(material.to_string(), key.to_string())) {
@@ -657,6 +759,7 @@ fn convert_mtl(
     path: &Path,
     m: &tobj::Material,
     origin: &MtlLines,
+    textures: &mut super::texture::TextureCache,
     warnings: &mut Vec<String>,
 ) -> Material {
     // A value a material cannot have (NaN, infinite, negative, Ni ≤ 0) is ignored with a
@@ -698,23 +801,7 @@ fn convert_mtl(
     let shininess = valid_number("Ns", m.shininess, false);
     let optical_density = valid_number("Ni", m.optical_density, true);
     let dissolve = valid_number("d", m.dissolve, false);
-    let textured = [
-        &m.ambient_texture,
-        &m.diffuse_texture,
-        &m.specular_texture,
-        &m.normal_texture,
-        &m.shininess_texture,
-        &m.dissolve_texture,
-    ]
-    .iter()
-    .any(|t| t.is_some());
-    if textured {
-        warnings.push(format!(
-            "{}: material {}: texture maps not supported, ignored (constant colours are used)",
-            path.display(),
-            m.name
-        ));
-    }
+    let maps = texture_maps(m, origin, textures, warnings);
     let kd = kd.unwrap_or(Vec3::splat(0.6));
     let ks = ks.unwrap_or(Vec3::ZERO);
     let tf = tf.unwrap_or(Vec3::ONE);
@@ -775,7 +862,88 @@ fn convert_mtl(
         kind,
         glossy,
         ke,
+        maps,
     }
+}
+
+/// The texture maps of an MTL material (`map_Kd`, `map_Ka`, `map_Ks`, `map_d`), files relative
+/// to the MTL, decoded through `textures`. A file that cannot be used, an option other than
+/// `-s` and `-o`, and a map lancer does not apply (`map_bump`, `bump`, `map_Ns`, `disp`,
+/// `decal`, `refl`) are warnings naming the MTL line; the constant colour is used.
+fn texture_maps(
+    m: &tobj::Material,
+    origin: &MtlLines,
+    textures: &mut super::texture::TextureCache,
+    warnings: &mut Vec<String>,
+) -> super::texture::MaterialMaps {
+    use super::texture::{TextureMap, parse_map_statement};
+    let dir = origin
+        .path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let mut map = |key: &str, value: &Option<String>| -> Option<TextureMap> {
+        let (file, scale, offset, ignored) = parse_map_statement(value.as_deref()?);
+        for option in ignored {
+            warnings.push(format!(
+                "{}: option {option} is not supported; ignored",
+                origin.at(&m.name, key)
+            ));
+        }
+        if file.is_empty() {
+            warnings.push(format!(
+                "{}: no file name; ignored",
+                origin.at(&m.name, key)
+            ));
+            return None;
+        }
+        match textures.load(&dir.join(&file)) {
+            Ok(texture) => Some(TextureMap {
+                texture,
+                scale,
+                offset,
+            }),
+            Err(why) => {
+                warnings.push(format!(
+                    "{}: {file}: {why}; the constant colour is used",
+                    origin.at(&m.name, key)
+                ));
+                None
+            }
+        }
+    };
+    let maps = super::texture::MaterialMaps {
+        kd: map("map_Kd", &m.diffuse_texture),
+        ka: map("map_Ka", &m.ambient_texture),
+        ks: map("map_Ks", &m.specular_texture),
+        d: map("map_d", &m.dissolve_texture),
+    };
+    let mut unsupported: Vec<&str> = Vec::new();
+    if m.normal_texture.is_some() {
+        unsupported.push(if origin.has(&m.name, "bump") {
+            "bump"
+        } else {
+            "map_bump"
+        });
+    }
+    if m.shininess_texture.is_some() {
+        unsupported.push("map_Ns");
+    }
+    let mut others: Vec<&str> = m
+        .unknown_param
+        .keys()
+        .map(String::as_str)
+        .filter(|k| k.starts_with("map_") || ["disp", "decal", "refl"].contains(k))
+        .collect();
+    others.sort();
+    unsupported.extend(others);
+    for key in unsupported {
+        warnings.push(format!(
+            "{}: {key} is not supported yet; ignored",
+            origin.at(&m.name, key)
+        ));
+    }
+    maps
 }
 
 /// The Phong exponent of a roughness r: Ns = 2/r² − 2 (the exponent whose lobe matches a
@@ -919,11 +1087,16 @@ mod tests {
             positions: (0..n + 2).map(|i| DVec3::new(x, i as f64, 0.0)).collect(),
             triangles: (0..n).map(|i| [i, i + 1, i + 2]).collect(),
             materials: (0..n).map(|i| i + x as u32).collect(),
-            // Only the second mesh is smooth.
+            // Only the second mesh is smooth, only the first textured.
             normals: if x > 150.0 {
                 (0..n).map(|i| [Vec3::splat(i as f32 + 1.0); 3]).collect()
             } else {
                 Vec::new()
+            },
+            uvs: if x > 150.0 {
+                Vec::new()
+            } else {
+                (0..n).map(|i| [Vec2::splat(i as f32); 3]).collect()
             },
         };
         for (a, b) in [(2, 9), (9, 2), (5, 5)] {
@@ -931,6 +1104,10 @@ mod tests {
             let want_n: Vec<[Vec3; 3]> = (0..a)
                 .map(|_| normals::FLAT)
                 .chain((0..b).map(|i| [Vec3::splat(i as f32 + 1.0); 3]))
+                .collect();
+            let want_uv: Vec<[u32; 2]> = (0..a)
+                .map(|i| [(i as f32).to_bits(); 2])
+                .chain((0..b).map(|_| [f32::NAN.to_bits(); 2]))
                 .collect();
             let want: Vec<_> = first
                 .corners()
@@ -949,6 +1126,12 @@ mod tests {
             assert_eq!(all.corners(), want, "{a} then {b}");
             assert_eq!(all.materials, want_m);
             assert_eq!(all.normals, want_n);
+            let uv: Vec<[u32; 2]> = all
+                .uvs
+                .iter()
+                .map(|t| t[0].to_array().map(f32::to_bits))
+                .collect();
+            assert_eq!(uv, want_uv);
         }
     }
 

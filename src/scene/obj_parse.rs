@@ -33,34 +33,46 @@ pub struct ObjText {
     pub triangles: Vec<[u32; 3]>,
     /// The `vn` statements, in order.
     pub normals: Vec<[f32; 3]>,
+    /// The `vt` statements' (u, v), in order.
+    pub texcoords: Vec<[f32; 2]>,
     /// Per triangle, the `normals` index of each corner ([`NO_INDEX`] for a corner without
     /// one); empty when no face of the file names a normal (most large meshes), so that such
     /// files cost nothing for it.
     pub triangle_normals: Vec<[u32; 3]>,
+    /// The same for texture coordinates (`texcoords` indices).
+    pub triangle_texcoords: Vec<[u32; 3]>,
     pub statements: Vec<(usize, Statement)>,
 }
 
-/// A face corner that names no normal, in [`ObjText::triangle_normals`].
+/// A face corner that names no normal (or texture coordinate), in
+/// [`ObjText::triangle_normals`] (and [`ObjText::triangle_texcoords`]).
 pub const NO_INDEX: u32 = u32::MAX;
 
 impl ObjText {
-    /// Appends the fan of a face's corners (positions `corners`, normals `normals`, one per
-    /// corner), keeping `triangle_normals` empty until some corner names a normal.
-    fn push_face(&mut self, corners: &[u32], normals: &[u32]) {
-        let named = normals.iter().any(|&n| n != NO_INDEX);
-        if named {
-            self.triangle_normals
-                .resize(self.triangles.len(), [NO_INDEX; 3]);
-        }
-        let keep = named || !self.triangle_normals.is_empty();
+    /// Appends the fan of a face's corners (positions `corners`, normals `normals` and
+    /// texture coordinates `uvs`, one per corner), keeping `triangle_normals` and
+    /// `triangle_texcoords` empty until some corner names one.
+    fn push_face(&mut self, corners: &[u32], normals: &[u32], uvs: &[u32]) {
+        let before = self.triangles.len();
         for i in 1..corners.len() - 1 {
             self.triangles
                 .push([corners[0], corners[i], corners[i + 1]]);
-            if keep {
-                self.triangle_normals
-                    .push([normals[0], normals[i], normals[i + 1]]);
-            }
         }
+        fan(&mut self.triangle_normals, before, normals);
+        fan(&mut self.triangle_texcoords, before, uvs);
+    }
+}
+
+/// The fan of per-corner `indices` appended to `out`, which covers the triangles before
+/// `before` or is empty while no corner has named any.
+fn fan(out: &mut Vec<[u32; 3]>, before: usize, indices: &[u32]) {
+    let named = indices.iter().any(|&n| n != NO_INDEX);
+    if !named && out.is_empty() {
+        return;
+    }
+    out.resize(before, [NO_INDEX; 3]);
+    for i in 1..indices.len() - 1 {
+        out.push([indices[0], indices[i], indices[i + 1]]);
     }
 }
 
@@ -201,6 +213,7 @@ fn join(parts: Vec<ObjText>) -> ObjText {
     out.triangles
         .reserve_exact(parts.iter().map(|p| p.triangles.len()).sum());
     let named = parts.iter().any(|p| !p.triangle_normals.is_empty());
+    let textured = parts.iter().any(|p| !p.triangle_texcoords.is_empty());
     for p in parts {
         let before = out.triangles.len();
         out.positions.extend_from_slice(&p.positions);
@@ -213,6 +226,15 @@ fn join(parts: Vec<ObjText>) -> ObjText {
                 [NO_INDEX; 3],
             );
             out.triangle_normals.extend_from_slice(&p.triangle_normals);
+        }
+        out.texcoords.extend_from_slice(&p.texcoords);
+        if textured {
+            out.triangle_texcoords.resize(
+                before + p.triangles.len() - p.triangle_texcoords.len(),
+                [NO_INDEX; 3],
+            );
+            out.triangle_texcoords
+                .extend_from_slice(&p.triangle_texcoords);
         }
         out.statements
             .extend(p.statements.into_iter().map(|(t, s)| (before + t, s)));
@@ -388,13 +410,14 @@ fn fast_vertex(rest: &str) -> Option<[f32; 3]> {
 fn fast_face(
     rest: &str,
     corners: &mut Vec<u32>,
-    normals: &mut Vec<u32>,
+    [normals, uvs]: [&mut Vec<u32>; 2],
     max_index: &mut [i64; 3],
 ) -> bool {
     let b = rest.as_bytes();
     let blank = |c: u8| c == b' ' || c == b'\t';
     corners.clear();
     normals.clear();
+    uvs.clear();
     let mut seen = [-1i64; 3];
     let mut i = 0;
     loop {
@@ -427,8 +450,8 @@ fn fast_face(
                 seen[slot] = seen[slot].max(x as i64 - 1);
                 match slot {
                     0 => corners.push((x - 1) as u32),
-                    2 => normals.push((x - 1) as u32),
-                    _ => {}
+                    1 => uvs.push((x - 1) as u32),
+                    _ => normals.push((x - 1) as u32),
                 }
             }
             if i < b.len() && b[i] == b'/' {
@@ -447,6 +470,9 @@ fn fast_face(
         }
         if normals.len() < corners.len() {
             normals.push(NO_INDEX);
+        }
+        if uvs.len() < corners.len() {
+            uvs.push(NO_INDEX);
         }
     }
     if corners.len() < 3 {
@@ -502,7 +528,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
     let base = known.map_or(Counts::default(), |k| k.0);
     let (mut v, mut vt, mut vn) = (base.v, base.vt, base.vn);
     let mut max_index = [-1i64; 3];
-    let (mut corners, mut normals): (Vec<u32>, Vec<u32>) = (Vec::new(), Vec::new());
+    let (mut corners, mut normals, mut uvs) = (Vec::new(), Vec::new(), Vec::new());
     for (k, line) in lines(text).enumerate() {
         // The common lines (`v x y z`, `f a b c` with 1-based indices) in a few byte steps;
         // anything else, or anything unusual in them, takes the general path below.
@@ -516,9 +542,15 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     v += 1;
                     continue;
                 }
-                if b[0] == b'f' && fast_face(&line[2..], &mut corners, &mut normals, &mut max_index)
+                if b[0] == b'f'
+                    && fast_face(
+                        &line[2..],
+                        &mut corners,
+                        [&mut normals, &mut uvs],
+                        &mut max_index,
+                    )
                 {
-                    out.push_face(&corners, &normals);
+                    out.push_face(&corners, &normals, &uvs);
                     continue;
                 }
             }
@@ -596,6 +628,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     )));
                 }
                 if key == "vt" {
+                    out.texcoords.push([values[0], values[1]]);
                     vt += 1;
                 } else {
                     out.normals.push(values);
@@ -605,6 +638,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
             Some("f") => {
                 corners.clear();
                 normals.clear();
+                uvs.clear();
                 for word in words {
                     let mut parts = word.split('/');
                     let mut index = |slot: usize, seen: usize| -> Result<Option<u32>, ChunkFail> {
@@ -647,7 +681,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     let Some(p) = index(0, v)? else {
                         unreachable!("split yields at least one part")
                     };
-                    index(1, vt)?;
+                    let uv = index(1, vt)?;
                     let normal = index(2, vn)?;
                     if parts.next().is_some() {
                         return Err(fail(format!(
@@ -658,6 +692,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     }
                     corners.push(p);
                     normals.push(normal.unwrap_or(NO_INDEX));
+                    uvs.push(uv.unwrap_or(NO_INDEX));
                 }
                 if corners.len() < 3 {
                     return Err(fail(format!(
@@ -665,7 +700,7 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         quote(line)
                     )));
                 }
-                out.push_face(&corners, &normals);
+                out.push_face(&corners, &normals, &uvs);
             }
             Some("mtllib") => {
                 let rest = line.split_once(' ').unwrap_or_default().1.trim();
@@ -741,7 +776,7 @@ mod tests {
     }
 
     #[test]
-    fn normal_indices_resolve_and_pad_across_chunks() {
+    fn normal_and_texture_indices_resolve_and_pad_across_chunks() {
         let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nvn 0 0 1\nvn 0 1 0\n\
                     f 1//1 2//-1 3//2 4//1\nf 1 2 3\nf 2/1/2 3 4\nvt 0 0\n";
         let whole = parse_obj(text.as_bytes()).unwrap();
@@ -750,6 +785,11 @@ mod tests {
         assert_eq!(
             whole.triangle_normals,
             vec![[none; 3], [0, 1, 1], [0, 1, 0], [none; 3], [1, none, none]]
+        );
+        assert_eq!(whole.texcoords, vec![[0.0, 0.0]]);
+        assert_eq!(
+            whole.triangle_texcoords,
+            vec![[none; 3], [none; 3], [none; 3], [none; 3], [0, none, none]]
         );
         for size in 1..text.len() {
             assert_eq!(parse_obj_in_chunks(text.as_bytes(), size).unwrap(), whole);
@@ -914,7 +954,10 @@ mod tests {
                     let p: Vec<[u32; 3]> =
                         t.positions.iter().map(|p| p.map(f32::to_bits)).collect();
                     let n: Vec<[u32; 3]> = t.normals.iter().map(|p| p.map(f32::to_bits)).collect();
-                    (p, t.triangles, n, t.triangle_normals, t.statements)
+                    let uv: Vec<[u32; 2]> =
+                        t.texcoords.iter().map(|p| p.map(f32::to_bits)).collect();
+                    let corners = (t.triangle_normals, t.triangle_texcoords);
+                    (p, t.triangles, n, uv, corners, t.statements)
                 })
             };
             assert_eq!(

@@ -26,6 +26,7 @@ pub fn material(name: &str, kind: MaterialKind, kd: Vec3, ks: Vec3, ns: f32) -> 
         dissolve: 1.0,
         glossy: false,
         ke: Vec3::ZERO,
+        maps: Default::default(),
         illum,
         kind,
     }
@@ -69,6 +70,8 @@ pub fn scene(
         triangles,
         triangle_material,
         normals: Vec::new(),
+        uvs: Vec::new(),
+        textures: Vec::new(),
         materials,
         lights,
         area_lights: Vec::new(),

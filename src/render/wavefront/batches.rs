@@ -76,6 +76,9 @@ pub(super) struct SurfaceSoa {
     /// normal facing the ray, and the point shadow rays leave from (`shade::smooth_lanes`).
     pub(super) ng: [Vec<f32>; 3],
     pub(super) shadow_p: [Vec<f32>; 3],
+    /// Scenes with colour textures only (`Prepared::textured`; else empty): the texels that
+    /// multiply the material's Kd, Ks and Ka at each surface (RGB each; 1 where untextured).
+    pub(super) tint: [Vec<f32>; 9],
     pub(super) d: [Vec<f32>; 3],
     /// How far spawned rays start off the surface (the offset rule, computed once per hit).
     pub(super) offset: Vec<f32>,
@@ -102,12 +105,19 @@ pub(super) struct SurfaceInfo {
 impl SurfaceSoa {
     /// Room for `n` surfaces padded to whole packets (with the smooth-shading arrays when
     /// `smooth`); the arrays only grow.
-    pub(super) fn reset(&mut self, n: usize, lanes: usize, smooth: bool) {
+    pub(super) fn reset(&mut self, n: usize, lanes: usize, smooth: bool, textured: bool) {
         let cap = n.next_multiple_of(lanes);
         if smooth {
             for a in self.ng.iter_mut().chain(self.shadow_p.iter_mut()) {
                 if a.len() < cap {
                     a.resize(cap, 0.0);
+                }
+            }
+        }
+        if textured {
+            for a in self.tint.iter_mut() {
+                if a.len() < cap {
+                    a.resize(cap, 1.0);
                 }
             }
         }
@@ -140,6 +150,16 @@ impl SurfaceSoa {
 
     pub(super) fn n(&self, j: usize) -> Vec3 {
         Vec3::new(self.n[0][j], self.n[1][j], self.n[2][j])
+    }
+
+    /// The texels multiplying the material's (Kd, Ks, Ka) at surface `j`: ones when the scene
+    /// has no colour textures.
+    pub(super) fn tints(&self, j: usize, textured: bool) -> (Vec3, Vec3, Vec3) {
+        if !textured {
+            return (Vec3::ONE, Vec3::ONE, Vec3::ONE);
+        }
+        let t = |r: usize| Vec3::new(self.tint[r][j], self.tint[r + 1][j], self.tint[r + 2][j]);
+        (t(0), t(3), t(6))
     }
 
     /// The geometric normal facing the ray (the shading normal in flat scenes).

@@ -57,6 +57,7 @@ use crate::accel::occluders::possible_occluders;
 use crate::accel::packet::{trace_closest, trace_occluded};
 use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
+use crate::scene::texture::{MaterialMaps, TextureMap};
 use crate::scene::{MaterialKind, Scene};
 
 /// Lanes per packet. The default is the widest the build's CPU features run natively:
@@ -161,6 +162,13 @@ fn finish_render(
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
         accel_bytes: prepared.accel.bytes()
             + std::mem::size_of_val(&prepared.scene.normals[..])
+            + std::mem::size_of_val(&prepared.scene.uvs[..])
+            + prepared
+                .scene
+                .textures
+                .iter()
+                .map(|t| t.bytes())
+                .sum::<usize>()
             + prepared
                 .shadow_accel
                 .iter()

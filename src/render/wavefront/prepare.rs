@@ -3,6 +3,7 @@
 //! keys, occlusion rays).
 
 use super::*;
+use crate::accel::cutout::Cutouts;
 
 /// Per-material constants in the form the shading loops read.
 #[derive(Clone, Copy, Debug)]
@@ -30,6 +31,9 @@ pub(super) struct ShadeMaterial {
     /// decide it.
     pub(super) at_hit: Vec3,
     pub(super) glossy: bool,
+    /// Texture maps, and whether any of them colours the surface (Kd, Ka or Ks).
+    pub(super) maps: MaterialMaps,
+    pub(super) colour_maps: bool,
 }
 
 impl ShadeMaterial {
@@ -71,6 +75,9 @@ pub struct Prepared<'s> {
     /// Some triangle has shading normals: surfaces carry a geometric normal and a shadow
     /// point apart from the shading normal and the hit point.
     pub(super) smooth: bool,
+    /// Some material has colour textures and some triangle texture coordinates: surfaces
+    /// carry the texels that multiply their material's colours.
+    pub(super) textured: bool,
     /// Physical mode with a Fresnel mirror of some diffuse colour: its diffuse part is scaled
     /// per hit by what the reflection leaves, 1 − F.
     pub(super) fresnel_diffuse: bool,
@@ -123,7 +130,10 @@ impl ShadowAccel {
                 .iter()
                 .map(|&i| triangle_material[i as usize])
                 .collect();
-            ShadowAccel::Occluders(Box::new(Accel::build(&tris, &materials, options)))
+            let mut accel = Accel::build(&tris, &materials, options);
+            // Its triangles' sources index `kept`.
+            accel.cutouts = cutouts_of(scene, &accel, |j| kept[j] as usize);
+            ShadowAccel::Occluders(Box::new(accel))
         }
     }
 
@@ -158,10 +168,11 @@ impl<'s> Prepared<'s> {
 
     fn with_accel(
         scene: &'s Scene,
-        accel: Accel,
+        mut accel: Accel,
         shadow_accel: Vec<ShadowAccel>,
         options: PacketOptions,
     ) -> Self {
+        accel.cutouts = cutouts_of(scene, &accel, |j| j);
         let s = &scene.settings;
         let ambient = if s.physical { Vec3::ZERO } else { s.ambient };
         let pi = std::f32::consts::PI;
@@ -195,6 +206,8 @@ impl<'s> Prepared<'s> {
                     glossy: m.glossy,
                     lobe: s.physical && m.kind == MaterialKind::Phong,
                     fresnel_diffuse: s.physical && m.kind == MaterialKind::FresnelMirror,
+                    maps: m.maps,
+                    colour_maps: m.maps.kd.is_some() || m.maps.ka.is_some() || m.maps.ks.is_some(),
                 }
             })
             .collect();
@@ -210,6 +223,7 @@ impl<'s> Prepared<'s> {
             || materials.iter().any(|m| m.glossy && m.kind.reflects());
         let glossy = materials.iter().any(|m| m.glossy && m.kind.reflects());
         let regroup_whitted = options.regroup && accel.tris.len() > crate::accel::LARGE_SCENE;
+        let textured = !scene.uvs.is_empty() && materials.iter().any(|m| m.colour_maps);
         let fresnel_diffuse = materials
             .iter()
             .any(|m| m.fresnel_diffuse && m.kd != Vec3::ZERO);
@@ -228,9 +242,32 @@ impl<'s> Prepared<'s> {
                 .normals
                 .iter()
                 .any(|n| !crate::scene::normals::is_flat(n)),
+            textured,
             options,
         }
     }
+}
+
+/// The cut-out triangles of `accel` (`map_d` materials, with texture coordinates), its
+/// triangles' `source` indices mapped to the scene's by `scene_index`.
+fn cutouts_of(
+    scene: &Scene,
+    accel: &Accel,
+    scene_index: impl Fn(usize) -> usize,
+) -> Option<Box<Cutouts>> {
+    if scene.uvs.is_empty() || !scene.materials.iter().any(|m| m.maps.d.is_some()) {
+        return None;
+    }
+    let tris = &accel.tris;
+    Cutouts::for_accel(
+        accel,
+        |i| {
+            let map = scene.materials[tris.material[i] as usize].maps.d;
+            let uv = scene.uvs[scene_index(tris.source[i] as usize)];
+            (map.and(Some(uv)).filter(|uv| !uv[0].x.is_nan()), map)
+        },
+        &scene.textures,
+    )
 }
 
 /// Each point light's [`ShadowAccel`]. The occluder analysis is pairwise in the triangles and

@@ -97,8 +97,9 @@ fn scattered_chunk<L: Lanes>(
             let ng = sf.ng(j, prep.smooth);
             let so = sf.shadow_p(j, prep.smooth) + ng * sf.offset[j];
             let (n64, ng64, so64) = (n.as_dvec3(), ng.as_dvec3(), so.as_dvec3());
+            let (kd_texel, ks_texel, ka_texel) = sf.tints(j, prep.textured);
             if ao > 0 && m.ambient != Vec3::ZERO {
-                let share = si.weight * m.ambient / ao as f32;
+                let share = si.weight * m.ambient * ka_texel / ao as f32;
                 for i in 0..ao {
                     let dir = occlusion_direction(&pk, key, i, ng64).as_vec3();
                     rays.set(k, so, dir, s.ao_distance);
@@ -112,8 +113,8 @@ fn scattered_chunk<L: Lanes>(
                 p: p.as_dvec3(),
                 n: n64,
                 d: d.as_dvec3(),
-                kd: (m.kd * m.diffuse_share(d, n, ng, si.entering)).as_dvec3(),
-                ks: m.ks.as_dvec3(),
+                kd: (m.kd * kd_texel * m.diffuse_share(d, n, ng, si.entering)).as_dvec3(),
+                ks: (m.ks * ks_texel).as_dvec3(),
                 ns: m.ns as f64,
                 highlight: m.ks_light != Vec3::ZERO,
             };

@@ -10,20 +10,35 @@ use super::*;
 /// triangle and material, then the geometry in SIMD.
 #[inline]
 pub(super) fn gather_surfaces<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
-    if prep.smooth {
-        gather_surfaces_as::<L, true>(prep, sc, level)
-    } else {
-        gather_surfaces_as::<L, false>(prep, sc, level)
+    match (prep.smooth, prep.textured) {
+        (false, false) => gather_surfaces_as::<L, false, false>(prep, sc, level),
+        (true, false) => gather_surfaces_as::<L, true, false>(prep, sc, level),
+        (false, true) => gather_surfaces_as::<L, false, true>(prep, sc, level),
+        (true, true) => gather_surfaces_as::<L, true, true>(prep, sc, level),
     }
 }
 
-/// [`gather_surfaces`] compiled for scenes with shading normals (`SMOOTH`) or without (whose
-/// code is then what it was before shading normals existed: measured 5 % faster on the seed
-/// room than one version testing a flag).
+/// Rows of the per-lane triangle attributes `gather_surfaces` collects (`SMOOTH` or
+/// `TEXTURED` scenes): the triangle (v0, e1, e2), its corner normals, a flag for normals, a
+/// flag for colour textures, its corners' (u, v).
+const ATTR_V0: usize = 0;
+const ATTR_NORMALS: usize = 9;
+const ATTR_HAS_NORMALS: usize = 18;
+const ATTR_TEXTURED: usize = 19;
+const ATTR_UV: usize = 20;
+const ATTR_ROWS: usize = 26;
+
+/// [`gather_surfaces`] compiled for scenes with shading normals (`SMOOTH`) or not, with colour
+/// textures (`TEXTURED`) or not: scenes with neither run the code they ran before either
+/// existed (measured 5 % faster on the seed room than one version testing flags).
 #[inline(never)]
 // The lane index addresses a dozen per-lane arrays at once; an iterator would hide that.
 #[allow(clippy::needless_range_loop)]
-fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level: u32) {
+fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    level: u32,
+) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
     let record = prep.options.record_paths;
@@ -32,15 +47,19 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
     let sf = &mut sc.surfaces;
     let accum = &mut sc.accum[..];
     let smooth = SMOOTH;
-    sf.reset(count, L::N, smooth);
+    sf.reset(count, L::N, smooth, TEXTURED);
     // Every array as a slice bound once: reached through the structs, each store made the
     // compiler reload the other arrays' pointers.
     let (out_p, out_n, out_d) = (slices(&mut sf.p), slices(&mut sf.n), slices(&mut sf.d));
     let (out_ng, out_shadow_p) = (slices(&mut sf.ng), slices(&mut sf.shadow_p));
-    let corner_normals = &prep.scene.normals[..];
-    // Smooth scenes, per lane: the triangle (v0, e1, e2) and its corner normals (9 + 9), and
-    // whether it has normals of its own.
-    let mut gs = [[0.0f32; 16]; 19];
+    let (corner_normals, corner_uvs) = (&prep.scene.normals[..], &prep.scene.uvs[..]);
+    let mut out_tint = sf.tint.each_mut().map(|v| &mut v[..]);
+    // Smooth and textured scenes, per lane: the `ATTR_` rows.
+    let mut gs = [[0.0f32; 16]; ATTR_ROWS];
+    // Textured scenes, per lane: the Kd, Ks and Ka texels (1 where untextured), and the
+    // material of the textured lanes (constant ones included, which have no surface).
+    let mut gt = [[1.0f32; 16]; 9];
+    let mut lane_material = [NO_MATERIAL; 16];
     let (out_kd, out_ks) = (slices(&mut sf.w_kd), slices(&mut sf.w_ks));
     let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
     let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
@@ -54,8 +73,9 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
         for row in g.iter_mut() {
             row[..L::N].fill(0.0);
         }
-        if smooth {
-            gs[18][..L::N].fill(0.0);
+        if SMOOTH || TEXTURED {
+            gs[ATTR_HAS_NORMALS][..L::N].fill(0.0);
+            gs[ATTR_TEXTURED][..L::N].fill(0.0);
         }
         for lane in 0..lanes {
             let i = start + lane;
@@ -76,10 +96,29 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
             } else if tri != EMITTER_HIT {
                 let t = tri as usize;
                 let m = &prep.materials[tri_material[t] as usize];
+                // A textured surface's colour waits for its texels (a constant one's all of
+                // it, another's ambient term).
+                let textured =
+                    TEXTURED && m.colour_maps && !corner_uvs[tri_source[t] as usize][0].x.is_nan();
+                if textured {
+                    lane_material[lane] = tri_material[t];
+                    for k in 0..3 {
+                        gs[ATTR_V0 + k][lane] = tris.v0[k][t];
+                        gs[ATTR_V0 + 3 + k][lane] = tris.e1[k][t];
+                        gs[ATTR_V0 + 6 + k][lane] = tris.e2[k][t];
+                    }
+                    for (c, uv) in corner_uvs[tri_source[t] as usize].iter().enumerate() {
+                        gs[ATTR_UV + 2 * c][lane] = uv.x;
+                        gs[ATTR_UV + 2 * c + 1][lane] = uv.y;
+                    }
+                    gs[ATTR_TEXTURED][lane] = 1.0;
+                }
                 if m.kind == MaterialKind::Constant {
-                    accum[px] += w * m.kd;
+                    if !textured {
+                        accum[px] += w * m.kd;
+                    }
                 } else {
-                    accum[px] += w * m.at_hit;
+                    accum[px] += w * if textured { m.ke } else { m.at_hit };
                     material = tri_material[t];
                     let normal = tris.normal(t);
                     for k in 0..3 {
@@ -89,19 +128,23 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
                         g[10 + k][lane] = w[k];
                     }
                     g[9][lane] = m.ns;
-                    if smooth {
-                        let corners = &corner_normals[tri_source[t] as usize];
-                        if !crate::scene::normals::is_flat(corners) {
-                            for k in 0..3 {
-                                gs[k][lane] = tris.v0[k][t];
-                                gs[3 + k][lane] = tris.e1[k][t];
-                                gs[6 + k][lane] = tris.e2[k][t];
-                                for (c, corner) in corners.iter().enumerate() {
-                                    gs[9 + 3 * c + k][lane] = corner[k];
-                                }
-                            }
-                            gs[18][lane] = 1.0;
+                    let source = tri_source[t] as usize;
+                    let normals =
+                        SMOOTH && !crate::scene::normals::is_flat(&corner_normals[source]);
+                    if normals && !textured {
+                        for k in 0..3 {
+                            gs[ATTR_V0 + k][lane] = tris.v0[k][t];
+                            gs[ATTR_V0 + 3 + k][lane] = tris.e1[k][t];
+                            gs[ATTR_V0 + 6 + k][lane] = tris.e2[k][t];
                         }
+                    }
+                    if normals {
+                        for (c, corner) in corner_normals[source].iter().enumerate() {
+                            for k in 0..3 {
+                                gs[ATTR_NORMALS + 3 * c + k][lane] = corner[k];
+                            }
+                        }
+                        gs[ATTR_HAS_NORMALS][lane] = 1.0;
                     }
                 }
             }
@@ -128,8 +171,46 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
             .max(p[2].abs())
             .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
         let offset = offset_distance_lanes(magnitude);
+        // Barycentrics of the hits that need them (smooth or textured triangles).
+        let half = L::splat(0.5);
+        let has_normals = L::load(&gs[ATTR_HAS_NORMALS]).gt(half);
+        let textured = L::load(&gs[ATTR_TEXTURED]).gt(half);
+        let b = if (SMOOTH && has_normals.any()) || (TEXTURED && textured.any()) {
+            barycentric_lanes::<L>(&gs, o, d, has_normals | textured)
+        } else {
+            [zero; 3]
+        };
+        if TEXTURED {
+            for row in gt.iter_mut() {
+                row[..L::N].fill(1.0);
+            }
+            if textured.any() {
+                texture_lanes::<L>(prep, &gs, b, textured, lanes, &lane_material, &mut gt);
+                for lane in 0..lanes {
+                    for k in 0..3 {
+                        g[3 + k][lane] *= gt[k][lane];
+                        g[6 + k][lane] *= gt[3 + k][lane];
+                    }
+                    if gs[ATTR_TEXTURED][lane] < 0.5 {
+                        continue;
+                    }
+                    let info = out_info[start + lane];
+                    let m = &prep.materials[lane_material[lane] as usize];
+                    let texel = |r: usize| Vec3::new(gt[r][lane], gt[r + 1][lane], gt[r + 2][lane]);
+                    let px = info.pixel as usize;
+                    if m.kind == MaterialKind::Constant {
+                        accum[px] += info.weight * m.kd * texel(0);
+                    } else if !prep.occlusion {
+                        accum[px] += info.weight * m.ambient * texel(6);
+                    }
+                }
+            }
+            for (row, out) in gt.iter().zip(out_tint.iter_mut()) {
+                L::load(row).store(&mut out[start..]);
+            }
+        }
         let ns = if smooth {
-            let (ns, shadow_p) = smooth_lanes::<L>(&gs, o, d, p, nf);
+            let (ns, shadow_p) = smooth_lanes::<L>(&gs, b, p, nf);
             for k in 0..3 {
                 nf[k].store(&mut out_ng[k][start..]);
                 shadow_p[k].store(&mut out_shadow_p[k][start..]);
@@ -176,45 +257,119 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool>(prep: &Prepared, sc: &mut Sc
     }
 }
 
-/// Smooth shading of `L` hits at once (the packet form of the reference's
-/// `Triangle::shading_at`): from the lanes' triangles and corner normals in `gs` (see
-/// `gather_surfaces`; lane flag `gs[18]` = 1 where the triangle has normals), rays `o`, `d`,
-/// hit points `p` and geometric normals `ng` facing the rays, the shading normal (the corner
-/// normals interpolated at the hit's barycentrics, recomputed here by Möller–Trumbore,
-/// normalised and turned to `ng`'s side) and the shadow rays' start (`p` moved out of the
-/// facet, Hanika's terminator fix). Lanes without normals keep `ng` and `p`.
+/// The barycentric coordinates (weights of v0, v1, v2) of the lanes' hits on their triangles
+/// (`gs` rows `ATTR_V0..`), recomputed from the rays `o`, `d` by Möller–Trumbore; zero in
+/// lanes outside `mask`.
 #[inline(always)]
-fn smooth_lanes<L: Lanes>(
-    gs: &[[f32; 16]; 19],
+fn barycentric_lanes<L: Lanes>(
+    gs: &[[f32; 16]; ATTR_ROWS],
     o: [L; 3],
     d: [L; 3],
-    p: [L; 3],
-    ng: [L; 3],
-) -> ([L; 3], [L; 3]) {
-    let has = L::load(&gs[18]).gt(L::splat(0.5));
-    if !has.any() {
-        return (ng, p);
-    }
+    mask: L,
+) -> [L; 3] {
     let row = |r: usize| arr3(|k| L::load(&gs[r + k]));
-    let (v0, e1, e2) = (row(0), row(3), row(6));
-    let corner = [row(9), row(12), row(15)];
-    let dot = |a: [L; 3], b: [L; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
-    let cross = |a: [L; 3], b: [L; 3]| {
-        [
-            a[1].mul_sub(b[2], a[2] * b[1]),
-            a[2].mul_sub(b[0], a[0] * b[2]),
-            a[0].mul_sub(b[1], a[1] * b[0]),
-        ]
-    };
+    let (v0, e1, e2) = (row(ATTR_V0), row(ATTR_V0 + 3), row(ATTR_V0 + 6));
     let s = arr3(|k| o[k] - v0[k]);
     let pvec = cross(d, e2);
     let det = dot(e1, pvec);
     let one = L::splat(1.0);
-    let inv = has.select(one / det, L::splat(0.0));
+    let inv = mask.select(one / det, L::splat(0.0));
     let u = dot(s, pvec) * inv;
     let q = cross(s, e1);
     let v = dot(d, q) * inv;
-    let b = [one - u - v, u, v];
+    [mask.select(one - u - v, L::splat(0.0)), u, v]
+}
+
+#[inline(always)]
+fn dot<L: Lanes>(a: [L; 3], b: [L; 3]) -> L {
+    a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]))
+}
+
+#[inline(always)]
+fn cross<L: Lanes>(a: [L; 3], b: [L; 3]) -> [L; 3] {
+    [
+        a[1].mul_sub(b[2], a[2] * b[1]),
+        a[2].mul_sub(b[0], a[0] * b[2]),
+        a[0].mul_sub(b[1], a[1] * b[0]),
+    ]
+}
+
+/// The texels of the `textured` lanes' colour maps into `gt` (rows: Kd, Ks, Ka texels, each
+/// RGB; Ka's from `map_Ka`, else `map_Kd`): the texture coordinates interpolated at the
+/// barycentrics `b` in SIMD, then each lane's maps looked up (`Texture::sample_f32`, bilinear,
+/// four texel fetches a map: gathers from memory, one lane at a time).
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn texture_lanes<L: Lanes>(
+    prep: &Prepared,
+    gs: &[[f32; 16]; ATTR_ROWS],
+    b: [L; 3],
+    textured: L,
+    lanes: usize,
+    lane_material: &[u32; 16],
+    gt: &mut [[f32; 16]; 9],
+) {
+    let row = |r: usize| L::load(&gs[r]);
+    let u = b[0].mul_add(
+        row(ATTR_UV),
+        b[1].mul_add(row(ATTR_UV + 2), b[2] * row(ATTR_UV + 4)),
+    );
+    let v = b[0].mul_add(
+        row(ATTR_UV + 1),
+        b[1].mul_add(row(ATTR_UV + 3), b[2] * row(ATTR_UV + 5)),
+    );
+    let (mut us, mut vs) = ([0.0f32; 16], [0.0f32; 16]);
+    u.store(&mut us);
+    v.store(&mut vs);
+    let textures = &prep.scene.textures;
+    let mut bits = textured.bitmask();
+    while bits != 0 {
+        let lane = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        if lane >= lanes {
+            break;
+        }
+        let maps = prep.materials[lane_material[lane] as usize].maps;
+        let mut texel = |map: Option<TextureMap>, row: usize| {
+            if let Some(map) = map {
+                let (u, v) = map.at_f32(us[lane], vs[lane]);
+                let c = textures[map.texture as usize].sample_f32(u, v);
+                for k in 0..3 {
+                    gt[row + k][lane] = c[k];
+                }
+            }
+        };
+        texel(maps.kd, 0);
+        texel(maps.ks, 3);
+        texel(maps.ka.or(maps.kd), 6);
+    }
+}
+
+/// Smooth shading of `L` hits at once (the packet form of the reference's
+/// `Triangle::shading_at`): from the lanes' corner normals in `gs` (lane flag
+/// `ATTR_HAS_NORMALS`), the hits' barycentrics `b`, points `p` and geometric normals `ng`
+/// facing the rays, the shading normal (the corner normals interpolated, normalised and
+/// turned to `ng`'s side) and the shadow rays' start (`p` moved out of the facet, Hanika's
+/// terminator fix). Lanes without normals keep `ng` and `p`.
+#[inline(always)]
+fn smooth_lanes<L: Lanes>(
+    gs: &[[f32; 16]; ATTR_ROWS],
+    b: [L; 3],
+    p: [L; 3],
+    ng: [L; 3],
+) -> ([L; 3], [L; 3]) {
+    let has = L::load(&gs[ATTR_HAS_NORMALS]).gt(L::splat(0.5));
+    if !has.any() {
+        return (ng, p);
+    }
+    let row = |r: usize| arr3(|k| L::load(&gs[r + k]));
+    let (v0, e1, e2) = (row(ATTR_V0), row(ATTR_V0 + 3), row(ATTR_V0 + 6));
+    let corner = [
+        row(ATTR_NORMALS),
+        row(ATTR_NORMALS + 3),
+        row(ATTR_NORMALS + 6),
+    ];
+    let one = L::splat(1.0);
     let sum = arr3(|k| {
         b[0].mul_add(
             corner[0][k],

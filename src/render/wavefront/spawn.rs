@@ -56,16 +56,18 @@ pub(super) fn spawn_whitted(
     next: &mut RayBatch,
     counts: &mut RayCounts,
 ) -> usize {
-    if prep.smooth {
-        spawn_whitted_as::<true>(prep, sf, next, counts)
-    } else {
-        spawn_whitted_as::<false>(prep, sf, next, counts)
+    match (prep.smooth, prep.textured) {
+        (false, false) => spawn_whitted_as::<false, false>(prep, sf, next, counts),
+        (true, false) => spawn_whitted_as::<true, false>(prep, sf, next, counts),
+        (false, true) => spawn_whitted_as::<false, true>(prep, sf, next, counts),
+        (true, true) => spawn_whitted_as::<true, true>(prep, sf, next, counts),
     }
 }
 
-/// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without.
+/// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without, with colour
+/// textures (`TEXTURED`: a mirror's Ks is textured) or without.
 #[inline(never)]
-fn spawn_whitted_as<const SMOOTH: bool>(
+fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
     prep: &Prepared,
     sf: &SurfaceSoa,
     next: &mut RayBatch,
@@ -106,7 +108,7 @@ fn spawn_whitted_as<const SMOOTH: bool>(
         let ng = if smooth { at(&s_ng, j) } else { n };
         match m.kind {
             MaterialKind::Mirror => {
-                let cw = si.weight * m.ks;
+                let cw = si.weight * m.ks * sf.tints(j, TEXTURED).1;
                 if keep(cw) {
                     let mn = if smooth {
                         mirror_normal_f32(d, n, ng)
@@ -216,6 +218,7 @@ fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level
         };
         let key = if sampled { current.keys[j] } else { 0 };
         let pk = pixel_key(prep, tile, si.pixel);
+        let (kd_texel, ks_texel, _) = sf.tints(j, prep.textured);
         // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
         let mut reflect = |w: Vec3, counts: &mut RayCounts| {
             if m.glossy && glossy_level {
@@ -243,7 +246,7 @@ fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level
             }
         };
         match m.kind {
-            MaterialKind::Mirror => reflect(si.weight * m.ks, counts),
+            MaterialKind::Mirror => reflect(si.weight * m.ks * ks_texel, counts),
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
                 if reflectance > 0.0 {
                     reflect(si.weight * reflectance, counts);
@@ -264,10 +267,10 @@ fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level
             _ => {}
         }
         if gi_here {
-            let kd = m.kd * m.diffuse_share(d, n, ng, si.entering);
+            let kd = m.kd * kd_texel * m.diffuse_share(d, n, ng, si.entering);
             let lobe = m.lobe.then(|| SpecularLobe {
                 r: (d - mn * (2.0 * d.dot(mn))).as_dvec3(),
-                ks: m.ks.as_dvec3(),
+                ks: (m.ks * ks_texel).as_dvec3(),
                 ns: m.ns as f64,
             });
             let normals = (n.as_dvec3(), ng.as_dvec3());
