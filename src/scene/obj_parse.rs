@@ -52,22 +52,35 @@ impl ObjText {
     /// Appends the fan of a face's corners (positions `corners`, normals `normals` and
     /// texture coordinates `uvs`, one per corner), keeping `triangle_normals` and
     /// `triangle_texcoords` empty until some corner names one.
+    #[inline(always)]
     fn push_face(&mut self, corners: &[u32], normals: &[u32], uvs: &[u32]) {
         let before = self.triangles.len();
         for i in 1..corners.len() - 1 {
             self.triangles
                 .push([corners[0], corners[i], corners[i + 1]]);
         }
-        fan(&mut self.triangle_normals, before, normals);
-        fan(&mut self.triangle_texcoords, before, uvs);
+        // The common case, a plain face of a plain file, in one test.
+        let plain = normals.is_empty()
+            && uvs.is_empty()
+            && self.triangle_normals.is_empty()
+            && self.triangle_texcoords.is_empty();
+        if !plain {
+            let after = self.triangles.len();
+            fan(&mut self.triangle_normals, before, after, normals);
+            fan(&mut self.triangle_texcoords, before, after, uvs);
+        }
     }
 }
 
-/// The fan of per-corner `indices` appended to `out`, which covers the triangles before
-/// `before` or is empty while no corner has named any.
-fn fan(out: &mut Vec<[u32; 3]>, before: usize, indices: &[u32]) {
-    let named = indices.iter().any(|&n| n != NO_INDEX);
-    if !named && out.is_empty() {
+/// The fan of per-corner `indices` (empty or all [`NO_INDEX`]: the face names none) over the
+/// triangles `before..after`, into `out`, which stays empty while no corner has named any (so
+/// files without normals or texture coordinates pay one test a face for them).
+#[inline]
+fn fan(out: &mut Vec<[u32; 3]>, before: usize, after: usize, indices: &[u32]) {
+    if indices.iter().all(|&n| n == NO_INDEX) {
+        if !out.is_empty() {
+            out.resize(after, [NO_INDEX; 3]);
+        }
         return;
     }
     out.resize(before, [NO_INDEX; 3]);
@@ -448,10 +461,19 @@ fn fast_face(
                     return false;
                 }
                 seen[slot] = seen[slot].max(x as i64 - 1);
+                // Texture and normal indices are listed from the first corner that names one
+                // (the corners before it padded with NO_INDEX): a face naming neither leaves
+                // both lists empty.
                 match slot {
                     0 => corners.push((x - 1) as u32),
-                    1 => uvs.push((x - 1) as u32),
-                    _ => normals.push((x - 1) as u32),
+                    1 => {
+                        uvs.resize(corners.len() - 1, NO_INDEX);
+                        uvs.push((x - 1) as u32);
+                    }
+                    _ => {
+                        normals.resize(corners.len() - 1, NO_INDEX);
+                        normals.push((x - 1) as u32);
+                    }
                 }
             }
             if i < b.len() && b[i] == b'/' {
@@ -468,15 +490,15 @@ fn fast_face(
         if i < b.len() && !blank(b[i]) {
             return false;
         }
-        if normals.len() < corners.len() {
-            normals.push(NO_INDEX);
-        }
-        if uvs.len() < corners.len() {
-            uvs.push(NO_INDEX);
-        }
     }
     if corners.len() < 3 {
         return false;
+    }
+    if !normals.is_empty() {
+        normals.resize(corners.len(), NO_INDEX);
+    }
+    if !uvs.is_empty() {
+        uvs.resize(corners.len(), NO_INDEX);
     }
     for (m, s) in max_index.iter_mut().zip(seen) {
         *m = (*m).max(s);

@@ -137,11 +137,24 @@ impl Texture {
         self.texels.len() * 4
     }
 
-    /// Texel (x, y) in linear RGBA, x and y wrapped.
-    fn texel(&self, x: i64, y: i64) -> [f32; 4] {
-        let x = x.rem_euclid(self.width as i64) as usize;
-        let y = y.rem_euclid(self.height as i64) as usize;
-        let t = self.texels[y * self.width as usize + x];
+    /// The four texels around (x0, y0) (their row-major indices: (x0, y0), (x0 + 1, y0),
+    /// (x0, y0 + 1), (x0 + 1, y0 + 1)), each coordinate wrapped once.
+    #[inline(always)]
+    fn square(&self, x0: f64, y0: f64) -> [usize; 4] {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let x = (x0 as i64).rem_euclid(w);
+        let y = (y0 as i64).rem_euclid(h);
+        let x1 = if x + 1 == w { 0 } else { x + 1 };
+        let y1 = if y + 1 == h { 0 } else { y + 1 };
+        let (x, x1, y, y1) = (x as usize, x1 as usize, y as usize, y1 as usize);
+        let w = w as usize;
+        [y * w + x, y * w + x1, y1 * w + x, y1 * w + x1]
+    }
+
+    /// Texel `i` in linear RGBA.
+    #[inline(always)]
+    fn texel(&self, i: usize) -> [f32; 4] {
+        let t = self.texels[i];
         let lut = &*SRGB_TO_LINEAR;
         [
             lut[t[0] as usize],
@@ -158,13 +171,7 @@ impl Texture {
         let y = (1.0 - (v - v.floor())) * self.height as f64 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let [a, b, c, d] = [
-            self.texel(x0, y0),
-            self.texel(x0 + 1, y0),
-            self.texel(x0, y0 + 1),
-            self.texel(x0 + 1, y0 + 1),
-        ];
+        let [a, b, c, d] = self.square(x0, y0).map(|i| self.texel(i));
         std::array::from_fn(|k| {
             let top = a[k] as f64 * (1.0 - fx) + b[k] as f64 * fx;
             let bottom = c[k] as f64 * (1.0 - fx) + d[k] as f64 * fx;
@@ -173,23 +180,21 @@ impl Texture {
     }
 
     /// [`Texture::sample`] in f32.
+    #[inline]
     pub fn sample_f32(&self, u: f32, v: f32) -> [f32; 4] {
         let x = (u - u.floor()) * self.width as f32 - 0.5;
         let y = (1.0 - (v - v.floor())) * self.height as f32 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let [a, b, c, d] = [
-            self.texel(x0, y0),
-            self.texel(x0 + 1, y0),
-            self.texel(x0, y0 + 1),
-            self.texel(x0 + 1, y0 + 1),
-        ];
-        std::array::from_fn(|k| {
-            let top = (b[k] - a[k]).mul_add(fx, a[k]);
-            let bottom = (d[k] - c[k]).mul_add(fx, c[k]);
-            (bottom - top).mul_add(fy, top)
-        })
+        let [i, j, k, l] = self.square(x0 as f64, y0 as f64);
+        let (a, b, c, d) = (self.texel(i), self.texel(j), self.texel(k), self.texel(l));
+        let mut out = [0.0f32; 4];
+        for (ch, o) in out.iter_mut().enumerate() {
+            let top = (b[ch] - a[ch]).mul_add(fx, a[ch]);
+            let bottom = (d[ch] - c[ch]).mul_add(fx, c[ch]);
+            *o = (bottom - top).mul_add(fy, top);
+        }
+        out
     }
 }
 

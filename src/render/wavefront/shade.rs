@@ -341,7 +341,15 @@ fn texture_lanes<L: Lanes>(
         };
         texel(maps.kd, 0);
         texel(maps.ks, 3);
-        texel(maps.ka.or(maps.kd), 6);
+        let ka = maps.ka.or(maps.kd);
+        if ka.is_some() && ka == maps.kd {
+            // Ka's map is Kd's (absent, or the same file and options, as in most MTLs).
+            for k in 0..3 {
+                gt[6 + k][lane] = gt[k][lane];
+            }
+        } else {
+            texel(ka, 6);
+        }
     }
 }
 

@@ -152,16 +152,22 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
 /// `sc.next` (reset for enough rays), with their path keys; returns how many were written.
 #[inline]
 pub(super) fn spawn_sampled(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
-    if prep.smooth {
-        spawn_sampled_as::<true>(prep, sc, level)
-    } else {
-        spawn_sampled_as::<false>(prep, sc, level)
+    match (prep.smooth, prep.textured) {
+        (false, false) => spawn_sampled_as::<false, false>(prep, sc, level),
+        (true, false) => spawn_sampled_as::<true, false>(prep, sc, level),
+        (false, true) => spawn_sampled_as::<false, true>(prep, sc, level),
+        (true, true) => spawn_sampled_as::<true, true>(prep, sc, level),
     }
 }
 
-/// [`spawn_sampled`] for scenes with shading normals (`SMOOTH`) or without.
+/// [`spawn_sampled`] for scenes with shading normals (`SMOOTH`) or without, with colour
+/// textures (`TEXTURED`) or without.
 #[inline(never)]
-fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level: u32) -> usize {
+fn spawn_sampled_as<const SMOOTH: bool, const TEXTURED: bool>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    level: u32,
+) -> usize {
     let s = &prep.scene.settings;
     let min_weight = prep.options.min_weight;
     let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
@@ -203,7 +209,7 @@ fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level
         let (p, n, d, off) = (sf.p(j), sf.n(j), sf.d(j), sf.offset[j]);
         // As in `spawn_whitted`: directions about the shading normal, origins off the
         // geometric surface.
-        let ng = sf.ng(j, SMOOTH);
+        let ng = if SMOOTH { sf.ng(j, true) } else { n };
         let (n1, n2) = refraction_indices(si.entering, m.ni);
         let (mn, reflectance, transmitted) = match m.kind {
             MaterialKind::FresnelMirror | MaterialKind::Glass if SMOOTH => {
@@ -218,7 +224,7 @@ fn spawn_sampled_as<const SMOOTH: bool>(prep: &Prepared, sc: &mut Scratch, level
         };
         let key = if sampled { current.keys[j] } else { 0 };
         let pk = pixel_key(prep, tile, si.pixel);
-        let (kd_texel, ks_texel, _) = sf.tints(j, prep.textured);
+        let (kd_texel, ks_texel, _) = sf.tints(j, TEXTURED);
         // A reflection of weight `w`: one mirror ray, or glossy samples from the Ns lobe.
         let mut reflect = |w: Vec3, counts: &mut RayCounts| {
             if m.glossy && glossy_level {
