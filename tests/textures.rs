@@ -179,6 +179,9 @@ fn the_engines_agree_near_texel_edges() {
 fn cut_out_leaves_cast_a_shadow_with_holes() {
     let scene = Scene::load(&repo("scenes/textured.toml")).unwrap();
     assert!(scene.materials.iter().any(|m| m.maps.d.is_some()));
+    // Each file decoded once: the checker serves two materials, the fence its map_Kd and
+    // map_d.
+    assert_eq!(scene.textures.len(), 2);
     let cutouts = lancer::render::wavefront::Prepared::new(&scene, Default::default())
         .accel
         .cutouts
@@ -279,4 +282,31 @@ fn a_missing_texture_is_a_warning_naming_the_line() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere.png"));
     assert!(!out.exists());
+}
+
+#[test]
+fn the_sibenik_scene_renders_with_its_textures_when_the_models_are_present() {
+    let path = repo("benches/scenes/sibenik.toml");
+    if !repo("../shared/models/sibenik.obj").exists() {
+        println!("../shared/models is absent: skipped");
+        return;
+    }
+    let mut scene = Scene::load(&path).unwrap();
+    // Its stone, pillar and marble maps, each decoded once; its vn normals.
+    assert_eq!(
+        scene.textures.len(),
+        3,
+        "{:?}",
+        scene.textures.iter().map(|t| &t.path).collect::<Vec<_>>()
+    );
+    assert!(!scene.normals.is_empty() && !scene.uvs.is_empty());
+    scene.settings.width = 96;
+    scene.settings.height = 64;
+    let out = lancer::render(&scene, Engine::Packet, &|_| {}).unwrap();
+    // From inside the nave nearly every pixel meets the cathedral.
+    assert!(
+        out.background_pixels * 10 < 96 * 64,
+        "{}",
+        out.background_pixels
+    );
 }
