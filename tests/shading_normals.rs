@@ -49,32 +49,39 @@ fn sphere_scene(smooth: bool) -> Scene {
 /// would not: that is the terminator artefact, checked apart below). Also how many pixels
 /// were compared.
 fn analytic_error(scene: &Scene, image: &Image) -> (f32, usize) {
-    let cam = &scene.camera;
     let (mut worst, mut compared) = (0.0f32, 0);
+    for (i, n_dot_l) in analytic_n_dot_l(scene, LIGHT, 0.95) {
+        if n_dot_l < 0.1 {
+            continue;
+        }
+        let want = KD * n_dot_l as f32;
+        worst = worst.max((image.pixels[i].x - want).abs());
+        compared += 1;
+    }
+    (worst, compared)
+}
+
+/// For every pixel whose centre ray meets the analytic unit sphere at the origin with an
+/// impact parameter below `inside` (away from the outline): the pixel's index and N·L there
+/// for a point light at `light`.
+fn analytic_n_dot_l(scene: &Scene, light: Vec3, inside: f64) -> Vec<(usize, f64)> {
+    let cam = &scene.camera;
+    let mut out = Vec::new();
     for y in 0..SIDE {
         for x in 0..SIDE {
             let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, SIDE, SIDE);
             let o = cam.eye;
             // |o + t d| = 1: t² + 2 (o·d) t + |o|² − 1 = 0.
             let b = o.dot(d);
-            let impact2 = o.length_squared() - b * b;
-            if impact2 > 0.95f64.powi(2) {
+            if o.length_squared() - b * b > inside * inside {
                 continue;
             }
-            let t = -b - (b * b - o.length_squared() + 1.0).sqrt();
-            let p = o + d * t;
-            let l = (LIGHT.as_dvec3() - p).normalize();
-            let n_dot_l = p.normalize().dot(l);
-            if n_dot_l < 0.1 {
-                continue;
-            }
-            let want = KD * n_dot_l as f32;
-            let got = image.pixels[(y * SIDE + x) as usize].x;
-            worst = worst.max((got - want).abs());
-            compared += 1;
+            let p = o + d * (-b - (b * b - o.length_squared() + 1.0).sqrt());
+            let l = (light.as_dvec3() - p).normalize();
+            out.push(((y * SIDE + x) as usize, p.normalize().dot(l)));
         }
     }
-    (worst, compared)
+    out
 }
 
 /// The bound, and why: on a sphere of 64 × 128 segments a facet spans 2.8 degrees; the
@@ -125,23 +132,11 @@ fn the_terminator_stays_smooth_on_a_coarse_sphere() {
     s.lights[0].position = Vec3::new(6.0, 0.5, 0.0);
     for engine in [Engine::Reference, Engine::Packet] {
         let out = lancer::render(&s, engine, &|_| {}).unwrap();
-        let cam = &s.camera;
         let (mut band, mut black) = (0, 0);
-        for y in 0..SIDE {
-            for x in 0..SIDE {
-                let d = cam.direction(x as f64 + 0.5, y as f64 + 0.5, SIDE, SIDE);
-                let o = cam.eye;
-                let b = o.dot(d);
-                if o.length_squared() - b * b > 0.9f64.powi(2) {
-                    continue;
-                }
-                let p = o + d * (-b - (b * b - o.length_squared() + 1.0).sqrt());
-                let l = (s.lights[0].position.as_dvec3() - p).normalize();
-                let n_dot_l = p.normalize().dot(l);
-                if (0.1..0.3).contains(&n_dot_l) {
-                    band += 1;
-                    black += (out.image.pixels[(y * SIDE + x) as usize].x < 0.01) as usize;
-                }
+        for (i, n_dot_l) in analytic_n_dot_l(&s, s.lights[0].position, 0.9) {
+            if (0.1..0.3).contains(&n_dot_l) {
+                band += 1;
+                black += (out.image.pixels[i].x < 0.01) as usize;
             }
         }
         assert!(band > 100, "{band}");

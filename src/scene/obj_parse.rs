@@ -227,27 +227,24 @@ fn join(parts: Vec<ObjText>) -> ObjText {
         .reserve_exact(parts.iter().map(|p| p.triangles.len()).sum());
     let named = parts.iter().any(|p| !p.triangle_normals.is_empty());
     let textured = parts.iter().any(|p| !p.triangle_texcoords.is_empty());
+    // A chunk's corner indices are empty or cover all its triangles: an empty one is padded
+    // when another chunk has some.
+    let join_corners = |out: &mut Vec<[u32; 3]>, part: &[[u32; 3]], count: usize| {
+        out.resize(out.len() + count - part.len(), [NO_INDEX; 3]);
+        out.extend_from_slice(part);
+    };
     for p in parts {
         let before = out.triangles.len();
         out.positions.extend_from_slice(&p.positions);
         out.triangles.extend_from_slice(&p.triangles);
         out.normals.extend_from_slice(&p.normals);
-        if named {
-            // A chunk's normal indices are empty or cover all its triangles.
-            out.triangle_normals.resize(
-                before + p.triangles.len() - p.triangle_normals.len(),
-                [NO_INDEX; 3],
-            );
-            out.triangle_normals.extend_from_slice(&p.triangle_normals);
-        }
         out.texcoords.extend_from_slice(&p.texcoords);
+        let count = p.triangles.len();
+        if named {
+            join_corners(&mut out.triangle_normals, &p.triangle_normals, count);
+        }
         if textured {
-            out.triangle_texcoords.resize(
-                before + p.triangles.len() - p.triangle_texcoords.len(),
-                [NO_INDEX; 3],
-            );
-            out.triangle_texcoords
-                .extend_from_slice(&p.triangle_texcoords);
+            join_corners(&mut out.triangle_texcoords, &p.triangle_texcoords, count);
         }
         out.statements
             .extend(p.statements.into_iter().map(|(t, s)| (before + t, s)));
