@@ -1,0 +1,213 @@
+//! The command line's flags: one struct per subcommand (clap derive), and the parsers of
+//! flag values that clap does not know (`X,Y,W,H`, `X,Y,Z`, a weight in [0, 1]).
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+use lancer::Engine;
+use lancer::accel::BuildQuality;
+use lancer::render::wavefront::PacketWidth;
+
+#[derive(Parser)]
+#[command(
+    name = "lancer",
+    version,
+    about = "lancer: a Whitted ray tracer for triangle scenes (Phong, hard shadows, mirrors, Fresnel glass)",
+    long_about = "lancer renders triangle scenes described by a TOML scene file (see README.md, \
+\"Scene files\") or a bare Wavefront OBJ.\n\nExit codes: 0 success, 1 render or input error, 2 usage error."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.
+    #[command(
+        long_about = "Render a scene to a PNG (8-bit sRGB) or EXR (linear float) image.\n\n\
+SCENE is a TOML scene file, or a bare .obj or .ply mesh: then the camera frames the mesh's bounding box in a \
+three-quarter view from the front (+z), right (+x) and above (+y), 40 degree vertical field of view \
+(--eye, --look-at and --vfov change it), one white point light (0.9) sits \
+at the eye, ambient is 0.1, the background black, and the image 640x480 at max depth 5, unless \
+flags say otherwise. Settings given as flags override the scene file's [render] table."
+    )]
+    Render(RenderArgs),
+    /// Compare two images (PNG or EXR, same size): RMSE and PSNR on linear values, largest and
+    /// mean absolute error, and how many pixels differ by more than 0, 1 and 2 8-bit levels.
+    Compare(CompareArgs),
+    /// Run time against error for one scene: the packet engine against the reference, the
+    /// child-weight cut-offs against the exact render, and lower maximum depths against the
+    /// scene's own; a Markdown table on stdout and, with --plot, an SVG of time against RMSE.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Scene file (.toml) or bare mesh (.obj), rendered at its own settings unless overridden.
+    pub scene: PathBuf,
+    /// Renders per packet-engine variant (the median time is reported); the reference runs once.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub runs: u32,
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: Option<u32>,
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: Option<u32>,
+    /// Write an SVG plot of render time against RMSE.
+    #[arg(long, value_name = "OUT.svg")]
+    pub plot: Option<PathBuf>,
+    /// Print the rows as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Instead of the engine, cut-off and depth rows: this sample count at each of
+    /// `--values`, against a render with `--converged` samples.
+    #[arg(long, value_enum, value_name = "COUNT")]
+    pub sampling: Option<lancer::accuracy::SampleCount>,
+    /// Sample counts for `--sampling` (1 to 4096 each; default 1,4,16,64,256).
+    #[arg(long, value_delimiter = ',', requires = "sampling",
+          value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub values: Option<Vec<u32>>,
+    /// Sample count of the converged render for `--sampling` (1 to 65536; default 1024).
+    #[arg(long, requires = "sampling", value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub converged: Option<u32>,
+}
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// First image (PNG is decoded from sRGB to linear; EXR is linear).
+    pub a: PathBuf,
+    /// Second image, of the same size.
+    pub b: PathBuf,
+    /// Write a false-colour picture of the 8-bit difference (black equal, dark blue 1 level,
+    /// cyan 2, yellow 3 to 15, red 16 or more).
+    #[arg(long, value_name = "OUT.png")]
+    pub diff: Option<PathBuf>,
+    /// Print the figures as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (.toml) or bare mesh (.obj).
+    pub scene: PathBuf,
+    /// Output image: .png (8-bit sRGB) or .exr (linear float). Written to a temporary file in
+    /// the same directory, then renamed.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: Option<u32>,
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: Option<u32>,
+    /// Maximum recursion depth (0 to 64): the primary ray is level 0, reflected and refracted
+    /// rays are spawned while level < max depth.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub max_depth: Option<u32>,
+    /// Samples per pixel (1 to 65536); 1 is the pixel centre.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub spp: Option<u32>,
+    /// Seed of the sampling random numbers (spp > 1): the same seed gives the same image on any
+    /// number of threads.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Render only the window X,Y,W,H of the image (columns X..X+W, rows Y..Y+H); the output
+    /// is W x H and every pixel equals the full render's.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_crop)]
+    pub crop: Option<lancer::scene::Crop>,
+    /// Worker threads; 0 means one per core.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
+    #[arg(long, value_enum, default_value_t = Engine::Packet)]
+    pub engine: Engine,
+    /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX-512,
+    /// else 8.
+    #[arg(long, value_enum, default_value_t = PacketWidth::default())]
+    pub lanes: PacketWidth,
+    /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.
+    #[arg(long, value_enum, default_value_t = BuildQuality::default())]
+    pub bvh_quality: BuildQuality,
+    /// Packet engine: tile side in pixels (1 to 1024).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub tile: u32,
+    /// Packet engine: drop reflected/refracted rays whose weight is below W (0 to 1). The
+    /// default 0 drops nothing that could change the image; W > 0 trades accuracy for speed
+    /// (see PERF.md for the measured error).
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_weight)]
+    pub min_weight: f32,
+    /// Packet engine: keep glossy and inter-reflection batches, and the mirror and glass
+    /// batches of scenes over 65 536 triangles, in spawn order instead of regrouping them by
+    /// direction octant (for measurements; the image is the same).
+    #[arg(long)]
+    pub no_regroup: bool,
+    /// Write the run's figures (times, rays by kind, ...) to this JSON file.
+    #[arg(long, value_name = "FILE.json")]
+    pub stats: Option<PathBuf>,
+    /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
+    #[arg(long)]
+    pub strict: bool,
+    /// Smooth every mesh's shading normals at ANGLE degrees (0 to 180; 0 is flat): faces
+    /// meeting at more than ANGLE keep a sharp crease. Replaces the files' normals and the
+    /// scene file's `smooth` keys.
+    #[arg(long, value_name = "ANGLE")]
+    pub smooth: Option<f64>,
+    /// Camera position X,Y,Z (the scene's coordinates); a light at the old eye (a bare mesh's
+    /// headlight) moves with it.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub eye: Option<glam::DVec3>,
+    /// The point the camera looks at, X,Y,Z.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub look_at: Option<glam::DVec3>,
+    /// Vertical field of view in degrees (between 0 and 180).
+    #[arg(long, value_name = "DEG")]
+    pub vfov: Option<f64>,
+}
+
+pub fn parse_crop(s: &str) -> Result<lancer::scene::Crop, String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected X,Y,W,H (four whole numbers): {e}"))?;
+    match v[..] {
+        [x, y, width, height] => Ok(lancer::scene::Crop {
+            x,
+            y,
+            width,
+            height,
+        }),
+        _ => Err(format!(
+            "expected X,Y,W,H (four whole numbers), got {} values",
+            v.len()
+        )),
+    }
+}
+
+pub fn parse_vec3(s: &str) -> Result<glam::DVec3, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected X,Y,Z (three numbers): {e}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(glam::DVec3::new(x, y, z)),
+        [_, _, _] => Err("expected X,Y,Z (three finite numbers)".to_string()),
+        _ => Err(format!(
+            "expected X,Y,Z (three numbers), got {} values",
+            v.len()
+        )),
+    }
+}
+
+pub fn parse_weight(s: &str) -> Result<f32, String> {
+    let w: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1.0).contains(&w) {
+        Ok(w)
+    } else {
+        Err(format!("must be between 0 and 1, got {w}"))
+    }
+}

@@ -1,0 +1,41 @@
+//! `lancer compare`: the error between two images, as text or JSON, and a false-colour
+//! difference picture.
+
+use lancer::{Error, film};
+
+use super::args::CompareArgs;
+use super::{print_out, same_file};
+
+pub fn run(args: CompareArgs) -> Result<(), Error> {
+    if let Some(diff) = &args.diff {
+        film::check_output_path(diff)?;
+        if same_file(diff, &args.a) || same_file(diff, &args.b) {
+            return Err(Error::output(
+                diff,
+                "is one of the images compared: choose another --diff path",
+            ));
+        }
+    }
+    let a = film::read_image(&args.a)?;
+    let b = film::read_image(&args.b)?;
+    let c = film::compare::compare(&a, &b).map_err(|e| match e {
+        Error::Setting { message, .. } => Error::input(
+            &args.b,
+            None,
+            format!("cannot compare with {}: {message}", args.a.display()),
+        ),
+        other => other,
+    })?;
+    if let Some(diff) = &args.diff {
+        film::write_image(&film::compare::difference_image(&a, &b)?, diff)?;
+    }
+    if args.json {
+        print_out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&c).expect("figures serialise")
+        ))?;
+    } else {
+        print_out(&super::report::comparison_line(&c))?;
+    }
+    Ok(())
+}
