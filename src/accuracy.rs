@@ -103,7 +103,7 @@ pub fn run_time_vs_error(scene: &Scene, runs: usize) -> Result<Vec<Row>> {
 }
 
 /// A sample count `lancer bench --sampling` can vary.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SampleCount {
     Spp,
     GlossySamples,

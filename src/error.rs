@@ -21,8 +21,8 @@ pub enum Error {
     /// The output image cannot be written.
     #[error("{}: {message}", file.display())]
     Output { file: PathBuf, message: String },
-    /// A warning promoted to an error by `--strict`.
-    #[error("{0} (an error because of --strict)")]
+    /// A warning the caller asked to treat as an error (the CLI's `--strict`).
+    #[error("{0} (a warning treated as an error)")]
     Strict(String),
 }
 

@@ -18,6 +18,10 @@ fn main() -> ExitCode {
     let cli = cli::args::Cli::parse();
     match cli::run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(lancer::Error::Strict(warning)) => {
+            eprintln!("lancer: error: {warning} (an error because of --strict)");
+            ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("lancer: error: {e}");
             ExitCode::from(1)

@@ -29,7 +29,7 @@ pub struct Node {
 /// Which builder: our binned SAH (the default: bounded cost on any input, PERF.md), or one of
 /// obvhs's PLOC presets, kept for comparison (their cost grows as n² on meshes of coincident
 /// triangles).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum BuildQuality {
     #[default]
     Sah,

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 use lancer::Engine;
 use lancer::accel::BuildQuality;
+use lancer::accuracy::SampleCount;
 use lancer::render::wavefront::PacketWidth;
+use lancer::scene::{MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP};
 
 #[derive(Parser)]
 #[command(
@@ -50,10 +52,10 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub runs: u32,
     /// Image width in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub width: Option<u32>,
     /// Image height in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub height: Option<u32>,
     /// Write an SVG plot of render time against RMSE.
     #[arg(long, value_name = "OUT.svg")]
@@ -64,13 +66,13 @@ pub struct BenchArgs {
     /// Instead of the engine, cut-off and depth rows: this sample count at each of
     /// `--values`, against a render with `--converged` samples.
     #[arg(long, value_enum, value_name = "COUNT")]
-    pub sampling: Option<lancer::accuracy::SampleCount>,
+    pub sampling: Option<SampleCountArg>,
     /// Sample counts for `--sampling` (1 to 4096 each; default 1,4,16,64,256).
     #[arg(long, value_delimiter = ',', requires = "sampling",
-          value_parser = clap::value_parser!(u32).range(1..=4096))]
+          value_parser = clap::value_parser!(u32).range(1..=MAX_RAYS_PER_HIT as i64))]
     pub values: Option<Vec<u32>>,
     /// Sample count of the converged render for `--sampling` (1 to 65536; default 1024).
-    #[arg(long, requires = "sampling", value_parser = clap::value_parser!(u32).range(1..=65536))]
+    #[arg(long, requires = "sampling", value_parser = clap::value_parser!(u32).range(1..=MAX_SPP as i64))]
     pub converged: Option<u32>,
 }
 
@@ -98,17 +100,17 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Image width in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub width: Option<u32>,
     /// Image height in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub height: Option<u32>,
     /// Maximum recursion depth (0 to 64): the primary ray is level 0, reflected and refracted
     /// rays are spawned while level < max depth.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_DEPTH_LIMIT as i64))]
     pub max_depth: Option<u32>,
     /// Samples per pixel (1 to 65536); 1 is the pixel centre.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_SPP as i64))]
     pub spp: Option<u32>,
     /// Seed of the sampling random numbers (spp > 1): the same seed gives the same image on any
     /// number of threads.
@@ -122,15 +124,15 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
-    #[arg(long, value_enum, default_value_t = Engine::Packet)]
-    pub engine: Engine,
+    #[arg(long, value_enum, default_value_t = EngineArg::Packet)]
+    pub engine: EngineArg,
     /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX-512,
     /// else 8.
-    #[arg(long, value_enum, default_value_t = PacketWidth::default())]
-    pub lanes: PacketWidth,
+    #[arg(long, value_enum, default_value_t = PacketWidth::default().into())]
+    pub lanes: LanesArg,
     /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.
-    #[arg(long, value_enum, default_value_t = BuildQuality::default())]
-    pub bvh_quality: BuildQuality,
+    #[arg(long, value_enum, default_value_t = BuildQuality::default().into())]
+    pub bvh_quality: BvhArg,
     /// Packet engine: tile side in pixels (1 to 1024).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub tile: u32,
@@ -209,5 +211,111 @@ pub fn parse_weight(s: &str) -> Result<f32, String> {
         Ok(w)
     } else {
         Err(format!("must be between 0 and 1, got {w}"))
+    }
+}
+
+/// The flag values of the library's choices: clap's `ValueEnum` lives here, the library's
+/// enums know nothing of the command line. Each maps one to one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EngineArg {
+    /// SoA triangles, BVH, SIMD ray packets traced in wavefronts per recursion level (f32).
+    Packet,
+    /// Scalar f64 Whitted ray tracer: one ray at a time, plain recursion; the oracle.
+    Reference,
+}
+
+impl From<EngineArg> for Engine {
+    fn from(e: EngineArg) -> Engine {
+        match e {
+            EngineArg::Packet => Engine::Packet,
+            EngineArg::Reference => Engine::Reference,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LanesArg {
+    #[value(name = "4")]
+    Four,
+    #[value(name = "8")]
+    Eight,
+    #[value(name = "16")]
+    Sixteen,
+}
+
+impl From<LanesArg> for PacketWidth {
+    fn from(l: LanesArg) -> PacketWidth {
+        match l {
+            LanesArg::Four => PacketWidth::Four,
+            LanesArg::Eight => PacketWidth::Eight,
+            LanesArg::Sixteen => PacketWidth::Sixteen,
+        }
+    }
+}
+
+impl From<PacketWidth> for LanesArg {
+    fn from(w: PacketWidth) -> LanesArg {
+        match w {
+            PacketWidth::Four => LanesArg::Four,
+            PacketWidth::Eight => LanesArg::Eight,
+            PacketWidth::Sixteen => LanesArg::Sixteen,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BvhArg {
+    Sah,
+    Fastest,
+    VeryFast,
+    Fast,
+    Medium,
+    Slow,
+}
+
+impl From<BvhArg> for BuildQuality {
+    fn from(b: BvhArg) -> BuildQuality {
+        match b {
+            BvhArg::Sah => BuildQuality::Sah,
+            BvhArg::Fastest => BuildQuality::Fastest,
+            BvhArg::VeryFast => BuildQuality::VeryFast,
+            BvhArg::Fast => BuildQuality::Fast,
+            BvhArg::Medium => BuildQuality::Medium,
+            BvhArg::Slow => BuildQuality::Slow,
+        }
+    }
+}
+
+impl From<BuildQuality> for BvhArg {
+    fn from(b: BuildQuality) -> BvhArg {
+        match b {
+            BuildQuality::Sah => BvhArg::Sah,
+            BuildQuality::Fastest => BvhArg::Fastest,
+            BuildQuality::VeryFast => BvhArg::VeryFast,
+            BuildQuality::Fast => BvhArg::Fast,
+            BuildQuality::Medium => BvhArg::Medium,
+            BuildQuality::Slow => BvhArg::Slow,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SampleCountArg {
+    Spp,
+    GlossySamples,
+    GiSamples,
+    LightSamples,
+    AoSamples,
+}
+
+impl From<SampleCountArg> for SampleCount {
+    fn from(c: SampleCountArg) -> SampleCount {
+        match c {
+            SampleCountArg::Spp => SampleCount::Spp,
+            SampleCountArg::GlossySamples => SampleCount::GlossySamples,
+            SampleCountArg::GiSamples => SampleCount::GiSamples,
+            SampleCountArg::LightSamples => SampleCount::LightSamples,
+            SampleCountArg::AoSamples => SampleCount::AoSamples,
+        }
     }
 }

@@ -14,7 +14,7 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
     scene.settings.width = args.width.unwrap_or(scene.settings.width);
     scene.settings.height = args.height.unwrap_or(scene.settings.height);
     scene.set_view(None, None, None)?;
-    let rows = match args.sampling {
+    let rows = match args.sampling.map(lancer::accuracy::SampleCount::from) {
         None => lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?,
         Some(count) => {
             let values = args.values.clone().unwrap_or(vec![1, 4, 16, 64, 256]);

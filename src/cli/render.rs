@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lancer::accel::AccelOptions;
-use lancer::render::wavefront::PacketOptions;
+use lancer::render::wavefront::{PacketOptions, PacketWidth};
 use lancer::{Engine, Error, Scene, film, render_owned};
 use serde::Serialize;
 
@@ -57,6 +57,7 @@ pub(super) struct LevelUtilisation {
 }
 
 pub fn run(args: RenderArgs) -> Result<(), Error> {
+    let engine = Engine::from(args.engine);
     let start = Instant::now();
     film::check_output_path(&args.output)?;
     if let Some(stats) = &args.stats {
@@ -96,11 +97,11 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
 
     let options = PacketOptions {
         tile: args.tile,
-        width: args.lanes,
+        width: args.lanes.into(),
         min_weight: args.min_weight,
         regroup: !args.no_regroup,
         accel: AccelOptions {
-            quality: args.bvh_quality,
+            quality: args.bvh_quality.into(),
             ..AccelOptions::default()
         },
         ..PacketOptions::default()
@@ -110,12 +111,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         n => n,
     };
-    lancer::render::memory::check(
-        &scene,
-        &options,
-        planned_threads,
-        args.engine == Engine::Packet,
-    )?;
+    lancer::render::memory::check(&scene, &options, planned_threads, engine == Engine::Packet)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
@@ -134,7 +130,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     );
     let triangles = scene.triangles.len();
     // The scene is given up: the packet engine frees its triangle list as it builds its own.
-    let output = pool.install(|| render_owned(scene, args.engine, options, &|n| bar.inc(n)))?;
+    let output = pool.install(|| render_owned(scene, engine, options, &|n| bar.inc(n)))?;
     bar.finish_and_clear();
 
     let write_start = Instant::now();
@@ -145,7 +141,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     let rays_total = output.rays.total();
     let stats = Stats {
         scene: args.scene.display().to_string(),
-        engine: args.engine.name(),
+        engine: engine.name(),
         threads,
         width: settings.width,
         height: settings.height,
@@ -159,7 +155,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
         write_ms,
         total_ms,
         rays: output.rays,
-        lanes: (args.engine == Engine::Packet).then_some(args.lanes.lanes()),
+        lanes: (engine == Engine::Packet).then_some(PacketWidth::from(args.lanes).lanes()),
         rays_total,
         mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
         accel_bytes: output.accel_bytes,

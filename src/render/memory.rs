@@ -104,7 +104,7 @@ pub fn check(scene: &Scene, options: &PacketOptions, threads: usize, packet: boo
     Err(Error::setting(
         "memory",
         format!(
-            "this render may need {:.0} MiB (film {:.0} MiB, scene {:.0} MiB, {} threads × {:.0} MiB) but {:.0} MiB are available: lower the image size, --threads or --tile",
+            "this render may need {:.0} MiB (film {:.0} MiB, scene {:.0} MiB, {} threads × {:.0} MiB) but {:.0} MiB are available: lower the image size, the thread count or the tile size",
             mib(e.total()),
             mib(e.film),
             mib(e.scene),

@@ -22,7 +22,7 @@ use crate::film::Image;
 use crate::scene::Scene;
 
 /// Which renderer to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Engine {
     /// SoA triangles, BVH, SIMD ray packets traced in wavefronts per recursion level (f32).

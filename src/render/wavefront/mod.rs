@@ -62,13 +62,10 @@ use crate::scene::{MaterialKind, Scene};
 
 /// Lanes per packet. The default is the widest the build's CPU features run natively:
 /// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PacketWidth {
-    #[value(name = "4")]
     Four,
-    #[value(name = "8")]
     Eight,
-    #[value(name = "16")]
     Sixteen,
 }
 
