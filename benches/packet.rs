@@ -231,7 +231,7 @@ fn bench_render(c: &mut Criterion) {
     let scene = seed_room();
     for width in [PacketWidth::Eight, PacketWidth::Sixteen] {
         let options = PacketOptions {
-            width,
+            lanes: width,
             ..PacketOptions::default()
         };
         g.bench_function(

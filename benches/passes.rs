@@ -39,7 +39,7 @@ fn bench_passes(c: &mut Criterion) {
     let options = PacketOptions::default();
     let prep = Prepared::new(&scene, options);
     for level in [0, 1] {
-        match options.width {
+        match options.lanes {
             PacketWidth::Sixteen => bench_level::<wide::f32x16>(c, &prep, level),
             PacketWidth::Eight => bench_level::<wide::f32x8>(c, &prep, level),
             PacketWidth::Four => bench_level::<wide::f32x4>(c, &prep, level),

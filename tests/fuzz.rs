@@ -473,7 +473,7 @@ fn worst_same_path(scene: &Scene) -> Option<(u8, usize)> {
     };
     let p = render_with(scene, Engine::Packet, options, &|_| {}).ok()?;
     let r = render_with(scene, Engine::Reference, options, &|_| {}).ok()?;
-    let (pp, pr) = (p.path?, r.path?);
+    let (pp, pr) = (p.path_signatures?, r.path_signatures?);
     let mut worst = (0u8, 0usize);
     for (i, (a, b)) in p.image.pixels.iter().zip(&r.image.pixels).enumerate() {
         if pp[i] == pr[i] {
@@ -584,7 +584,10 @@ fn fuzz_tiny_renders_packet_against_reference() {
         rendered += 1;
         film_is_sane("packet", &packet.image, &what);
         film_is_sane("reference", &reference.image, &what);
-        let (pp, pr) = (packet.path.unwrap(), reference.path.unwrap());
+        let (pp, pr) = (
+            packet.path_signatures.unwrap(),
+            reference.path_signatures.unwrap(),
+        );
         for (i, (a, b)) in packet
             .image
             .pixels

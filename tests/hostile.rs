@@ -681,7 +681,7 @@ fn a_render_that_cannot_fit_is_refused_up_front() {
             0,
             &["render", &s(&scene_path), "-o", &out, "--threads", &threads],
             1,
-            &["may need", "MiB are available", "--threads"],
+            &["may need", "MiB are available", "thread count"],
         )],
     );
     // The same scene on two threads fits.

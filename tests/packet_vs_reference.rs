@@ -105,7 +105,10 @@ fn check_scene_with(name: &str, scene: &Scene, options: PacketOptions) {
     };
     let reference = lancer::render_with(scene, Engine::Reference, options, &|_| {}).unwrap();
     let packet = lancer::render_with(scene, Engine::Packet, options, &|_| {}).unwrap();
-    let (pr, pp) = (reference.path.unwrap(), packet.path.unwrap());
+    let (pr, pp) = (
+        reference.path_signatures.unwrap(),
+        packet.path_signatures.unwrap(),
+    );
     let excluded: Vec<bool> = pr.iter().zip(&pp).map(|(a, b)| a != b).collect();
     let r = agreement(&reference.image, &packet.image, &excluded);
     let pct = |n: usize| 100.0 * n as f64 / r.pixels as f64;
@@ -157,7 +160,7 @@ fn every_packet_width_agrees() {
     scene.settings.height = 300;
     for width in [PacketWidth::Four, PacketWidth::Eight, PacketWidth::Sixteen] {
         let options = PacketOptions {
-            width,
+            lanes: width,
             ..PacketOptions::default()
         };
         check_scene_with(

@@ -321,7 +321,7 @@ fn degenerate_input_gives_finite_pixels() {
                 };
                 let r = lancer::render_with(&sc, Engine::Reference, o, &|_| {}).unwrap();
                 let p = lancer::render_with(&sc, Engine::Packet, o, &|_| {}).unwrap();
-                let (pr, pp) = (r.path.unwrap(), p.path.unwrap());
+                let (pr, pp) = (r.path_signatures.unwrap(), p.path_signatures.unwrap());
                 let levels = |c: Vec3| c.to_array().map(lancer::film::encode_srgb8);
                 let mut different_path = 0;
                 for i in 0..pr.len() {
@@ -424,7 +424,10 @@ fn nested_glass_renders_alike_in_both_engines() {
     let reference = lancer::render_with(&sc, Engine::Reference, options, &|_| {}).unwrap();
     let packet = lancer::render_with(&sc, Engine::Packet, options, &|_| {}).unwrap();
     assert!(packet.image.pixels.iter().all(|p| p.is_finite()));
-    let (pr, pp) = (reference.path.unwrap(), packet.path.unwrap());
+    let (pr, pp) = (
+        reference.path_signatures.unwrap(),
+        packet.path_signatures.unwrap(),
+    );
     let (mut exact, mut close, mut different, mut other) = (0, 0, 0, 0);
     for (i, (a, b)) in reference
         .image

@@ -57,7 +57,6 @@ pub fn build(
     triangles: &[[Vec3; 3]],
     quality: BuildQuality,
     max_leaf: u32,
-    pre_split: bool,
 ) -> (Vec<Node>, Vec<u32>, usize) {
     if quality == BuildQuality::Sah {
         let built = super::build::build(triangles, max_leaf);
@@ -73,7 +72,6 @@ pub fn build(
         .collect();
     let mut params = quality.params();
     params.max_prims_per_leaf = max_leaf.clamp(1, 255);
-    params.pre_split = pre_split;
     let bvh = build_bvh2_from_tris(&tris, params, &mut Duration::default());
 
     let mut nodes: Vec<Node> = Vec::with_capacity(bvh.nodes.len());

@@ -44,9 +44,6 @@ pub struct AccelOptions {
     /// Most triangles in one leaf; scenes of more than [`LARGE_SCENE`] triangles use at least
     /// [`LARGE_SCENE_MAX_LEAF`].
     pub max_leaf: u32,
-    /// Split the boxes of large triangles before building (a triangle may then appear in
-    /// several leaves).
-    pub pre_split: bool,
 }
 
 impl Default for AccelOptions {
@@ -55,7 +52,6 @@ impl Default for AccelOptions {
             flat_max: 0,
             quality: BuildQuality::default(),
             max_leaf: 2,
-            pre_split: false,
         }
     }
 }
@@ -72,12 +68,7 @@ impl AccelOptions {
 
     /// The tree over `triangles` these options ask for: nodes, triangle order, depth.
     fn tree(&self, triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, usize) {
-        bvh::build(
-            triangles,
-            self.quality,
-            self.leaf_size(triangles.len()),
-            self.pre_split,
-        )
+        bvh::build(triangles, self.quality, self.leaf_size(triangles.len()))
     }
 }
 

@@ -97,7 +97,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
 
     let options = PacketOptions {
         tile: args.tile,
-        width: args.lanes.into(),
+        lanes: args.lanes.into(),
         min_weight: args.min_weight,
         regroup: !args.no_regroup,
         accel: AccelOptions {

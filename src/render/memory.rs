@@ -61,7 +61,7 @@ pub fn estimate(
     let scene_bytes = scene.triangles.len() as u64 * BYTES_PER_TRIANGLE
         + std::mem::size_of_val(&scene.normals[..]) as u64;
     let per_thread = if packet {
-        let lanes = options.width.lanes() as u64;
+        let lanes = options.lanes.lanes() as u64;
         let tile = options.tile.max(1) as u64;
         let branching = 2 + s.glossy_samples as u64 + s.gi_samples as u64;
         let chunk = (LEVEL_RAYS as u64).max(lanes * branching);

@@ -98,7 +98,7 @@ pub struct RenderOutput {
     pub accel_bytes: usize,
     /// Per pixel, a signature of every ray event (see [`path`]), when asked for: two engines
     /// whose signatures agree at a pixel traced the same triangles and occlusions there.
-    pub path: Option<Vec<u64>>,
+    pub path_signatures: Option<Vec<u64>>,
 }
 
 /// Path signatures: each ray event hashes to a 64-bit value and a pixel's signature is their

@@ -633,6 +633,6 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
         build_ms,
         render_ms: render_start.elapsed().as_secs_f64() * 1e3,
         accel_bytes: 0,
-        path: record_paths.then_some(signatures),
+        path_signatures: record_paths.then_some(signatures),
     }
 }

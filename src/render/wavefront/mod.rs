@@ -94,7 +94,8 @@ impl PacketWidth {
 pub struct PacketOptions {
     /// Side of a square tile in pixels (the bands are this many rows high).
     pub tile: u32,
-    pub width: PacketWidth,
+    /// Rays per packet (SIMD lanes).
+    pub lanes: PacketWidth,
     pub accel: AccelOptions,
     /// Drop a child ray whose largest weight component is below this. 0 (the default) drops
     /// only children of weight exactly zero, which cannot change the image.
@@ -111,7 +112,7 @@ impl Default for PacketOptions {
     fn default() -> Self {
         PacketOptions {
             tile: 16,
-            width: PacketWidth::default(),
+            lanes: PacketWidth::default(),
             accel: AccelOptions::default(),
             min_weight: 0.0,
             record_paths: false,
@@ -145,7 +146,7 @@ fn finish_render(
 ) -> RenderOutput {
     let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
     let render_start = Instant::now();
-    let r = match options.width {
+    let r = match options.lanes {
         PacketWidth::Four => render_prepared::<wide::f32x4>(&prepared, progress),
         PacketWidth::Eight => render_prepared::<wide::f32x8>(&prepared, progress),
         PacketWidth::Sixteen => render_prepared::<wide::f32x16>(&prepared, progress),
@@ -171,7 +172,7 @@ fn finish_render(
                 .iter()
                 .map(ShadowAccel::bytes)
                 .sum::<usize>(),
-        path: r.path,
+        path_signatures: r.path,
     }
 }
 
