@@ -46,6 +46,23 @@ impl Error {
         }
     }
 
+    /// A setting error found while reading `file`: the same message, located at the setting's
+    /// key under `table` (`[render] spp`; `[camera]` for the camera, whose key is `camera`).
+    /// Other errors are returned as they are.
+    pub fn in_file(self, file: &Path, table: &str) -> Self {
+        match self {
+            Error::Setting { key, message } => {
+                let location = if key == "camera" {
+                    "[camera]".to_string()
+                } else {
+                    format!("{table} {key}")
+                };
+                Error::input(file, Some(location), message)
+            }
+            other => other,
+        }
+    }
+
     pub fn output(file: &Path, message: impl Into<String>) -> Self {
         Error::Output {
             file: file.to_path_buf(),

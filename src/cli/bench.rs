@@ -22,8 +22,11 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
             for n in values.iter().chain([&converged]) {
                 let mut s = scene.settings;
                 count.set(&mut s, *n);
-                s.validate().map_err(|(key, message)| {
-                    Error::setting(format!("--sampling {key}"), message)
+                s.validate().map_err(|e| match e {
+                    Error::Setting { key, message } => {
+                        Error::setting(format!("--sampling {key}"), message)
+                    }
+                    other => other,
                 })?;
             }
             lancer::accuracy::sampling_rows(&scene, count, &values, converged, args.runs as usize)?

@@ -183,13 +183,8 @@ fn check_renderable(
     engine: Engine,
     options: &wavefront::PacketOptions,
 ) -> Result<()> {
-    scene
-        .settings
-        .validate()
-        .map_err(|(key, message)| Error::setting(key, message))?;
-    scene
-        .check_branching()
-        .map_err(|(key, message)| Error::setting(key, message))?;
+    scene.settings.validate()?;
+    scene.check_branching()?;
     scene
         .check_extent()
         .map_err(|message| Error::setting("scene", message))?;

@@ -20,8 +20,12 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// A camera, or a message saying why the frame is degenerate.
-    pub fn new(eye: DVec3, look_at: DVec3, up: DVec3, vfov: f64) -> Result<Self, String> {
+    /// A camera, or an error (the `camera` setting) saying why the frame is degenerate.
+    pub fn new(eye: DVec3, look_at: DVec3, up: DVec3, vfov: f64) -> crate::Result<Self> {
+        Self::checked(eye, look_at, up, vfov).map_err(|m| crate::Error::setting("camera", m))
+    }
+
+    fn checked(eye: DVec3, look_at: DVec3, up: DVec3, vfov: f64) -> Result<Self, String> {
         if !(eye.is_finite() && look_at.is_finite() && up.is_finite() && vfov.is_finite()) {
             return Err("camera values must be finite".into());
         }

@@ -12,7 +12,7 @@ use serde::Deserialize;
 use super::obj::{self, MeshTransform};
 use super::{
     Camera, LoadOptions, MaterialKind, PointLight, QuadLight, RenderSettings, Scene, frame_mesh,
-    invalid_setting, normals,
+    normals,
 };
 use crate::error::{Error, Result};
 
@@ -202,7 +202,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
     // Checked here so that camera errors are reported before meshes are loaded; rebuilt below
     // once the scene's placement is known.
     Camera::new(c.eye.into(), c.look_at.into(), c.up.into(), c.vfov)
-        .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
+        .map_err(|e| e.in_file(path, "[camera]"))?;
 
     let r = &parsed.render;
     let d = RenderSettings::default();
@@ -231,7 +231,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
     };
     settings
         .validate()
-        .map_err(|(key, msg)| invalid_setting(path, key, msg))?;
+        .map_err(|e| e.in_file(path, "[render]"))?;
 
     for (i, l) in parsed.light.iter().enumerate() {
         let (position, color) = (Vec3::from(l.position), Vec3::from(l.color));
@@ -359,7 +359,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
     }
     let shift = |p: [f64; 3]| DVec3::from(p) - offset;
     let camera = Camera::new(shift(c.eye), shift(c.look_at), c.up.into(), c.vfov)
-        .map_err(|m| Error::input(path, Some("[camera]".to_string()), m))?;
+        .map_err(|e| e.in_file(path, "[camera]"))?;
     let lights = parsed
         .light
         .iter()
@@ -404,7 +404,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
     };
     scene
         .check_branching()
-        .map_err(|(key, msg)| invalid_setting(path, key, msg))?;
+        .map_err(|e| e.in_file(path, "[render]"))?;
     Ok(scene)
 }
 

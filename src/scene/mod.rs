@@ -189,8 +189,13 @@ impl Default for RenderSettings {
 }
 
 impl RenderSettings {
-    /// Checks every field's range; the error names the `[render]` key.
-    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+    /// Checks every field's range; the error ([`Error::Setting`]) names the `[render]` key.
+    pub fn validate(&self) -> Result<()> {
+        self.check_ranges()
+            .map_err(|(key, message)| Error::setting(key, message))
+    }
+
+    fn check_ranges(&self) -> std::result::Result<(), (&'static str, String)> {
         let side = |key, v: u32| {
             if v == 0 || v > MAX_IMAGE_SIDE {
                 Err((
@@ -368,7 +373,10 @@ impl Scene {
                 c.up,
                 vfov,
             )
-            .map_err(|m| Error::setting("view", m))?
+            .map_err(|e| match e {
+                Error::Setting { message, .. } => Error::setting("view", message),
+                other => other,
+            })?
         };
         let new_eye = camera.eye;
         let old_eye = c.eye.as_vec3();
@@ -404,9 +412,9 @@ impl Scene {
     }
 
     /// How many rays one camera ray can branch into through sampled children, and whether
-    /// that is within [`MAX_BRANCHING`]; the error names the key to lower. Glossy samples
-    /// count only where some reflecting material is glossy.
-    pub fn check_branching(&self) -> std::result::Result<(), (&'static str, String)> {
+    /// that is within [`MAX_BRANCHING`]; the error ([`Error::Setting`]) names the key to
+    /// lower. Glossy samples count only where some reflecting material is glossy.
+    pub fn check_branching(&self) -> Result<()> {
         let s = &self.settings;
         let glossy = self.materials.iter().any(|m| m.glossy && m.kind.reflects());
         let gi_levels = s.gi_depth.min(s.max_depth) as i32;
@@ -425,7 +433,7 @@ impl Scene {
         } else {
             "glossy_samples"
         };
-        Err((
+        Err(Error::setting(
             key,
             format!(
                 "gi_samples^gi_depth × glossy_samples^glossy_depth = {}^{gi_levels} × {}^{glossy_levels} rays per camera ray is more than {MAX_BRANCHING}: lower the depths or the samples (gi_samples = 1 with more spp is path tracing)",
@@ -656,8 +664,4 @@ pub fn frame_mesh(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3, vfov: f64, aspect
     let look_at = centre + right * a + up * b;
     Camera::new(look_at + dir * distance, look_at, DVec3::Y, vfov)
         .expect("a framed camera is never degenerate")
-}
-
-pub(crate) fn invalid_setting(file: &Path, key: &str, message: String) -> Error {
-    Error::input(file, Some(format!("[render] {key}")), message)
 }
