@@ -2,7 +2,10 @@
 //! surfaces ([`SurfaceSoa`], parallel to the rays), shadow batches, and the [`Scratch`] that
 //! holds them all, reused across levels and tiles (the arrays only grow).
 
-use super::*;
+use glam::Vec3;
+
+use crate::accel::{HitSoa, RaySoa};
+use crate::render::RayCounts;
 
 /// Where a ray's colour goes: the tile pixel and the weight of its contribution.
 #[derive(Clone, Copy, Debug, Default)]

@@ -31,34 +31,25 @@ mod spawn;
 pub use batches::Scratch;
 pub use prepare::Prepared;
 
-use batches::*;
-use prepare::*;
-use sampled::*;
-use shade::*;
-use spawn::*;
+use batches::{RayBatch, RayInfo};
+use prepare::ShadowAccel;
+use sampled::{scattered_shadows, see_emitters};
+use shade::{gather_surfaces, light_surfaces};
+use spawn::{regroup_by_octant, spawn_sampled, spawn_whitted};
 
 use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::effects::{
-    PixelKey, ShadingPoint, SpecularLobe, area_light_point, area_light_term, diffuse_child,
-    emitter_seen, glossy_direction, lobe_norm, occlusion_direction,
-};
-use super::offset::{offset_distance, offset_distance_lanes, shadow_segment};
 use super::sampling::pixel_sample;
-use super::sampling::{child_key, root_key, slot};
-use super::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32};
-use super::{Progress, RayCounts, RenderOutput, path};
-use crate::accel::from_point::trace_occluded_from;
+use super::sampling::root_key;
+use super::{Progress, RayCounts, RenderOutput};
 use crate::accel::lanes::arr3;
-use crate::accel::occluders::possible_occluders;
-use crate::accel::packet::{trace_closest, trace_occluded};
-use crate::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
+use crate::accel::packet::trace_closest;
+use crate::accel::{AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
-use crate::scene::texture::{MaterialMaps, TextureMap};
-use crate::scene::{MaterialKind, Scene};
+use crate::scene::Scene;
 
 /// Lanes per packet. The default is the widest the build's CPU features run natively:
 /// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).

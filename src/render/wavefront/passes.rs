@@ -4,7 +4,13 @@
 //! pass reads its inputs and writes its outputs in the scratch, so reruns measure the pass
 //! alone (the accumulators only grow).
 
-use super::*;
+use super::batches::Scratch;
+use super::prepare::{Prepared, ShadowAccel};
+use super::shade::{gather_surfaces, light_surfaces};
+use super::{begin_tile, camera_batch, spawn_level, trace_and_shade};
+use crate::accel::Lanes;
+use crate::accel::from_point::trace_occluded_from;
+use crate::accel::packet::trace_closest;
 
 /// One level's batch of a window, ready to have its passes timed.
 pub struct PassBench<'a, 's, L: Lanes> {

@@ -2,8 +2,17 @@
 //! each point light's occluder tree, and what the scene does not need (secondary levels, path
 //! keys, occlusion rays).
 
-use super::*;
+use glam::Vec3;
+
+use super::PacketOptions;
 use crate::accel::cutout::Cutouts;
+use crate::accel::occluders::possible_occluders;
+use crate::accel::{Accel, AccelOptions};
+use crate::render::effects::lobe_norm;
+use crate::render::offset::offset_distance;
+use crate::render::shading::fresnel_normal_f32;
+use crate::scene::texture::MaterialMaps;
+use crate::scene::{MaterialKind, Scene};
 
 /// Per-material constants in the form the shading loops read.
 #[derive(Clone, Copy, Debug)]

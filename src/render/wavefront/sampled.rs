@@ -2,7 +2,17 @@
 //! shadow rays that share no origin (area-light samples, ambient occlusion), generated per
 //! surface by the keyed functions of `render::effects` and traced as ordinary packets.
 
-use super::*;
+use glam::Vec3;
+
+use super::batches::{NO_MATERIAL, Scratch};
+use super::prepare::Prepared;
+use crate::accel::packet::trace_occluded;
+use crate::accel::{Lanes, NO_HIT};
+use crate::render::effects::{
+    PixelKey, ShadingPoint, area_light_point, area_light_term, emitter_seen, occlusion_direction,
+};
+use crate::render::offset::shadow_segment;
+use crate::render::path;
 
 /// The image pixel of tile pixel `pixel`, as the key of its random numbers.
 pub(super) fn pixel_key(prep: &Prepared, tile: (u32, u32, u32), pixel: u32) -> PixelKey {

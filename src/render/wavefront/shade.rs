@@ -3,7 +3,18 @@
 //! emitted and ambient terms; [`light_surfaces`] builds one shadow batch per point light,
 //! traces it from the light and adds the Phong terms of the unblocked surfaces.
 
-use super::*;
+use glam::Vec3;
+
+use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo};
+use super::prepare::{Prepared, ShadowAccel};
+use super::sampled::EMITTER_HIT;
+use crate::accel::from_point::trace_occluded_from;
+use crate::accel::lanes::arr3;
+use crate::accel::{Lanes, NO_HIT};
+use crate::render::offset::offset_distance_lanes;
+use crate::render::path;
+use crate::scene::MaterialKind;
+use crate::scene::texture::TextureMap;
 
 /// Adds the background, constant colours and ambient terms of the current batch's rays, and
 /// fills `sc.surfaces` (one per ray), `L` rays at a time: a scalar gather of each lane's

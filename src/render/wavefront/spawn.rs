@@ -2,7 +2,16 @@
 //! sample nothing), [`spawn_sampled`] (the same with path keys, glossy and inter-reflection
 //! children) and [`regroup_by_octant`] for sampled batches.
 
-use super::*;
+use glam::Vec3;
+
+use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
+use super::prepare::{Prepared, refraction_indices};
+use super::sampled::pixel_key;
+use crate::render::RayCounts;
+use crate::render::effects::{SpecularLobe, diffuse_child, glossy_direction};
+use crate::render::sampling::{child_key, slot};
+use crate::render::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32};
+use crate::scene::MaterialKind;
 
 /// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
 /// counting sort through `spare`, which is swapped in), so that a packet holds rays whose
