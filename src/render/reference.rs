@@ -2,7 +2,7 @@
 //!
 //! One ray at a time, plain recursion, f64 arithmetic, no SIMD and no tricks (the triangle
 //! test is the watertight one of Woop et al., see `Triangle::intersect`); it implements the
-//! shading of `../shared/docs/seed-room.md` line by line. Scenes of up to
+//! shading of the seed room's specification (`scenes/seed-room.toml`, README) line by line. Scenes of up to
 //! [`BRUTE_FORCE_MAX_TRIANGLES`] triangles are intersected by testing every triangle; larger ones
 //! use obvhs's single-ray BVH2 traversal over a median-split tree of our own
 //! ([`super::reference_tree`]; so the oracle shares neither traversal nor build code with the

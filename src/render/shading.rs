@@ -1,4 +1,4 @@
-//! Scalar shading formulas in f64, as `../shared/docs/seed-room.md` states them: mirror
+//! Scalar shading formulas in f64, as the seed room's specification states them: mirror
 //! direction, refraction by Snell's law and the exact unpolarised dielectric Fresnel
 //! reflectance. The reference renderer calls these; fast paths are tested against them.
 

@@ -107,8 +107,8 @@ impl RenderSettings {
 /// packet engine's Möller–Trumbore multiplies three coordinate differences (t·det =
 /// e2·(s × e1)), which for |x| ≤ 1e12 stays below 1e37, inside f32 (3.4e38). Triangles beyond
 /// are skipped by the loader with a warning, and by both engines for scenes built in code, so
-/// that the engines agree (before, a triangle at 1e30 was hit by the f64 reference and missed
-/// by the f32 packet engine).
+/// that the engines agree (a triangle at 1e30 would be hit by the f64 reference and missed by
+/// the f32 packet engine).
 pub const MAX_COORDINATE: f32 = 1e12;
 
 /// Smallest scene extent (the largest side of the triangles' bounds) rendered: below it the
