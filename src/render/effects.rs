@@ -76,7 +76,7 @@ pub fn phong_term(
 }
 
 /// (Ns + 1)/(2π), the normalisation of the Phong lobe max(0, cos α)^Ns as a density of
-/// directions (finite for every Ns the loader accepts, at most [`crate::scene::MAX_NS`]).
+/// directions (finite for every Ns the loader accepts, at most [`crate::scene::material::MAX_NS`]).
 pub fn lobe_norm(ns: f64) -> f64 {
     (ns + 1.0) / std::f64::consts::TAU
 }

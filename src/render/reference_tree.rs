@@ -2,7 +2,7 @@
 //! [`Bvh2`] layout so obvhs's own single-ray traversal walks it.
 //!
 //! Top down: a range's box is the union of its (padded) triangle boxes; a range of at most
-//! [`LEAF_SIZE`] triangles is a leaf; a larger one is split at the median centroid of its
+//! `LEAF_SIZE` triangles is a leaf; a larger one is split at the median centroid of its
 //! widest centroid axis (`select_nth_unstable`, ties broken by position), so every level halves
 //! the ranges and the build is O(n log n) for any input, copies of one triangle included.
 //! Nothing here is shared with the packet engine's builder.

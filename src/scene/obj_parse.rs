@@ -519,7 +519,7 @@ fn utf8(bytes: &[u8]) -> Result<&str, ChunkFail> {
 /// At most this many characters of a line are quoted in an error.
 const QUOTE_MAX: usize = 120;
 
-/// A line for an error message: at most [`QUOTE_MAX`] characters, control characters escaped.
+/// A line for an error message: at most `QUOTE_MAX` characters, control characters escaped.
 pub fn quote(line: &str) -> String {
     let mut q: String = line
         .chars()
