@@ -16,16 +16,8 @@ pub fn run(args: CompareArgs) -> Result<(), Error> {
             ));
         }
     }
-    let a = film::read_image(&args.a)?;
-    let b = film::read_image(&args.b)?;
-    let c = film::compare::compare(&a, &b).map_err(|e| match e {
-        Error::Setting { message, .. } => Error::input(
-            &args.b,
-            None,
-            format!("cannot compare with {}: {message}", args.a.display()),
-        ),
-        other => other,
-    })?;
+    let film::compare::FileComparison { a, b, figures: c } =
+        film::compare::compare_files(&args.a, &args.b)?;
     if let Some(diff) = &args.diff {
         film::write_image(&film::compare::difference_image(&a, &b)?, diff)?;
     }

@@ -32,6 +32,32 @@ pub struct Comparison {
     pub max_levels: u8,
 }
 
+/// Two image files read and compared ([`compare_files`]).
+pub struct FileComparison {
+    pub a: Image,
+    pub b: Image,
+    pub figures: Comparison,
+}
+
+/// Reads the images at `a` and `b` (PNG decoded from sRGB, or EXR) and compares them; images of
+/// different sizes are an input error naming `b`.
+pub fn compare_files(a: &std::path::Path, b: &std::path::Path) -> Result<FileComparison> {
+    let (image_a, image_b) = (super::read_image(a)?, super::read_image(b)?);
+    let figures = compare(&image_a, &image_b).map_err(|e| match e {
+        Error::Setting { message, .. } => Error::input(
+            b,
+            None,
+            format!("cannot compare with {}: {message}", a.display()),
+        ),
+        other => other,
+    })?;
+    Ok(FileComparison {
+        a: image_a,
+        b: image_b,
+        figures,
+    })
+}
+
 /// Compares `a` and `b`; they must have the same size.
 pub fn compare(a: &Image, b: &Image) -> Result<Comparison> {
     if (a.width, a.height) != (b.width, b.height) {
