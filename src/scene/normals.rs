@@ -142,16 +142,6 @@ pub fn smooth_normals(
         .collect()
 }
 
-/// `normals` of `count` triangles as a full array: itself, or all [`FLAT`] when empty (for
-/// joining a flat mesh with a smooth one).
-pub fn or_flat(normals: Vec<[Vec3; 3]>, count: usize) -> Vec<[Vec3; 3]> {
-    if normals.is_empty() {
-        vec![FLAT; count]
-    } else {
-        normals
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

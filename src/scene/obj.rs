@@ -605,7 +605,7 @@ pub fn load_obj_tobj(
 
     // tobj gives a corner without a normal (or texture coordinate) its previous corner's:
     // which corners name one is read from the text (the faces, fanned, in tobj's order).
-    let (named_n, named_t) = (corners_naming(&text, 2), corners_naming(&text, 1));
+    let [named_t, named_n] = corners_naming(&text);
     let (mut positions, mut triangles, mut material_of) = (Vec::new(), Vec::new(), Vec::new());
     let (mut normals, mut normal_corners) = (Vec::new(), Vec::new());
     let (mut texcoords, mut texcoord_corners) = (Vec::new(), Vec::new());
@@ -665,26 +665,34 @@ pub fn load_obj_tobj(
 }
 
 /// For every triangle of the text's faces (fanned from the first corner), whether each corner
-/// names a texture coordinate (`slot` 1: `v/vt`) or a normal (`slot` 2: `v//vn`); empty when
-/// none does.
-fn corners_naming(text: &str, slot: usize) -> Vec<[bool; 3]> {
-    let mut out = Vec::new();
-    let mut any = false;
+/// names a texture coordinate (`v/vt`, the first list) and a normal (`v//vn`, the second);
+/// each list empty when no corner names one. One pass over the text.
+fn corners_naming(text: &str) -> [Vec<[bool; 3]>; 2] {
+    let mut out = [Vec::new(), Vec::new()];
+    let mut any = [false; 2];
     for line in text.lines() {
         let mut words = line.split_whitespace();
         if words.next() != Some("f") {
             continue;
         }
-        let corners: Vec<bool> = words
-            .map(|w| w.split('/').nth(slot).is_some_and(|n| !n.is_empty()))
+        let corners: Vec<[bool; 2]> = words
+            .map(|w| {
+                let mut parts = w.split('/').skip(1);
+                let mut named = || parts.next().is_some_and(|n| !n.is_empty());
+                [named(), named()]
+            })
             .collect();
-        any |= corners.iter().any(|&c| c);
-        for i in 1..corners.len().saturating_sub(1) {
-            out.push([corners[0], corners[i], corners[i + 1]]);
+        for (slot, list) in out.iter_mut().enumerate() {
+            any[slot] |= corners.iter().any(|c| c[slot]);
+            for i in 1..corners.len().saturating_sub(1) {
+                list.push([corners[0][slot], corners[i][slot], corners[i + 1][slot]]);
+            }
         }
     }
-    if !any {
-        out.clear();
+    for (list, any) in out.iter_mut().zip(any) {
+        if !any {
+            list.clear();
+        }
     }
     out
 }

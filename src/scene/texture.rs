@@ -84,22 +84,21 @@ static SRGB_TO_LINEAR: LazyLock<[f32; 256]> = LazyLock::new(|| {
 impl Texture {
     /// Decodes an image file (PNG or JPEG, by content); the error says why not.
     pub fn load(path: &Path) -> Result<Texture, String> {
-        let reader = image::ImageReader::open(path)
+        use image::ImageDecoder;
+        // One open: the decoder reads the header, the size is checked, then it decodes.
+        let decoder = image::ImageReader::open(path)
             .map_err(|e| format!("cannot open: {e}"))?
             .with_guessed_format()
-            .map_err(|e| format!("cannot read: {e}"))?;
-        let (w, h) = reader
-            .into_dimensions()
+            .map_err(|e| format!("cannot read: {e}"))?
+            .into_decoder()
             .map_err(|e| format!("cannot decode: {e}"))?;
+        let (w, h) = decoder.dimensions();
         if w == 0 || h == 0 || w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
             return Err(format!(
                 "{w}x{h} is not a texture lancer reads (each side 1 to {MAX_TEXTURE_SIDE})"
             ));
         }
-        let image = image::ImageReader::open(path)
-            .and_then(|r| r.with_guessed_format())
-            .map_err(|e| format!("cannot read: {e}"))?
-            .decode()
+        let image = image::DynamicImage::from_decoder(decoder)
             .map_err(|e| format!("cannot decode: {e}"))?;
         // Images without alpha: the cut-out reads the first channel (a grey mask).
         let has_alpha = image.color().has_alpha();

@@ -107,22 +107,35 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
             } else if tri != EMITTER_HIT {
                 let t = tri as usize;
                 let m = &prep.materials[tri_material[t] as usize];
+                let source = tri_source[t] as usize;
                 // A textured surface's colour waits for its texels (a constant one's all of
                 // it, another's ambient term).
-                let textured =
-                    TEXTURED && m.colour_maps && !corner_uvs[tri_source[t] as usize][0].x.is_nan();
-                if textured {
-                    lane_material[lane] = tri_material[t];
+                let textured = TEXTURED && m.colour_maps && !corner_uvs[source][0].x.is_nan();
+                let normals = SMOOTH
+                    && m.kind != MaterialKind::Constant
+                    && !crate::scene::normals::is_flat(&corner_normals[source]);
+                if textured || normals {
                     for k in 0..3 {
                         gs[ATTR_V0 + k][lane] = tris.v0[k][t];
                         gs[ATTR_V0 + 3 + k][lane] = tris.e1[k][t];
                         gs[ATTR_V0 + 6 + k][lane] = tris.e2[k][t];
                     }
-                    for (c, uv) in corner_uvs[tri_source[t] as usize].iter().enumerate() {
+                }
+                if textured {
+                    lane_material[lane] = tri_material[t];
+                    for (c, uv) in corner_uvs[source].iter().enumerate() {
                         gs[ATTR_UV + 2 * c][lane] = uv.x;
                         gs[ATTR_UV + 2 * c + 1][lane] = uv.y;
                     }
                     gs[ATTR_TEXTURED][lane] = 1.0;
+                }
+                if normals {
+                    for (c, corner) in corner_normals[source].iter().enumerate() {
+                        for k in 0..3 {
+                            gs[ATTR_NORMALS + 3 * c + k][lane] = corner[k];
+                        }
+                    }
+                    gs[ATTR_HAS_NORMALS][lane] = 1.0;
                 }
                 if m.kind == MaterialKind::Constant {
                     if !textured {
@@ -139,24 +152,6 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                         g[10 + k][lane] = w[k];
                     }
                     g[9][lane] = m.ns;
-                    let source = tri_source[t] as usize;
-                    let normals =
-                        SMOOTH && !crate::scene::normals::is_flat(&corner_normals[source]);
-                    if normals && !textured {
-                        for k in 0..3 {
-                            gs[ATTR_V0 + k][lane] = tris.v0[k][t];
-                            gs[ATTR_V0 + 3 + k][lane] = tris.e1[k][t];
-                            gs[ATTR_V0 + 6 + k][lane] = tris.e2[k][t];
-                        }
-                    }
-                    if normals {
-                        for (c, corner) in corner_normals[source].iter().enumerate() {
-                            for k in 0..3 {
-                                gs[ATTR_NORMALS + 3 * c + k][lane] = corner[k];
-                            }
-                        }
-                        gs[ATTR_HAS_NORMALS][lane] = 1.0;
-                    }
                 }
             }
             out_info[i] = SurfaceInfo {
