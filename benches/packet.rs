@@ -237,9 +237,7 @@ fn bench_render(c: &mut Criterion) {
         g.bench_function(
             format!("seed_room_1080_depth15_{}_lanes", width.lanes()),
             |b| {
-                b.iter(|| {
-                    lancer::render_with(&scene, lancer::Engine::Packet, options, &|_| {}).unwrap()
-                })
+                b.iter(|| lancer::render(&scene, lancer::Engine::Packet(options), &|_| {}).unwrap())
             },
         );
     }

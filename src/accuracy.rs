@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::film::compare::{Comparison, compare};
 use crate::render::wavefront::PacketOptions;
-use crate::render::{Engine, RenderOutput, render_with};
+use crate::render::{Engine, RenderOutput, render};
 use crate::scene::{RenderSettings, Scene};
 
 /// One variant: what it is, its median render time, rays traced, and its error.
@@ -27,45 +27,50 @@ pub struct Row {
     pub error: Comparison,
 }
 
-fn timed(
-    scene: &Scene,
-    engine: Engine,
-    options: PacketOptions,
-    runs: usize,
-) -> Result<(RenderOutput, f64)> {
+/// `runs` renders of one variant: the last one's output and the median render time.
+struct MedianRun {
+    output: RenderOutput,
+    render_ms: f64,
+}
+
+fn timed(scene: &Scene, engine: Engine, runs: usize) -> Result<MedianRun> {
     let mut times = Vec::with_capacity(runs);
     let mut last = None;
     for _ in 0..runs.max(1) {
-        let out = render_with(scene, engine, options, &|_| {})?;
+        let out = render(scene, engine, &|_| {})?;
         times.push(out.render_ms);
         last = Some(out);
     }
     times.sort_by(f64::total_cmp);
-    Ok((last.expect("at least one run"), times[times.len() / 2]))
+    Ok(MedianRun {
+        output: last.expect("at least one run"),
+        render_ms: times[times.len() / 2],
+    })
 }
 
 /// The run-time-against-error rows for `scene` (its own settings; `runs` renders per variant).
 pub fn run_time_vs_error(scene: &Scene, runs: usize) -> Result<Vec<Row>> {
     let exact = PacketOptions::default();
     let mut rows = Vec::new();
-    let (reference, ref_ms) = timed(scene, Engine::Reference, exact, 1)?;
-    let (packet, packet_ms) = timed(scene, Engine::Packet, exact, runs)?;
+    let reference = timed(scene, Engine::Reference, 1)?;
+    let packet = timed(scene, Engine::Packet(exact), runs)?;
     rows.push(Row {
         group: "engine",
         label: "reference (f64, scalar)".into(),
-        render_ms: ref_ms,
-        rays: reference.rays.total(),
+        render_ms: reference.render_ms,
+        rays: reference.output.rays.total(),
         baseline: "itself".into(),
-        error: compare(&reference.image, &reference.image)?,
+        error: compare(&reference.output.image, &reference.output.image)?,
     });
     rows.push(Row {
         group: "engine",
         label: "packet (f32, SIMD)".into(),
-        render_ms: packet_ms,
-        rays: packet.rays.total(),
+        render_ms: packet.render_ms,
+        rays: packet.output.rays.total(),
         baseline: "reference".into(),
-        error: compare(&reference.image, &packet.image)?,
+        error: compare(&reference.output.image, &packet.output.image)?,
     });
+    let packet = packet.output;
     for (label, w) in [
         ("1/4096", 1.0 / 4096.0),
         ("1/1024", 1.0 / 1024.0),
@@ -75,28 +80,28 @@ pub fn run_time_vs_error(scene: &Scene, runs: usize) -> Result<Vec<Row>> {
             min_weight: w,
             ..exact
         };
-        let (out, ms) = timed(scene, Engine::Packet, options, runs)?;
+        let run = timed(scene, Engine::Packet(options), runs)?;
         rows.push(Row {
             group: "cutoff",
             label: format!("min weight {label}"),
-            render_ms: ms,
-            rays: out.rays.total(),
+            render_ms: run.render_ms,
+            rays: run.output.rays.total(),
             baseline: "packet, no cut-off".into(),
-            error: compare(&packet.image, &out.image)?,
+            error: compare(&packet.image, &run.output.image)?,
         });
     }
     let full = scene.settings.max_depth;
     for depth in [0, 1, 2, 3, 5, 8, 10, 12].into_iter().filter(|&d| d < full) {
         let mut s = scene.clone();
         s.settings.max_depth = depth;
-        let (out, ms) = timed(&s, Engine::Packet, exact, runs)?;
+        let run = timed(&s, Engine::Packet(exact), runs)?;
         rows.push(Row {
             group: "depth",
             label: format!("max depth {depth}"),
-            render_ms: ms,
-            rays: out.rays.total(),
+            render_ms: run.render_ms,
+            rays: run.output.rays.total(),
             baseline: format!("packet, max depth {full}"),
-            error: compare(&packet.image, &out.image)?,
+            error: compare(&packet.image, &run.output.image)?,
         });
     }
     Ok(rows)
@@ -147,22 +152,21 @@ pub fn sampling_rows(
     converged: u32,
     runs: usize,
 ) -> Result<Vec<Row>> {
-    let exact = PacketOptions::default();
     let mut converged_scene = scene.clone();
     count.set(&mut converged_scene.settings, converged);
-    let (reference, _) = timed(&converged_scene, Engine::Packet, exact, 1)?;
+    let reference = timed(&converged_scene, Engine::packet(), 1)?.output;
     let mut rows = Vec::new();
     for &n in values {
         let mut s = scene.clone();
         count.set(&mut s.settings, n);
-        let (out, ms) = timed(&s, Engine::Packet, exact, runs)?;
+        let run = timed(&s, Engine::packet(), runs)?;
         rows.push(Row {
             group: "sampling",
             label: format!("{} {n}", count.key()),
-            render_ms: ms,
-            rays: out.rays.total(),
+            render_ms: run.render_ms,
+            rays: run.output.rays.total(),
             baseline: format!("{} {converged}", count.key()),
-            error: compare(&reference.image, &out.image)?,
+            error: compare(&reference.image, &run.output.image)?,
         });
     }
     Ok(rows)

@@ -5,7 +5,9 @@
 //! ```text
 //! scene file (TOML) + OBJ/MTL ── scene::Scene::load ──> Scene { triangles, normals, materials, lights, area lights, camera, settings }
 //!                                                          │
-//!                                  render::render(scene, engine)
+//!                  Scene::apply(SettingsOverride) (the command line's flags)
+//!                                                          │
+//!                                  render::render(scene, Engine::Packet(options) | Engine::Reference)
 //!      packet (default): accel::Accel::build ──> TriangleSoa (leaf order) + flattened BVH nodes
 //!                        (+ per point light, a tree of only the triangles that can block it)
 //!                        render::wavefront: per 16x16 tile, per recursion level:
@@ -34,8 +36,10 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub use film::Image;
-pub use render::{Engine, RayCounts, RenderOutput, render, render_owned, render_with};
-pub use scene::{RenderSettings, Scene};
+pub use render::{
+    Engine, RayCounts, RenderOptions, RenderOutput, render, render_owned, render_with,
+};
+pub use scene::{RenderSettings, Scene, SettingsOverride};
 
 /// The SIMD features this build was compiled with (`target-cpu=native` through
 /// `.cargo/config.toml`); the packet engine needs AVX2 and FMA to be fast on x86-64.

@@ -65,29 +65,6 @@ color = [1.0, 1.0, 1.0]\n\n[[mesh]]\nfile = \"{mesh}\"\n"
     )
 }
 
-/// Runs a render expected to fail; checks exit code, message fragments and that no image
-/// (nor a temporary) was written.
-fn expect_failure(d: &Dir, scene: &Path, extra: &[&str], code: i32, fragments: &[&str]) -> String {
-    let out = d.path("out.png");
-    let mut args = vec![
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let before = d.names();
-    let o = lancer(&args);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
-    for f in fragments {
-        assert!(err.contains(f), "{args:?}: message lacks {f:?}: {err}");
-    }
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(d.names(), before, "files changed on failure");
-    err
-}
-
 #[test]
 fn renders_a_png_with_stats() {
     let d = Dir::new();
@@ -197,147 +174,6 @@ fn help_explains_every_flag() {
 }
 
 #[test]
-fn missing_scene_and_mesh_files() {
-    let d = Dir::new();
-    expect_failure(
-        &d,
-        &d.path("nope.toml"),
-        &[],
-        1,
-        &["nope.toml", "cannot read scene file"],
-    );
-    let scene = d.file("s.toml", &scene_text("missing.obj", ""));
-    expect_failure(
-        &d,
-        &scene,
-        &[],
-        1,
-        &["s.toml", "mesh[0].file", "missing.obj"],
-    );
-    expect_failure(
-        &d,
-        &d.path("nope.obj"),
-        &[],
-        1,
-        &["nope.obj", "does not exist"],
-    );
-}
-
-#[test]
-fn toml_errors_name_line_and_column_or_key() {
-    let d = Dir::new();
-    d.file("tri.obj", TRIANGLE_OBJ);
-    // The unclosed array on line 2 is detected where the next key starts.
-    let syntax = d.file(
-        "syntax.toml",
-        "[camera]\neye = [0.0, 0.0, 3.0\nlook_at = 1\n",
-    );
-    expect_failure(
-        &d,
-        &syntax,
-        &[],
-        1,
-        &["syntax.toml", "line 3, column 1", "comma"],
-    );
-    let unknown = d.file("unknown.toml", &scene_text("tri.obj", "colour_depth = 8"));
-    expect_failure(
-        &d,
-        &unknown,
-        &[],
-        1,
-        &["unknown.toml", "line 9", "colour_depth"],
-    );
-    let wrong = d.file("wrong.toml", &scene_text("tri.obj", "spp = \"many\""));
-    expect_failure(&d, &wrong, &[], 1, &["wrong.toml", "line 9", "spp"]);
-    let no_camera = d.file("nocam.toml", "[[mesh]]\nfile = \"tri.obj\"\n");
-    expect_failure(&d, &no_camera, &[], 1, &["nocam.toml", "camera"]);
-}
-
-#[test]
-fn out_of_range_settings_in_the_file_name_the_key() {
-    let d = Dir::new();
-    d.file("tri.obj", TRIANGLE_OBJ);
-    // width 0 replaces the scene's own width line: the key must be named.
-    for (extra, key) in [
-        ("spp = 0", "spp"),
-        ("max_depth = 65", "max_depth"),
-        ("background = [1.0, -1.0, 0.0]", "background"),
-    ] {
-        let scene = d.file("bad.toml", &scene_text("tri.obj", extra));
-        expect_failure(
-            &d,
-            &scene,
-            &[],
-            1,
-            &["bad.toml", &format!("[render] {key}")],
-        );
-    }
-    for (w, h) in [(0, 12), (16385, 12), (16, 0)] {
-        let text = scene_text("tri.obj", "")
-            .replace("width = 16", &format!("width = {w}"))
-            .replace("height = 12", &format!("height = {h}"));
-        let scene = d.file("size.toml", &text);
-        let key = if w == 16 {
-            "[render] height"
-        } else {
-            "[render] width"
-        };
-        expect_failure(&d, &scene, &[], 1, &["size.toml", key]);
-    }
-}
-
-#[test]
-fn out_of_range_flags_are_usage_errors() {
-    let d = Dir::new();
-    d.file("tri.obj", TRIANGLE_OBJ);
-    let scene = d.file("ok.toml", &scene_text("tri.obj", ""));
-    for flags in [
-        &["--width", "0"][..],
-        &["--height", "16385"],
-        &["--spp", "0"],
-        &["--max-depth", "65"],
-        &["--engine", "gpu"],
-        &["--bogus"],
-    ] {
-        expect_failure(&d, &scene, flags, 2, &[flags[0]]);
-    }
-}
-
-#[test]
-fn bad_outputs_fail_before_rendering() {
-    let d = Dir::new();
-    d.file("tri.obj", TRIANGLE_OBJ);
-    let scene = d.file("ok.toml", &scene_text("tri.obj", ""));
-    for (out, fragment) in [
-        ("out.jpg", "unknown output extension .jpg"),
-        ("out", "(none)"),
-    ] {
-        let o = render_to(&scene, &d.path(out));
-        assert_eq!(o.status.code(), Some(1));
-        assert!(stderr(&o).contains(fragment), "{}", stderr(&o));
-    }
-    let missing_dir = d.path("no/such/dir/out.png");
-    let o = render_to(&scene, &missing_dir);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("output directory") && stderr(&o).contains("does not exist"));
-    assert_eq!(d.names(), vec!["ok.toml", "tri.obj"]);
-}
-
-#[test]
-fn obj_errors_name_the_line() {
-    let d = Dir::new();
-    d.file("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
-    let scene = d.file("s.toml", &scene_text("range.obj", ""));
-    expect_failure(&d, &scene, &[], 1, &["range.obj", "line 5", "out of range"]);
-    d.file("neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n");
-    let scene = d.file("s.toml", &scene_text("neg.obj", ""));
-    expect_failure(&d, &scene, &[], 1, &["neg.obj", "line 4", "out of range"]);
-    d.file("garbage.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
-    let scene = d.file("s.toml", &scene_text("garbage.obj", ""));
-    expect_failure(&d, &scene, &[], 1, &["garbage.obj", "line 2"]);
-}
-
-#[test]
 fn non_finite_and_zero_area_triangles_are_skipped_and_counted() {
     let d = Dir::new();
     d.file(
@@ -359,8 +195,6 @@ f 1 2 3\nf 1 2 4\nf 5 2 3\nf 1 6 7\nf 3 3 2\n",
         "{err}"
     );
     assert!(err.contains("1 triangles"), "{err}");
-    std::fs::remove_file(&out).unwrap();
-    expect_failure(&d, &scene, &["--strict"], 1, &["--strict", "mixed.obj"]);
 }
 
 #[test]
@@ -381,7 +215,6 @@ fn missing_mtl_or_material_warns_once_and_renders_grey() {
         "{err}"
     );
     std::fs::remove_file(&out).unwrap();
-    expect_failure(&d, &scene, &["--strict"], 1, &["nowhere.mtl"]);
 
     d.file("m.mtl", "newmtl other\nKd 1 0 0\n");
     d.file(
@@ -394,23 +227,6 @@ fn missing_mtl_or_material_warns_once_and_renders_grey() {
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches("warning").count(), 1, "{err}");
     assert!(err.contains("material shiny is not defined"), "{err}");
-}
-
-#[test]
-fn mesh_material_override_must_exist() {
-    let d = Dir::new();
-    d.file("tri.obj", TRIANGLE_OBJ);
-    let scene = d.file(
-        "s.toml",
-        &format!("{}material = \"nothing\"\n", scene_text("tri.obj", "")),
-    );
-    expect_failure(
-        &d,
-        &scene,
-        &[],
-        1,
-        &["s.toml", "mesh[0].material", "nothing"],
-    );
 }
 
 #[test]
@@ -541,69 +357,15 @@ fn unusable_textures_warn() {
     );
     // Emission (Ke) is supported: no warning for the lamp.
     assert!(!err.contains("material lamp"), "{err}");
-    std::fs::remove_file(&out).unwrap();
-    expect_failure(&d, &scene, &["--strict"], 1, &["wood.png", "--strict"]);
 }
 
 #[test]
-fn sampled_effect_settings_are_checked() {
+fn every_sampled_effect_renders_in_both_engines() {
     let d = Dir::new();
     d.file("tri.obj", TRIANGLE_OBJ);
     let with = |name: &str, render: &str, tail: &str| {
         d.file(name, &format!("{}{tail}", scene_text("tri.obj", render)))
     };
-    let both = with(
-        "both.toml",
-        "",
-        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [0, 0, 1]\nradiance = [1, 1, 1]\npower = [1, 1, 1]\n",
-    );
-    expect_failure(
-        &d,
-        &both,
-        &[],
-        1,
-        &["both.toml", "area_light[0].radiance", "exactly one"],
-    );
-    let flat = with(
-        "flat.toml",
-        "",
-        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [2, 0, 0]\npower = [1, 1, 1]\n",
-    );
-    expect_failure(
-        &d,
-        &flat,
-        &[],
-        1,
-        &["flat.toml", "area_light[0].edge_b", "non-zero area"],
-    );
-    let branching = with(
-        "branch.toml",
-        "max_depth = 8\ngi_samples = 64\ngi_depth = 5",
-        "",
-    );
-    expect_failure(
-        &d,
-        &branching,
-        &[],
-        1,
-        &["branch.toml", "[render] gi_samples", "64^5 × 8^0"],
-    );
-    let distance = with("ao.toml", "ao_samples = 4\nao_distance = -1.0", "");
-    expect_failure(
-        &d,
-        &distance,
-        &[],
-        1,
-        &["ao.toml", "[render] ao_distance", "positive"],
-    );
-    let rough = with("rough.toml", "", "\n[material.grey]\nroughness = 1.5\n");
-    expect_failure(
-        &d,
-        &rough,
-        &[],
-        1,
-        &["rough.toml", "[material.grey] roughness", "(0, 1]"],
-    );
     // And a valid scene with every sampled effect renders, in both engines.
     let all = with(
         "all.toml",
@@ -688,25 +450,13 @@ fn triangles_beyond_the_coordinate_range_are_skipped_with_a_warning() {
         err.contains("far.toml: skipped 1 triangle(s) of its meshes with a coordinate beyond"),
         "{err}"
     );
-    std::fs::remove_file(&out).unwrap();
-    expect_failure(&d, &scene, &["--strict"], 1, &["beyond"]);
 }
 
 #[test]
-fn crop_windows_are_checked() {
+fn a_crop_window_renders_its_size() {
     let d = Dir::new();
     d.file("tri.obj", TRIANGLE_OBJ);
-    let scene = d.file("crop.toml", &scene_text("tri.obj", "crop = [10, 0, 8, 4]"));
-    // The scene's image is 16 x 12: a window reaching column 18 is outside it.
-    expect_failure(
-        &d,
-        &scene,
-        &[],
-        1,
-        &["crop.toml", "[render] crop", "inside the 16x12"],
-    );
     let ok = d.file("ok.toml", &scene_text("tri.obj", ""));
-    expect_failure(&d, &ok, &["--crop", "1,2,3"], 2, &["X,Y,W,H"]);
     let out = d.path("window.png");
     let o = lancer(&[
         "render",
@@ -746,16 +496,277 @@ fn a_bare_mesh_renders_smooth_from_a_view_given_by_flags() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.exists());
-    // Bad values: the flag or setting is named, nothing is written.
-    expect_failure(&d, &mesh, &["--smooth", "200"], 1, &["smooth", "180"]);
-    expect_failure(&d, &mesh, &["--smooth", "nan"], 1, &["smooth"]);
-    expect_failure(&d, &mesh, &["--eye", "1,2"], 2, &["--eye", "X,Y,Z"]);
-    expect_failure(
-        &d,
-        &mesh,
-        &["--eye", "1,1,1", "--look-at", "1,1,1"],
-        1,
-        &["view", "same point"],
+}
+
+/// A render expected to fail: the scene (a file of the fixture directory, or a path), flags,
+/// output file name, exit code and the fragments the message must hold.
+struct Failure {
+    scene: String,
+    flags: &'static [&'static str],
+    output: &'static str,
+    code: i32,
+    fragments: &'static [&'static str],
+}
+
+fn fails(
+    scene: &str,
+    flags: &'static [&'static str],
+    code: i32,
+    fragments: &'static [&'static str],
+) -> Failure {
+    Failure {
+        scene: scene.to_string(),
+        flags,
+        output: "out.png",
+        code,
+        fragments,
+    }
+}
+
+/// Every kind of bad input, one row each: exit code 1 for input and render errors, 2 for
+/// usage errors, the message naming the file and the line or key (or the flag), no panic, and
+/// no file written (no image, no temporary).
+#[test]
+fn bad_input_fails_cleanly() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let scene = |name: &str, render: &str, tail: &str| {
+        d.file(name, &format!("{}{tail}", scene_text("tri.obj", render)));
+    };
+    scene("ok.toml", "", "");
+    d.file("missing-mesh.toml", &scene_text("missing.obj", ""));
+    // The unclosed array on line 2 is detected where the next key starts.
+    d.file(
+        "syntax.toml",
+        "[camera]\neye = [0.0, 0.0, 3.0\nlook_at = 1\n",
     );
-    expect_failure(&d, &mesh, &["--vfov", "0"], 1, &["view", "vfov"]);
+    scene("unknown.toml", "colour_depth = 8", "");
+    scene("wrong.toml", "spp = \"many\"", "");
+    d.file("nocam.toml", "[[mesh]]\nfile = \"tri.obj\"\n");
+    scene("spp.toml", "spp = 0", "");
+    scene("depth.toml", "max_depth = 65", "");
+    scene("background.toml", "background = [1.0, -1.0, 0.0]", "");
+    for (name, w, h) in [
+        ("w0.toml", 0, 12),
+        ("w16385.toml", 16385, 12),
+        ("h0.toml", 16, 0),
+    ] {
+        let text = scene_text("tri.obj", "")
+            .replace("width = 16", &format!("width = {w}"))
+            .replace("height = 12", &format!("height = {h}"));
+        d.file(name, &text);
+    }
+    for (name, obj) in [
+        ("range", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n"),
+        ("neg", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n"),
+        ("garbage", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n"),
+        (
+            "mixed",
+            "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv nan 0 0\nv 0 inf 0\nv 2 2 0\nv 3 3 0\n\
+f 1 2 3\nf 1 2 4\nf 5 2 3\nf 1 6 7\nf 3 3 2\n",
+        ),
+        (
+            "nomtl",
+            &format!("mtllib nowhere.mtl\nusemtl shiny\n{TRIANGLE_OBJ}"),
+        ),
+        (
+            "textured",
+            &format!("mtllib t.mtl\nusemtl tex\n{TRIANGLE_OBJ}"),
+        ),
+        (
+            "far",
+            "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv -1e30 -1e30 -5\nv 1e30 -1e30 -5\nv 0 1e30 -5\nf 1 2 3\nf 4 5 6\n",
+        ),
+    ] {
+        d.file(&format!("{name}.obj"), obj);
+        d.file(
+            &format!("{name}.toml"),
+            &scene_text(&format!("{name}.obj"), ""),
+        );
+    }
+    d.file("t.mtl", "newmtl tex\nKd 1 1 1\nmap_Kd wood.png\n");
+    d.file(
+        "override.toml",
+        &format!("{}material = \"nothing\"\n", scene_text("tri.obj", "")),
+    );
+    scene(
+        "both.toml",
+        "",
+        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [0, 0, 1]\nradiance = [1, 1, 1]\npower = [1, 1, 1]\n",
+    );
+    scene(
+        "flat.toml",
+        "",
+        "\n[[area_light]]\ncorner = [0, 1, 0]\nedge_a = [1, 0, 0]\nedge_b = [2, 0, 0]\npower = [1, 1, 1]\n",
+    );
+    scene(
+        "branch.toml",
+        "max_depth = 8\ngi_samples = 64\ngi_depth = 5",
+        "",
+    );
+    scene("ao.toml", "ao_samples = 4\nao_distance = -1.0", "");
+    scene("rough.toml", "", "\n[material.grey]\nroughness = 1.5\n");
+    // The scene's image is 16 x 12: a window reaching column 18 is outside it.
+    scene("crop.toml", "crop = [10, 0, 8, 4]", "");
+    let sphere = repo("scenes/shapes/sphere.obj")
+        .to_str()
+        .unwrap()
+        .to_string();
+    let bad_output = |output: &'static str, fragments: &'static [&'static str]| Failure {
+        output,
+        ..fails("ok.toml", &[], 1, fragments)
+    };
+
+    let table = [
+        // Files that are not there.
+        fails(
+            "nope.toml",
+            &[],
+            1,
+            &["nope.toml", "cannot read scene file"],
+        ),
+        fails(
+            "missing-mesh.toml",
+            &[],
+            1,
+            &["missing-mesh.toml", "mesh[0].file", "missing.obj"],
+        ),
+        fails("nope.obj", &[], 1, &["nope.obj", "does not exist"]),
+        // TOML: line and column, or the key.
+        fails(
+            "syntax.toml",
+            &[],
+            1,
+            &["syntax.toml", "line 3, column 1", "comma"],
+        ),
+        fails(
+            "unknown.toml",
+            &[],
+            1,
+            &["unknown.toml", "line 9", "colour_depth"],
+        ),
+        fails("wrong.toml", &[], 1, &["wrong.toml", "line 9", "spp"]),
+        fails("nocam.toml", &[], 1, &["nocam.toml", "camera"]),
+        fails(
+            "override.toml",
+            &[],
+            1,
+            &["override.toml", "mesh[0].material", "nothing"],
+        ),
+        // Settings out of range in the file name their key.
+        fails("spp.toml", &[], 1, &["spp.toml", "[render] spp"]),
+        fails("depth.toml", &[], 1, &["depth.toml", "[render] max_depth"]),
+        fails(
+            "background.toml",
+            &[],
+            1,
+            &["background.toml", "[render] background"],
+        ),
+        fails("w0.toml", &[], 1, &["w0.toml", "[render] width"]),
+        fails("w16385.toml", &[], 1, &["w16385.toml", "[render] width"]),
+        fails("h0.toml", &[], 1, &["h0.toml", "[render] height"]),
+        fails(
+            "crop.toml",
+            &[],
+            1,
+            &["crop.toml", "[render] crop", "inside the 16x12"],
+        ),
+        fails(
+            "both.toml",
+            &[],
+            1,
+            &["both.toml", "area_light[0].radiance", "exactly one"],
+        ),
+        fails(
+            "flat.toml",
+            &[],
+            1,
+            &["flat.toml", "area_light[0].edge_b", "non-zero area"],
+        ),
+        fails(
+            "branch.toml",
+            &[],
+            1,
+            &["branch.toml", "[render] gi_samples", "64^5 × 8^0"],
+        ),
+        fails(
+            "ao.toml",
+            &[],
+            1,
+            &["ao.toml", "[render] ao_distance", "positive"],
+        ),
+        fails(
+            "rough.toml",
+            &[],
+            1,
+            &["rough.toml", "[material.grey] roughness", "(0, 1]"],
+        ),
+        // Flags out of range are usage errors naming the flag.
+        fails("ok.toml", &["--width", "0"], 2, &["--width"]),
+        fails("ok.toml", &["--height", "16385"], 2, &["--height"]),
+        fails("ok.toml", &["--spp", "0"], 2, &["--spp"]),
+        fails("ok.toml", &["--max-depth", "65"], 2, &["--max-depth"]),
+        fails("ok.toml", &["--engine", "gpu"], 2, &["--engine"]),
+        fails("ok.toml", &["--bogus"], 2, &["--bogus"]),
+        fails("ok.toml", &["--crop", "1,2,3"], 2, &["X,Y,W,H"]),
+        fails(&sphere, &["--eye", "1,2"], 2, &["--eye", "X,Y,Z"]),
+        // Flags in range whose value is still unusable are render errors naming the setting.
+        fails(&sphere, &["--smooth", "200"], 1, &["smooth", "180"]),
+        fails(&sphere, &["--smooth", "nan"], 1, &["smooth"]),
+        fails(
+            &sphere,
+            &["--eye", "1,1,1", "--look-at", "1,1,1"],
+            1,
+            &["view", "same point"],
+        ),
+        fails(&sphere, &["--vfov", "0"], 1, &["view", "vfov"]),
+        // OBJ errors name the line.
+        fails(
+            "range.toml",
+            &[],
+            1,
+            &["range.obj", "line 5", "out of range"],
+        ),
+        fails("neg.toml", &[], 1, &["neg.obj", "line 4", "out of range"]),
+        fails("garbage.toml", &[], 1, &["garbage.obj", "line 2"]),
+        // Warnings are errors under --strict.
+        fails("mixed.toml", &["--strict"], 1, &["--strict", "mixed.obj"]),
+        fails("nomtl.toml", &["--strict"], 1, &["nowhere.mtl"]),
+        fails("textured.toml", &["--strict"], 1, &["wood.png", "--strict"]),
+        fails("far.toml", &["--strict"], 1, &["beyond"]),
+        // Outputs that cannot be written fail before rendering.
+        bad_output("out.jpg", &["unknown output extension .jpg"]),
+        bad_output("out", &["(none)"]),
+        bad_output(
+            "no/such/dir/out.png",
+            &["output directory", "does not exist"],
+        ),
+    ];
+    for (row, case) in table.iter().enumerate() {
+        let scene = d.path(&case.scene);
+        let out = d.path(case.output);
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(case.flags);
+        let before = d.names();
+        let o = lancer(&args);
+        let err = stderr(&o);
+        assert_eq!(
+            o.status.code(),
+            Some(case.code),
+            "row {row}: {args:?}: {err}"
+        );
+        for f in case.fragments {
+            assert!(
+                err.contains(f),
+                "row {row}: {args:?}: message lacks {f:?}: {err}"
+            );
+        }
+        assert!(!err.contains("panicked"), "row {row}: {err}");
+        assert_eq!(d.names(), before, "row {row}: files changed on failure");
+    }
 }

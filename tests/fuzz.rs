@@ -19,10 +19,10 @@ use std::path::{Path, PathBuf};
 
 use glam::{DVec3, Vec3};
 use lancer::film::encode_srgb8;
-use lancer::render::wavefront::PacketOptions;
+use lancer::render::RenderOptions;
 use lancer::scene::obj::{MaterialTable, MeshTransform, load_obj, load_obj_tobj};
 use lancer::scene::{Camera, MaterialKind, PointLight, QuadLight, Scene};
-use lancer::{Engine, render_with};
+use lancer::{Engine, render, render_with};
 
 /// xorshift64*: small, deterministic, good enough to pick mutations.
 struct Rng(u64);
@@ -307,10 +307,8 @@ fn fuzz_scene_files() {
         };
         loaded += 1;
         tiny(&mut scene);
-        for engine in [Engine::Packet, Engine::Reference] {
-            let r = catch_unwind(AssertUnwindSafe(|| {
-                render_with(&scene, engine, PacketOptions::default(), &|_| {})
-            }));
+        for engine in [Engine::packet(), Engine::Reference] {
+            let r = catch_unwind(AssertUnwindSafe(|| render(&scene, engine, &|_| {})));
             match r {
                 Err(_) => panic!("{} render panicked on {what}", engine.name()),
                 Ok(Ok(out)) => film_is_sane(engine.name(), &out.image, &what),
@@ -467,11 +465,8 @@ fn random_scene(rng: &mut Rng) -> Option<Scene> {
 
 /// The worst same-path difference in 8-bit levels between the engines, and its pixel.
 fn worst_same_path(scene: &Scene) -> Option<(u8, usize)> {
-    let options = PacketOptions {
-        record_paths: true,
-        ..PacketOptions::default()
-    };
-    let p = render_with(scene, Engine::Packet, options, &|_| {}).ok()?;
+    let options = RenderOptions { record_paths: true };
+    let p = render_with(scene, Engine::packet(), options, &|_| {}).ok()?;
     let r = render_with(scene, Engine::Reference, options, &|_| {}).ok()?;
     let (pp, pr) = (p.path_signatures?, r.path_signatures?);
     let mut worst = (0u8, 0usize);
@@ -553,10 +548,7 @@ fn explain_a_render_case() {
 #[test]
 fn fuzz_tiny_renders_packet_against_reference() {
     let mut rng = Rng::new(base_seed() ^ 0x5ce);
-    let options = PacketOptions {
-        record_paths: true,
-        ..PacketOptions::default()
-    };
+    let options = RenderOptions { record_paths: true };
     let (mut rendered, mut same_path, mut pixels) = (0, 0, 0);
     for case in 0..cases() {
         let Some(scene) = random_scene(&mut rng) else {
@@ -569,7 +561,7 @@ fn fuzz_tiny_renders_packet_against_reference() {
             }))
             .unwrap_or_else(|_| panic!("{engine:?} panicked on {what}"))
         };
-        let (packet, reference) = match (run(Engine::Packet), run(Engine::Reference)) {
+        let (packet, reference) = match (run(Engine::packet()), run(Engine::Reference)) {
             (Ok(p), Ok(r)) => (p, r),
             (Err(a), Err(b)) => {
                 assert_eq!(a.to_string(), b.to_string(), "{what}");

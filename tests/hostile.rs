@@ -527,7 +527,7 @@ fn levels_that_grow_with_depth_are_traced_in_bounded_chunks() {
         Camera::new(eye, eye + DVec3::new(-1.0, 0.05, 0.02), DVec3::Y, 2.0).unwrap(),
         settings(2, 2, depth),
     );
-    let packet = lancer::render(&s, lancer::Engine::Packet, &|_| {}).unwrap();
+    let packet = lancer::render(&s, lancer::Engine::packet(), &|_| {}).unwrap();
     let deepest_level = packet.rays.reflection + packet.rays.refraction;
     let bound = (depth as usize + 1) * lancer::render::wavefront::LEVEL_RAYS;
     assert!(
@@ -670,8 +670,8 @@ fn a_render_that_cannot_fit_is_refused_up_front() {
         return;
     };
     let scene = lancer::Scene::load(&scene_path).unwrap();
-    let options = lancer::render::wavefront::PacketOptions::default();
-    let one = lancer::render::memory::estimate(&scene, &options, 1, true);
+    let (engine, options) = (lancer::Engine::packet(), Default::default());
+    let one = lancer::render::memory::estimate(&scene, &engine, &options, 1);
     // A margin of 64 threads (over a GiB) against the memory the system frees meanwhile.
     let threads = (available / one.per_thread + 64).to_string();
     let out = s(&dir.join("out.png"));
@@ -685,7 +685,7 @@ fn a_render_that_cannot_fit_is_refused_up_front() {
         )],
     );
     // The same scene on two threads fits.
-    assert!(lancer::render::memory::estimate(&scene, &options, 2, true).total() < available);
+    assert!(lancer::render::memory::estimate(&scene, &engine, &options, 2).total() < available);
 }
 
 /// Row 5: inter-reflection at the branching limit (4096 rays per hit) no longer holds a
@@ -698,7 +698,7 @@ fn wide_branching_is_held_in_bounded_chunks() {
     let s = &mut scene.settings;
     (s.width, s.height, s.spp, s.max_depth) = (16, 16, 1, 1);
     (s.gi_samples, s.gi_depth, s.light_samples) = (4096, 1, 1);
-    let out = lancer::render(&scene, lancer::Engine::Packet, &|_| {}).unwrap();
+    let out = lancer::render(&scene, lancer::Engine::packet(), &|_| {}).unwrap();
     let lanes = lancer::render::wavefront::PacketWidth::default().lanes();
     let per_level = lancer::render::wavefront::LEVEL_RAYS.max(lanes * (2 + 4096));
     assert!(out.rays.diffuse > 4 * per_level as u64, "{:?}", out.rays);
@@ -718,7 +718,7 @@ fn too_many_area_lights_are_refused() {
     let mut scene = lancer::Scene::load(&path).unwrap();
     let light = scene.area_lights[0];
     scene.area_lights = vec![light; lancer::scene::MAX_AREA_LIGHTS + 1];
-    let Err(err) = lancer::render(&scene, lancer::Engine::Packet, &|_| {}) else {
+    let Err(err) = lancer::render(&scene, lancer::Engine::packet(), &|_| {}) else {
         panic!("65537 area lights were rendered");
     };
     let err = err.to_string();

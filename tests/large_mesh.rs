@@ -88,7 +88,7 @@ fn million_triangle_sphere_packet_engine_has_no_cracks_and_matches_the_reference
     let (rings, segments, radius) = (500u32, 1000u32, 1.0f32);
     let cam = camera([0.0, 0.5, 3.2], [0.0, 0.0, 0.0], 45.0);
     let sc = sphere_scene(uv_sphere(Vec3::ZERO, radius, rings, segments), cam, 640);
-    let out = lancer::render(&sc, lancer::Engine::Packet, &|_| {}).unwrap();
+    let out = lancer::render(&sc, lancer::Engine::packet(), &|_| {}).unwrap();
     println!(
         "packet engine, {} triangles, 640x640: build {:.0} ms, render {:.0} ms",
         sc.triangles.len(),
@@ -159,9 +159,10 @@ fn owned_render_equals_borrowed_render() {
     let mut room = lancer::Scene::load(&repo("scenes/seed-room.toml")).unwrap();
     (room.settings.width, room.settings.height) = (96, 96);
     for sc in [large, room] {
-        let options = lancer::render::wavefront::PacketOptions::default();
-        let borrowed = lancer::render_with(&sc, lancer::Engine::Packet, options, &|_| {}).unwrap();
-        let owned = lancer::render_owned(sc, lancer::Engine::Packet, options, &|_| {}).unwrap();
+        let options = lancer::render::RenderOptions::default();
+        let borrowed =
+            lancer::render_with(&sc, lancer::Engine::packet(), options, &|_| {}).unwrap();
+        let owned = lancer::render_owned(sc, lancer::Engine::packet(), options, &|_| {}).unwrap();
         assert_eq!(borrowed.image.pixels, owned.image.pixels);
         assert_eq!(borrowed.rays, owned.rays);
         assert_eq!(borrowed.accel_bytes, owned.accel_bytes);
@@ -195,7 +196,7 @@ fn regrouped_whitted_batches_render_the_same_image() {
             regroup,
             ..PacketOptions::default()
         };
-        lancer::render_with(&room, lancer::Engine::Packet, options, &|_| {}).unwrap()
+        lancer::render(&room, lancer::Engine::Packet(options), &|_| {}).unwrap()
     };
     let (regrouped, in_order) = (render(true), render(false));
     assert_eq!(regrouped.rays, in_order.rays);

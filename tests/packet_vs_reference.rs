@@ -13,6 +13,7 @@ mod common;
 use common::repo;
 use lancer::accel::NO_HIT;
 use lancer::film::encode_srgb8;
+use lancer::render::RenderOptions;
 use lancer::render::reference::Reference;
 use lancer::render::wavefront::{PacketOptions, PacketWidth, Prepared, primary_hits};
 use lancer::scene::Scene;
@@ -99,12 +100,9 @@ fn check_scene(name: &str, scene: &Scene) {
 }
 
 fn check_scene_with(name: &str, scene: &Scene, options: PacketOptions) {
-    let options = PacketOptions {
-        record_paths: true,
-        ..options
-    };
-    let reference = lancer::render_with(scene, Engine::Reference, options, &|_| {}).unwrap();
-    let packet = lancer::render_with(scene, Engine::Packet, options, &|_| {}).unwrap();
+    let paths = RenderOptions { record_paths: true };
+    let reference = lancer::render_with(scene, Engine::Reference, paths, &|_| {}).unwrap();
+    let packet = lancer::render_with(scene, Engine::Packet(options), paths, &|_| {}).unwrap();
     let (pr, pp) = (
         reference.path_signatures.unwrap(),
         packet.path_signatures.unwrap(),
@@ -224,7 +222,7 @@ fn seed_room_is_thread_count_invariant_and_closed_for_any_tile() {
             tile,
             ..PacketOptions::default()
         };
-        pool.install(|| lancer::render_with(&scene, Engine::Packet, options, &|_| {}).unwrap())
+        pool.install(|| lancer::render(&scene, Engine::Packet(options), &|_| {}).unwrap())
     };
     let one = render(1, 16);
     assert_eq!(one.background_pixels, 0);
@@ -267,7 +265,7 @@ fn sampling_is_deterministic_and_seeded() {
             .build()
             .unwrap();
         pool.install(|| {
-            lancer::render(scene, Engine::Packet, &|_| {})
+            lancer::render(scene, Engine::packet(), &|_| {})
                 .unwrap()
                 .image
         })

@@ -55,7 +55,7 @@ fn furnace(mut m: Material) -> Scene {
 /// Renders `m`'s furnace in both engines and checks the mean against [lo, hi].
 fn check_furnace(what: &str, m: Material, lo: f64, hi: f64) {
     let s = furnace(m);
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let (mean, se) = mean_and_error(&render(&s, engine));
         let slack = 4.0 * se + 1e-3;
         println!("{what}, {engine:?}: {mean:.4} ± {se:.4} (expected {lo:.4}..{hi:.4})");
@@ -169,7 +169,7 @@ fn glass_white_furnace_is_invisible() {
     s.settings.background = Vec3::ONE;
     s.settings.gi_samples = 1;
     s.settings.gi_depth = 20;
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let image = render(&s, engine);
         let max = image
             .pixels
@@ -220,7 +220,7 @@ fn only_phong_has_a_highlight_in_physical_mode() {
         let mut s = lit_floor(m, 16);
         s.settings.physical = true;
         s.settings.background = Vec3::ZERO;
-        for engine in [Engine::Packet, Engine::Reference] {
+        for engine in [Engine::packet(), Engine::Reference] {
             let max = render(&s, engine)
                 .pixels
                 .iter()
@@ -262,7 +262,7 @@ fn huge_exponents_give_finite_images() {
             s.triangle_material.extend([1, 1]);
             s.settings.physical = physical;
             s.settings.gi_samples = 1;
-            for engine in [Engine::Packet, Engine::Reference] {
+            for engine in [Engine::packet(), Engine::Reference] {
                 let image = render(&s, engine);
                 assert!(
                     image.pixels.iter().all(|p| p.is_finite()),

@@ -43,7 +43,7 @@ background = [1.0, 0.0, 1.0]\nambient = [0.1, 0.1, 0.1]\n\
 fn scaled_and_translated_seed_room_renders_like_the_original() {
     let dir = tempfile::tempdir().unwrap();
     let mut by_engine: Vec<Vec<lancer::Image>> = Vec::new();
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let mut images = Vec::new();
         let base = lancer::render(
             &seed_room_placed(dir.path(), 1.0, [0.0; 3]),

@@ -30,7 +30,7 @@ fn ply_in_every_format_loads_and_renders_like_the_obj() {
             "{format}: the triangles differ from the OBJ's"
         );
         let scene = lancer::Scene::load(&ply).unwrap();
-        let out = lancer::render(&scene, lancer::Engine::Packet, &|_| {}).unwrap();
+        let out = lancer::render(&scene, lancer::Engine::packet(), &|_| {}).unwrap();
         images.push(out.image);
         // From a scene file, with a material of its own.
         let toml = dir.path().join(format!("{format}.toml"));

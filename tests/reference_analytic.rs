@@ -246,7 +246,7 @@ fn slab_scene(with_slab: bool, lit: bool) -> lancer::Scene {
 #[test]
 fn glass_of_index_one_is_invisible_apart_from_its_highlight() {
     // Both engines: the packet engine's f32 path must keep the slab invisible too.
-    for engine in [lancer::Engine::Reference, lancer::Engine::Packet] {
+    for engine in [lancer::Engine::Reference, lancer::Engine::packet()] {
         let render = |sc: &lancer::Scene| lancer::render(sc, engine, &|_| {}).unwrap();
         let bare = render(&slab_scene(false, false));
         // Without lights there is no highlight: the slab must vanish. Rays through it are moved

@@ -65,7 +65,7 @@ fn furnace_gives_emission_over_one_minus_albedo() {
     let expected = le / (1.0 - a);
     // 16 384 paths; a path's estimate has a standard deviation of about 0.7 here, so the
     // mean's standard error is about 0.006: allow 0.03 (1.5 %).
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let out = render(&s, engine);
         let m = mean(&out.image);
         println!(
@@ -138,7 +138,7 @@ fn mirror_scene(glossy: bool, ns: f32) -> Scene {
 /// below 1e-3 RMSE at Ns = 1e8.
 #[test]
 fn glossy_converges_to_the_mirror() {
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let mirror = render(&mirror_scene(false, 1.0), engine).image;
         let mut errors = Vec::new();
         for ns in [20.0, 1e4, 1e8] {
@@ -201,7 +201,7 @@ fn lit_floor(area: Option<f32>, physical: bool) -> Scene {
 #[test]
 fn a_far_quad_light_converges_to_a_point_light() {
     for physical in [true, false] {
-        for engine in [Engine::Packet, Engine::Reference] {
+        for engine in [Engine::packet(), Engine::Reference] {
             let point = mean(&render(&lit_floor(None, physical), engine).image);
             let out = render(&lit_floor(Some(0.5), physical), engine);
             let quad = mean(&out.image);
@@ -221,7 +221,7 @@ fn area_lights_are_visible_from_the_front() {
     let mut s = lit_floor(Some(2.0), true);
     s.area_lights[0].corner = Vec3::new(-1.0, 1.0, -1.0);
     s.area_lights[0].radiance = Vec3::splat(3.0);
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         // The camera looks down at the quad's back (it emits downwards): the floor, lit.
         let from_above = render(&s, engine).image;
         let centre = from_above.pixels[16 * 32 + 16];
@@ -250,7 +250,7 @@ fn occlusion_darkens_corners_only() {
     s.settings.ambient = Vec3::ONE;
     s.settings.ao_samples = 64;
     s.settings.ao_distance = 1.0;
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let out = render(&s, engine);
         let img = &out.image;
         // Bottom rows: floor far from the wall (more than ao_distance): exactly Ka·ambient.
@@ -273,7 +273,7 @@ fn occlusion_darkens_corners_only() {
 #[test]
 fn sampled_renders_are_thread_count_invariant() {
     let s = small_cornell();
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let images: Vec<Image> = [1, 2]
             .iter()
             .map(|&threads| {
@@ -302,7 +302,7 @@ fn regrouping_does_not_change_the_image() {
             regroup,
             ..PacketOptions::default()
         };
-        lancer::render_with(&s, Engine::Packet, options, &|_| {}).unwrap()
+        lancer::render(&s, Engine::Packet(options), &|_| {}).unwrap()
     };
     let (a, b) = (run(true), run(false));
     assert_eq!(a.rays, b.rays);
@@ -326,9 +326,9 @@ fn branching_beyond_the_limit_is_refused() {
     s.settings.max_depth = 4;
     s.settings.glossy_samples = 16;
     s.settings.glossy_depth = 3; // 16^3 = 4096: allowed
-    assert!(lancer::render(&s, Engine::Packet, &|_| {}).is_ok());
+    assert!(lancer::render(&s, Engine::packet(), &|_| {}).is_ok());
     s.settings.glossy_depth = 4; // 16^4
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let err = lancer::render(&s, engine, &|_| {}).unwrap_err().to_string();
         assert!(
             err.contains("glossy_samples") && err.contains("16^4"),
@@ -338,7 +338,7 @@ fn branching_beyond_the_limit_is_refused() {
     // Without a glossy material the same settings branch nowhere.
     let mut plain = mirror_scene(false, 50.0);
     plain.settings = s.settings;
-    assert!(lancer::render(&plain, Engine::Packet, &|_| {}).is_ok());
+    assert!(lancer::render(&plain, Engine::packet(), &|_| {}).is_ok());
 }
 
 /// A crop window renders exactly the pixels of the full image it covers, in both engines
@@ -354,18 +354,16 @@ fn a_crop_window_matches_the_full_render() {
         width: 30,
         height: 17,
     };
-    for engine in [Engine::Packet, Engine::Reference] {
+    for engine in [Engine::packet(), Engine::Reference] {
         let full = render(&s, engine).image;
         let mut cropped = s.clone();
         cropped.settings.crop = Some(window);
         for tile in [16, 7] {
-            let options = PacketOptions {
-                tile,
-                ..PacketOptions::default()
+            let tiled = match engine {
+                Engine::Packet(options) => Engine::Packet(PacketOptions { tile, ..options }),
+                Engine::Reference => Engine::Reference,
             };
-            let part = lancer::render_with(&cropped, engine, options, &|_| {})
-                .unwrap()
-                .image;
+            let part = lancer::render(&cropped, tiled, &|_| {}).unwrap().image;
             assert_eq!((part.width, part.height), (30, 17));
             for y in 0..17 {
                 for x in 0..30 {

@@ -95,7 +95,7 @@ const SPHERE_BOUND: f32 = 2e-3;
 #[test]
 fn tessellated_sphere_with_vertex_normals_shades_like_the_analytic_sphere() {
     let smooth = sphere_scene(true);
-    for engine in [Engine::Reference, Engine::Packet] {
+    for engine in [Engine::Reference, Engine::packet()] {
         let out = lancer::render(&smooth, engine, &|_| {}).unwrap();
         let (worst, compared) = analytic_error(&smooth, &out.image);
         assert!(compared > 2000, "{compared} pixels compared");
@@ -130,7 +130,7 @@ fn the_terminator_stays_smooth_on_a_coarse_sphere() {
     s.triangle_material = vec![0; tris.len()];
     s.triangles = tris;
     s.lights[0].position = Vec3::new(6.0, 0.5, 0.0);
-    for engine in [Engine::Reference, Engine::Packet] {
+    for engine in [Engine::Reference, Engine::packet()] {
         let out = lancer::render(&s, engine, &|_| {}).unwrap();
         let (mut band, mut black) = (0, 0);
         for (i, n_dot_l) in analytic_n_dot_l(&s, s.lights[0].position, 0.9) {
@@ -181,7 +181,7 @@ fn a_crease_angle_keeps_a_cube_sharp() {
     let round = cube_scene(dir.path(), Some(100.0));
     assert!(flat.normals.is_empty());
     assert_eq!(sharp.normals.len(), 12);
-    for engine in [Engine::Reference, Engine::Packet] {
+    for engine in [Engine::Reference, Engine::packet()] {
         let render = |s: &Scene| lancer::render(s, engine, &|_| {}).unwrap().image;
         let (f, s, r) = (render(&flat), render(&sharp), render(&round));
         // At 30 degrees every corner normal is its face's (rounded to f32 once): the image is
@@ -227,7 +227,7 @@ fn file_normals_shade_smooth_in_both_engines_alike() {
     small.settings.width = 320;
     small.settings.height = 180;
     let a = lancer::render(&small, Engine::Reference, &|_| {}).unwrap();
-    let b = lancer::render(&small, Engine::Packet, &|_| {}).unwrap();
+    let b = lancer::render(&small, Engine::packet(), &|_| {}).unwrap();
     let differ = a
         .image
         .pixels

@@ -8,7 +8,9 @@ use glam::{DVec3, Vec3};
 use lancer::Engine;
 use lancer::scene::{Camera, MaterialKind, PointLight};
 
-const ENGINES: [Engine; 2] = [Engine::Packet, Engine::Reference];
+fn engines() -> [Engine; 2] {
+    [Engine::packet(), Engine::Reference]
+}
 
 /// The packet and reference images of a stress scene agree as `packet_vs_reference.rs`
 /// requires (these scenes have no edge ties in view, so no pixel is exempted): at least
@@ -54,7 +56,7 @@ fn grazing_light_casts_no_false_shadow() {
         );
         sc.settings.background = Vec3::ZERO;
         let mut images = Vec::new();
-        for engine in ENGINES {
+        for engine in engines() {
             let out = lancer::render(&sc, engine, &|_| {}).unwrap();
             let mut shadowed = 0;
             let mut worst = 0.0f64;
@@ -118,7 +120,7 @@ fn touching_and_coplanar_faces_show_no_speckle() {
     );
     let oracle = lancer::render::reference::Reference::new(&with);
     let mut images = Vec::new();
-    for engine in ENGINES {
+    for engine in engines() {
         let out = lancer::render(&with, engine, &|_| {}).unwrap();
         assert_eq!(out.background_pixels, 0);
         // Pixels whose floor or wall point sees the light past the cube's box must be lit.
@@ -292,7 +294,7 @@ fn degenerate_input_gives_finite_pixels() {
                 s,
             );
             let mut images = Vec::new();
-            for engine in ENGINES {
+            for engine in engines() {
                 let out = lancer::render(&sc, engine, &|_| {}).unwrap();
                 let bad = out.image.pixels.iter().filter(|p| !p.is_finite()).count();
                 println!(
@@ -315,12 +317,9 @@ fn degenerate_input_gives_finite_pixels() {
                 // `packet_vs_reference.rs`, but there are about 4.5 % of them, above its
                 // 0.05 %, which f32 cannot reach here; every other pixel must agree within 2
                 // levels.
-                let o = lancer::render::wavefront::PacketOptions {
-                    record_paths: true,
-                    ..Default::default()
-                };
+                let o = lancer::render::RenderOptions { record_paths: true };
                 let r = lancer::render_with(&sc, Engine::Reference, o, &|_| {}).unwrap();
-                let p = lancer::render_with(&sc, Engine::Packet, o, &|_| {}).unwrap();
+                let p = lancer::render_with(&sc, Engine::packet(), o, &|_| {}).unwrap();
                 let (pr, pp) = (r.path_signatures.unwrap(), p.path_signatures.unwrap());
                 let levels = |c: Vec3| c.to_array().map(lancer::film::encode_srgb8);
                 let mut different_path = 0;
@@ -351,7 +350,7 @@ fn seed_room_at_2160_has_no_background_pixel() {
     let mut sc = lancer::scene::Scene::load(&repo("scenes/seed-room.toml")).unwrap();
     sc.settings.width = 2160;
     sc.settings.height = 2160;
-    for engine in ENGINES {
+    for engine in engines() {
         let out = lancer::render(&sc, engine, &|_| {}).unwrap();
         println!(
             "{engine:?}: seed room 2160 x 2160: {} background pixels",
@@ -417,12 +416,9 @@ fn nested_glass_renders_alike_in_both_engines() {
         camera([0.5, 2.2, 4.5], [0.0, 0.9, 0.0], 45.0),
         s,
     );
-    let options = lancer::render::wavefront::PacketOptions {
-        record_paths: true,
-        ..Default::default()
-    };
+    let options = lancer::render::RenderOptions { record_paths: true };
     let reference = lancer::render_with(&sc, Engine::Reference, options, &|_| {}).unwrap();
-    let packet = lancer::render_with(&sc, Engine::Packet, options, &|_| {}).unwrap();
+    let packet = lancer::render_with(&sc, Engine::packet(), options, &|_| {}).unwrap();
     assert!(packet.image.pixels.iter().all(|p| p.is_finite()));
     let (pr, pp) = (
         reference.path_signatures.unwrap(),
@@ -468,7 +464,7 @@ fn nested_glass_renders_alike_in_both_engines() {
     // edge: the background then stands in for the plane above (same colour).
     let mut sc = sc;
     sc.settings.background = Vec3::new(0.0, 0.0, 1.0);
-    for engine in ENGINES {
+    for engine in engines() {
         let p = lancer::render(&sc, engine, &|_| {}).unwrap().image.pixels[0];
         println!("{engine:?} at the critical angle: {p}");
         assert!(p.is_finite() && p.min_element() >= 0.0 && p.x <= 1.0 + 1e-6 && p.z <= 1.0 + 1e-6);
@@ -503,7 +499,7 @@ fn closed_mirror_box_gives_no_more_than_its_light() {
         settings(64, 64, 30),
     );
     let mut images = Vec::new();
-    for engine in ENGINES {
+    for engine in engines() {
         let out = lancer::render(&sc, engine, &|_| {}).unwrap();
         assert_eq!(out.background_pixels, 0);
         let max = out.image.pixels.iter().fold(Vec3::ZERO, |m, p| m.max(*p));

@@ -82,7 +82,7 @@ fn a_textured_quad_shows_its_texels_at_known_pixels() {
     // 33 pixels a texel: the middle pixel's centre is the texel's centre.
     let scene = quad_scene(dir.path(), "", 33);
     assert_eq!(scene.textures.len(), 1);
-    for engine in [Engine::Reference, Engine::Packet] {
+    for engine in [Engine::Reference, Engine::packet()] {
         let img = lancer::render(&scene, engine, &|_| {}).unwrap().image;
         // Texel (tx, ty) (ty = 0 the image's top row, as v = 1 is the texture's top) covers
         // 33 x 33 pixels; its centre is pixel (33 tx + 16, 33 ty + 16)'s.
@@ -163,7 +163,7 @@ fn the_engines_agree_near_texel_edges() {
     let a = lancer::render(&scene, Engine::Reference, &|_| {})
         .unwrap()
         .image;
-    let b = lancer::render(&scene, Engine::Packet, &|_| {})
+    let b = lancer::render(&scene, Engine::packet(), &|_| {})
         .unwrap()
         .image;
     let worst = a
@@ -192,7 +192,7 @@ fn cut_out_leaves_cast_a_shadow_with_holes() {
     // points of the floor to the light through the fence's plane: count how many cross a
     // hole and how many of those reach the light, in both engines (through `closest`-free
     // public renders: compare the floor's brightness where the fence's shadow falls).
-    for engine in [Engine::Reference, Engine::Packet] {
+    for engine in [Engine::Reference, Engine::packet()] {
         let img = lancer::render(&scene, engine, &|_| {}).unwrap().image;
         let (w, h) = (img.width, img.height);
         // Primary rays through a hole of the fence see the wall or floor behind it, whose
@@ -302,7 +302,7 @@ fn the_sibenik_scene_renders_with_its_textures_when_the_models_are_present() {
     assert!(!scene.normals.is_empty() && !scene.uvs.is_empty());
     scene.settings.width = 96;
     scene.settings.height = 64;
-    let out = lancer::render(&scene, Engine::Packet, &|_| {}).unwrap();
+    let out = lancer::render(&scene, Engine::packet(), &|_| {}).unwrap();
     // From inside the nave nearly every pixel meets the cathedral.
     assert!(
         out.background_pixels * 10 < 96 * 64,

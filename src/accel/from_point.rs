@@ -60,22 +60,22 @@ fn intersect<L: Lanes>(
     let e2_dot_q = e2.dot(q);
     let s_max = s.abs().max_element();
     let [dx, dy, dz] = p.d;
-    let sp = |x: f32| L::splat(x);
+    let splat = |x: f32| L::splat(x);
     // pvec = d × e2
-    let px = dy.mul_sub(sp(e2.z), dz * sp(e2.y));
-    let py = dz.mul_sub(sp(e2.x), dx * sp(e2.z));
-    let pz = dx.mul_sub(sp(e2.y), dy * sp(e2.x));
-    let det = sp(e1.x).mul_add(px, sp(e1.y).mul_add(py, sp(e1.z) * pz));
+    let px = dy.mul_sub(splat(e2.z), dz * splat(e2.y));
+    let py = dz.mul_sub(splat(e2.x), dx * splat(e2.z));
+    let pz = dx.mul_sub(splat(e2.y), dy * splat(e2.x));
+    let det = splat(e1.x).mul_add(px, splat(e1.y).mul_add(py, splat(e1.z) * pz));
     // Division-free, as in `packet::intersect`: everything scaled by |det|.
     let a = det.abs();
-    let u = sp(s.x)
-        .mul_add(px, sp(s.y).mul_add(py, sp(s.z) * pz))
+    let u = splat(s.x)
+        .mul_add(px, splat(s.y).mul_add(py, splat(s.z) * pz))
         .flip_signs(det);
     let v = dx
-        .mul_add(sp(q.x), dy.mul_add(sp(q.y), dz * sp(q.z)))
+        .mul_add(splat(q.x), dy.mul_add(splat(q.y), dz * splat(q.z)))
         .flip_signs(det);
-    let t = sp(e2_dot_q).flip_signs(det);
-    let tol = sp(tris.edge_tol[i] * s_max);
+    let t = splat(e2_dot_q).flip_signs(det);
+    let tol = splat(tris.edge_tol[i] * s_max);
     mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(a + tol) & t.gt(t_min * a) & t.lt(t_max * a)
 }
 

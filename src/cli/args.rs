@@ -5,10 +5,12 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 use lancer::Engine;
-use lancer::accel::BuildQuality;
+use lancer::accel::{AccelOptions, BuildQuality};
 use lancer::accuracy::SampleCount;
-use lancer::render::wavefront::PacketWidth;
-use lancer::scene::{MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP};
+use lancer::render::wavefront::{PacketOptions, PacketWidth};
+use lancer::scene::{
+    Crop, LoadOptions, MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP, SettingsOverride,
+};
 
 #[derive(Parser)]
 #[command(
@@ -46,17 +48,14 @@ flags say otherwise. Settings given as flags override the scene file's [render] 
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
-    /// Scene file (.toml) or bare mesh (.obj), rendered at its own settings unless overridden.
+    /// Scene file (.toml) or bare mesh (.obj, .ply), rendered at its own settings unless
+    /// overridden.
     pub scene: PathBuf,
     /// Renders per packet-engine variant (the median time is reported); the reference runs once.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub runs: u32,
-    /// Image width in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
-    pub width: Option<u32>,
-    /// Image height in pixels (1 to 16384).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
-    pub height: Option<u32>,
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// Write an SVG plot of render time against RMSE.
     #[arg(long, value_name = "OUT.svg")]
     pub plot: Option<PathBuf>,
@@ -93,12 +92,34 @@ pub struct CompareArgs {
 
 #[derive(clap::Args)]
 pub struct RenderArgs {
-    /// Scene file (.toml) or bare mesh (.obj).
+    /// Scene file (.toml) or bare mesh (.obj, .ply).
     pub scene: PathBuf,
     /// Output image: .png (8-bit sRGB) or .exr (linear float). Written to a temporary file in
     /// the same directory, then renamed.
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub settings: SettingsArgs,
+    /// Worker threads; 0 means one per core.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
+    #[arg(long, value_enum, default_value_t = EngineArg::Packet)]
+    pub engine: EngineArg,
+    #[command(flatten)]
+    pub packet: PacketArgs,
+    /// Write the run's figures (times, rays by kind, ...) to this JSON file.
+    #[arg(long, value_name = "FILE.json")]
+    pub stats: Option<PathBuf>,
+    /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+/// The flags that change a loaded scene, shared by every subcommand that renders: they
+/// become one [`SettingsOverride`] (and the load's [`LoadOptions`]).
+#[derive(clap::Args)]
+pub struct SettingsArgs {
     /// Image width in pixels (1 to 16384).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub width: Option<u32>,
@@ -119,13 +140,49 @@ pub struct RenderArgs {
     /// Render only the window X,Y,W,H of the image (columns X..X+W, rows Y..Y+H); the output
     /// is W x H and every pixel equals the full render's.
     #[arg(long, value_name = "X,Y,W,H", value_parser = parse_crop)]
-    pub crop: Option<lancer::scene::Crop>,
-    /// Worker threads; 0 means one per core.
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Rendering engine: `packet` (SIMD packets, f32) or `reference` (scalar f64 oracle).
-    #[arg(long, value_enum, default_value_t = EngineArg::Packet)]
-    pub engine: EngineArg,
+    pub crop: Option<Crop>,
+    /// Smooth every mesh's shading normals at ANGLE degrees (0 to 180; 0 is flat): faces
+    /// meeting at more than ANGLE keep a sharp crease. Replaces the files' normals and the
+    /// scene file's `smooth` keys.
+    #[arg(long, value_name = "ANGLE")]
+    pub smooth: Option<f64>,
+    /// Camera position X,Y,Z (the scene's coordinates); a light at the old eye (a bare mesh's
+    /// headlight) moves with it.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub eye: Option<glam::DVec3>,
+    /// The point the camera looks at, X,Y,Z.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub look_at: Option<glam::DVec3>,
+    /// Vertical field of view in degrees (between 0 and 180).
+    #[arg(long, value_name = "DEG")]
+    pub vfov: Option<f64>,
+}
+
+impl SettingsArgs {
+    pub fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            smooth: self.smooth,
+        }
+    }
+
+    pub fn to_override(&self) -> SettingsOverride {
+        SettingsOverride {
+            width: self.width,
+            height: self.height,
+            max_depth: self.max_depth,
+            spp: self.spp,
+            seed: self.seed,
+            crop: self.crop,
+            eye: self.eye,
+            look_at: self.look_at,
+            vfov: self.vfov,
+        }
+    }
+}
+
+/// The packet engine's flags.
+#[derive(clap::Args)]
+pub struct PacketArgs {
     /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX-512,
     /// else 8.
     #[arg(long, value_enum, default_value_t = PacketWidth::default().into())]
@@ -146,42 +203,35 @@ pub struct RenderArgs {
     /// direction octant (for measurements; the image is the same).
     #[arg(long)]
     pub no_regroup: bool,
-    /// Write the run's figures (times, rays by kind, ...) to this JSON file.
-    #[arg(long, value_name = "FILE.json")]
-    pub stats: Option<PathBuf>,
-    /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
-    #[arg(long)]
-    pub strict: bool,
-    /// Smooth every mesh's shading normals at ANGLE degrees (0 to 180; 0 is flat): faces
-    /// meeting at more than ANGLE keep a sharp crease. Replaces the files' normals and the
-    /// scene file's `smooth` keys.
-    #[arg(long, value_name = "ANGLE")]
-    pub smooth: Option<f64>,
-    /// Camera position X,Y,Z (the scene's coordinates); a light at the old eye (a bare mesh's
-    /// headlight) moves with it.
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub eye: Option<glam::DVec3>,
-    /// The point the camera looks at, X,Y,Z.
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub look_at: Option<glam::DVec3>,
-    /// Vertical field of view in degrees (between 0 and 180).
-    #[arg(long, value_name = "DEG")]
-    pub vfov: Option<f64>,
 }
 
-pub fn parse_crop(s: &str) -> Result<lancer::scene::Crop, String> {
+impl PacketArgs {
+    /// The engine `choice` names, with these options when it is the packet engine.
+    pub fn engine(&self, choice: EngineArg) -> Engine {
+        match choice {
+            EngineArg::Packet => Engine::Packet(PacketOptions {
+                tile: self.tile,
+                lanes: self.lanes.into(),
+                min_weight: self.min_weight,
+                regroup: !self.no_regroup,
+                accel: AccelOptions {
+                    quality: self.bvh_quality.into(),
+                    ..AccelOptions::default()
+                },
+            }),
+            EngineArg::Reference => Engine::Reference,
+        }
+    }
+}
+
+pub fn parse_crop(s: &str) -> Result<Crop, String> {
     let v: Vec<u32> = s
         .split(',')
         .map(|p| p.trim().parse::<u32>())
         .collect::<Result<_, _>>()
         .map_err(|e| format!("expected X,Y,W,H (four whole numbers): {e}"))?;
     match v[..] {
-        [x, y, width, height] => Ok(lancer::scene::Crop {
-            x,
-            y,
-            width,
-            height,
-        }),
+        [x, y, width, height] => Ok(Crop::from([x, y, width, height])),
         _ => Err(format!(
             "expected X,Y,W,H (four whole numbers), got {} values",
             v.len()
@@ -222,15 +272,6 @@ pub enum EngineArg {
     Packet,
     /// Scalar f64 Whitted ray tracer: one ray at a time, plain recursion; the oracle.
     Reference,
-}
-
-impl From<EngineArg> for Engine {
-    fn from(e: EngineArg) -> Engine {
-        match e {
-            EngineArg::Packet => Engine::Packet,
-            EngineArg::Reference => Engine::Reference,
-        }
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

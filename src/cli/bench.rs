@@ -10,10 +10,8 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
     if let Some(plot) = &args.plot {
         check_report_path(plot, "svg", &[&args.scene])?;
     }
-    let mut scene = Scene::load(&args.scene)?;
-    scene.settings.width = args.width.unwrap_or(scene.settings.width);
-    scene.settings.height = args.height.unwrap_or(scene.settings.height);
-    scene.set_view(None, None, None)?;
+    let mut scene = Scene::load_with(&args.scene, &args.settings.load_options())?;
+    scene.apply(&args.settings.to_override())?;
     let rows = match args.sampling.map(lancer::accuracy::SampleCount::from) {
         None => lancer::accuracy::run_time_vs_error(&scene, args.runs as usize)?,
         Some(count) => {

@@ -4,9 +4,8 @@
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lancer::accel::AccelOptions;
-use lancer::render::wavefront::{PacketOptions, PacketWidth};
-use lancer::{Engine, Error, Scene, film, render_owned};
+use lancer::render::RenderOptions;
+use lancer::{Error, Scene, film, render_owned};
 use serde::Serialize;
 
 use super::args::RenderArgs;
@@ -57,7 +56,7 @@ pub(super) struct LevelUtilisation {
 }
 
 pub fn run(args: RenderArgs) -> Result<(), Error> {
-    let engine = Engine::from(args.engine);
+    let engine = args.packet.engine(args.engine);
     let start = Instant::now();
     film::check_output_path(&args.output)?;
     if let Some(stats) = &args.stats {
@@ -70,48 +69,25 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
         );
     }
 
-    let load = lancer::scene::LoadOptions {
-        smooth: args.smooth,
-    };
-    let mut scene = Scene::load_with(&args.scene, &load)?;
+    let mut scene = Scene::load_with(&args.scene, &args.settings.load_options())?;
     for w in &scene.warnings {
         if args.strict {
             return Err(Error::Strict(w.clone()));
         }
         eprintln!("lancer: warning: {w}");
     }
-    let s = &mut scene.settings;
-    s.width = args.width.unwrap_or(s.width);
-    s.height = args.height.unwrap_or(s.height);
-    s.max_depth = args.max_depth.unwrap_or(s.max_depth);
-    s.spp = args.spp.unwrap_or(s.spp);
-    s.seed = args.seed.unwrap_or(s.seed);
-    if args.crop.is_some() {
-        s.crop = args.crop;
-    }
-    // Once the image size is known: a bare mesh's view is framed for it.
-    scene.set_view(args.eye, args.look_at, args.vfov)?;
+    scene.apply(&args.settings.to_override())?;
     let settings = scene.settings;
     let load_ms = ms(start);
     let peak_rss_load_bytes = lancer::peak_rss_bytes();
 
-    let options = PacketOptions {
-        tile: args.tile,
-        lanes: args.lanes.into(),
-        min_weight: args.min_weight,
-        regroup: !args.no_regroup,
-        accel: AccelOptions {
-            quality: args.bvh_quality.into(),
-            ..AccelOptions::default()
-        },
-        ..PacketOptions::default()
-    };
+    let options = RenderOptions::default();
     // Before any thread starts: a render that cannot fit is refused with the figures.
     let planned_threads = match args.threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         n => n,
     };
-    lancer::render::memory::check(&scene, &options, planned_threads, engine == Engine::Packet)?;
+    lancer::render::memory::check(&scene, &engine, &options, planned_threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
@@ -155,7 +131,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
         write_ms,
         total_ms,
         rays: output.rays,
-        lanes: (engine == Engine::Packet).then_some(PacketWidth::from(args.lanes).lanes()),
+        lanes: engine.packet_options().map(|p| p.lanes.lanes()),
         rays_total,
         mrays_per_s: rays_total as f64 / (output.render_ms * 1e3).max(1e-9),
         accel_bytes: output.accel_bytes,

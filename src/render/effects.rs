@@ -53,25 +53,25 @@ pub struct ShadingPoint {
 /// albedo Ks times the part of the lobe above the surface (README, "Physical mode").
 pub fn phong_term(
     physical: bool,
-    sp: &ShadingPoint,
+    point: &ShadingPoint,
     l: DVec3,
     n_dot_l: f64,
     radiance_in: DVec3,
 ) -> DVec3 {
     let mut spec = 0.0;
-    if sp.highlight {
-        let r = sp.n * (2.0 * n_dot_l) - l;
-        let r_dot_v = -r.dot(sp.d);
+    if point.highlight {
+        let r = point.n * (2.0 * n_dot_l) - l;
+        let r_dot_v = -r.dot(point.d);
         if r_dot_v > 0.0 {
             // R·V can round above 1, and (1 + ε)^Ns is infinite for a large Ns.
-            spec = r_dot_v.min(1.0).powf(sp.ns);
+            spec = r_dot_v.min(1.0).powf(point.ns);
         }
     }
     if physical {
         let pi = std::f64::consts::PI;
-        radiance_in * (sp.kd * (n_dot_l / pi) + sp.ks * (lobe_norm(sp.ns) * spec))
+        radiance_in * (point.kd * (n_dot_l / pi) + point.ks * (lobe_norm(point.ns) * spec))
     } else {
-        radiance_in * (sp.kd * n_dot_l + sp.ks * spec)
+        radiance_in * (point.kd * n_dot_l + point.ks * spec)
     }
 }
 
@@ -178,7 +178,7 @@ pub fn area_light_point(
     quad.corner.as_dvec3() + quad.edge_a.as_dvec3() * a + quad.edge_b.as_dvec3() * b
 }
 
-/// What one area-light sample at `q` adds to the point `sp` if the segment is unblocked: the
+/// What one area-light sample at `q` adds to `point` if the segment is unblocked: the
 /// light's radiance through the Phong BRDF, with in physical mode the geometry term
 /// cos θ_light / r² and the area over the sample count, in Whitted mode a point light of
 /// colour radiance / samples. `None` when the point does not face the sample or the sample's
@@ -188,12 +188,12 @@ pub fn area_light_term(
     quad: &QuadLight,
     samples: u32,
     q: DVec3,
-    sp: &ShadingPoint,
+    point: &ShadingPoint,
 ) -> Option<DVec3> {
-    let to_q = q - sp.p;
+    let to_q = q - point.p;
     let dist2 = to_q.length_squared();
     let l = to_q / dist2.sqrt();
-    let n_dot_l = sp.n.dot(l);
+    let n_dot_l = point.n.dot(l);
     let cos_light = -quad.normal().as_dvec3().dot(l);
     if n_dot_l <= 0.0 || cos_light <= 0.0 || !dist2.is_finite() || dist2 == 0.0 {
         return None;
@@ -204,7 +204,7 @@ pub fn area_light_term(
     } else {
         le
     };
-    Some(phong_term(physical, sp, l, n_dot_l, radiance_in))
+    Some(phong_term(physical, point, l, n_dot_l, radiance_in))
 }
 
 /// Where the ray from `o` along `d` meets the emitting side of `quad`, if before `t_max`.
@@ -297,9 +297,9 @@ mod tests {
     /// ∫ f(l)·cos θ_l dω over the sphere of light directions, by the midpoint rule in polar
     /// coordinates about `axis` (the lobe's axis, so that a narrow lobe is resolved), f·cos
     /// taken from `phong_term` with unit incoming radiance.
-    fn albedo_by_quadrature(sp: &ShadingPoint, axis: DVec3) -> DVec3 {
-        integrate_above(sp.n, axis, |l, n_dot_l| {
-            phong_term(true, sp, l, n_dot_l, DVec3::ONE)
+    fn albedo_by_quadrature(point: &ShadingPoint, axis: DVec3) -> DVec3 {
+        integrate_above(point.n, axis, |l, n_dot_l| {
+            phong_term(true, point, l, n_dot_l, DVec3::ONE)
         })
     }
 
@@ -349,7 +349,7 @@ mod tests {
                 // The ray comes in towards the surface; the mirror direction leaves it.
                 let d = DVec3::new(v.sin(), 0.0, -v.cos());
                 let r = d - n * (2.0 * d.dot(n));
-                let sp = ShadingPoint {
+                let point = ShadingPoint {
                     p: DVec3::ZERO,
                     n,
                     d,
@@ -361,14 +361,14 @@ mod tests {
                 let diffuse = albedo_by_quadrature(
                     &ShadingPoint {
                         ks: DVec3::ZERO,
-                        ..sp
+                        ..point
                     },
                     n,
                 );
                 let lobe = albedo_by_quadrature(
                     &ShadingPoint {
                         kd: DVec3::ZERO,
-                        ..sp
+                        ..point
                     },
                     r,
                 );
@@ -378,11 +378,15 @@ mod tests {
                     x: 3,
                     y: 4,
                 };
-                let lobe_in = Some(SpecularLobe { r, ks: sp.ks, ns });
+                let lobe_in = Some(SpecularLobe {
+                    r,
+                    ks: point.ks,
+                    ns,
+                });
                 let count = 200_000;
                 let (mut sum, mut sum2) = (0.0, 0.0);
                 for k in 0..count {
-                    let w = diffuse_child(&pk, k, 0, 1, 0, (n, n), sp.kd, lobe_in)
+                    let w = diffuse_child(&pk, k, 0, 1, 0, (n, n), point.kd, lobe_in)
                         .map_or(0.0, |c| c.2.x);
                     sum += w;
                     sum2 += w * w;

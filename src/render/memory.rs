@@ -13,7 +13,8 @@
 //!
 //! Nothing else grows with the image, the depth or the branching.
 
-use super::wavefront::{LEVEL_RAYS, PacketOptions};
+use super::wavefront::LEVEL_RAYS;
+use super::{Engine, RenderOptions};
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 
@@ -46,13 +47,12 @@ impl MemoryEstimate {
     }
 }
 
-/// The bound for rendering `scene` with the packet engine's `options` on `threads` threads
-/// (`packet`: false for the reference, which holds one path per thread).
+/// The bound for rendering `scene` with `engine` and `options` on `threads` threads.
 pub fn estimate(
     scene: &Scene,
-    options: &PacketOptions,
+    engine: &Engine,
+    options: &RenderOptions,
     threads: usize,
-    packet: bool,
 ) -> MemoryEstimate {
     let s = &scene.settings;
     let window = s.window();
@@ -60,9 +60,9 @@ pub fn estimate(
     let film = pixels * (12 + 3 + if options.record_paths { 16 } else { 0 });
     let scene_bytes = scene.triangles.len() as u64 * BYTES_PER_TRIANGLE
         + std::mem::size_of_val(&scene.normals[..]) as u64;
-    let per_thread = if packet {
-        let lanes = options.lanes.lanes() as u64;
-        let tile = options.tile.max(1) as u64;
+    let per_thread = if let Some(packet) = engine.packet_options() {
+        let lanes = packet.lanes.lanes() as u64;
+        let tile = packet.tile.max(1) as u64;
         let branching = 2 + s.glossy_samples as u64 + s.gi_samples as u64;
         let chunk = (LEVEL_RAYS as u64).max(lanes * branching);
         let levels = s.max_depth as u64 + 1;
@@ -92,8 +92,13 @@ pub fn available_bytes() -> Option<u64> {
 
 /// Refuses a render whose [`estimate`] exceeds the memory available, naming the figures and
 /// what to lower.
-pub fn check(scene: &Scene, options: &PacketOptions, threads: usize, packet: bool) -> Result<()> {
-    let e = estimate(scene, options, threads, packet);
+pub fn check(
+    scene: &Scene,
+    engine: &Engine,
+    options: &RenderOptions,
+    threads: usize,
+) -> Result<()> {
+    let e = estimate(scene, engine, options, threads);
     let Some(available) = available_bytes() else {
         return Ok(());
     };
@@ -123,13 +128,13 @@ mod tests {
     fn the_bound_does_not_grow_with_branching_beyond_a_packet() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/seed-room.toml");
         let mut scene = Scene::load(&path).unwrap();
-        let options = PacketOptions::default();
-        let base = estimate(&scene, &options, 2, true);
+        let (engine, options) = (Engine::packet(), RenderOptions::default());
+        let base = estimate(&scene, &engine, &options, 2);
         // The seed room: film 1080² × 15 bytes, a few MiB per thread.
         assert_eq!(base.film, 1080 * 1080 * 15);
         assert!(base.per_thread < 32 << 20, "{base:?}");
         scene.settings.gi_samples = 4096;
-        let gi = estimate(&scene, &options, 2, true);
+        let gi = estimate(&scene, &engine, &options, 2);
         assert!(
             gi.per_thread < 8 * base.per_thread,
             "{gi:?} against {base:?}"

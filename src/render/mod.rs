@@ -14,6 +14,7 @@ pub mod shading;
 pub mod wavefront;
 
 use std::ops::AddAssign;
+use std::time::Instant;
 
 use serde::Serialize;
 
@@ -21,23 +22,43 @@ use crate::error::{Error, Result};
 use crate::film::Image;
 use crate::scene::Scene;
 
-/// Which renderer to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+/// Which renderer to run, with the options only it reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Engine {
     /// SoA triangles, BVH, SIMD ray packets traced in wavefronts per recursion level (f32).
-    Packet,
+    Packet(wavefront::PacketOptions),
     /// Scalar f64 Whitted ray tracer: one ray at a time, plain recursion; the oracle.
     Reference,
 }
 
 impl Engine {
-    pub fn name(self) -> &'static str {
+    /// The packet engine with its default options.
+    pub fn packet() -> Self {
+        Engine::Packet(wavefront::PacketOptions::default())
+    }
+
+    pub fn name(&self) -> &'static str {
         match self {
-            Engine::Packet => "packet",
+            Engine::Packet(_) => "packet",
             Engine::Reference => "reference",
         }
     }
+
+    /// The packet engine's options, or `None` for the reference.
+    pub fn packet_options(&self) -> Option<&wavefront::PacketOptions> {
+        match self {
+            Engine::Packet(options) => Some(options),
+            Engine::Reference => None,
+        }
+    }
+}
+
+/// What every engine is asked for besides the image, whichever engine it is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Record every pixel's path signature ([`RenderOutput::path_signatures`]), for engine
+    /// comparisons.
+    pub record_paths: bool,
 }
 
 /// Rays traced, by kind.
@@ -94,10 +115,21 @@ pub struct RenderOutput {
     pub build_ms: f64,
     /// Time spent tracing and shading, in milliseconds.
     pub render_ms: f64,
-    /// Bytes of the acceleration structure (triangles and nodes; 0 for the reference).
+    /// Bytes of the packet engine's acceleration structure and shading data (triangles,
+    /// nodes, shadow trees, normals, texture coordinates, textures); 0 for the reference.
     pub accel_bytes: usize,
     /// Per pixel, a signature of every ray event (see [`path`]), when asked for: two engines
     /// whose signatures agree at a pixel traced the same triangles and occlusions there.
+    pub path_signatures: Option<Vec<u64>>,
+}
+
+/// What an engine's tracing step returns; [`render_with`] adds the phase times and sizes.
+#[derive(Clone, Debug)]
+pub struct Traced {
+    pub image: Image,
+    pub rays: RayCounts,
+    pub background_pixels: u64,
+    pub peak_level_rays: usize,
     pub path_signatures: Option<Vec<u64>>,
 }
 
@@ -140,23 +172,31 @@ pub mod path {
 /// Called by engines as pixels finish, with the number just finished; must be cheap.
 pub type Progress<'a> = &'a (dyn Fn(u64) + Sync);
 
-/// Renders `scene` with `engine` (the packet engine with default options) on the current
-/// rayon pool.
+/// Renders `scene` with `engine` on the current rayon pool, without path signatures.
 pub fn render(scene: &Scene, engine: Engine, progress: Progress) -> Result<RenderOutput> {
-    render_with(scene, engine, wavefront::PacketOptions::default(), progress)
+    render_with(scene, engine, RenderOptions::default(), progress)
 }
 
-/// [`render`] with explicit packet-engine options (ignored by the reference).
+/// [`render`] with the engine-neutral options.
 pub fn render_with(
     scene: &Scene,
     engine: Engine,
-    options: wavefront::PacketOptions,
+    options: RenderOptions,
     progress: Progress,
 ) -> Result<RenderOutput> {
-    check_renderable(scene, engine, &options)?;
+    check_renderable(scene, &engine, &options)?;
+    let build_start = Instant::now();
     Ok(match engine {
-        Engine::Packet => wavefront::render(scene, options, progress),
-        Engine::Reference => reference::render(scene, options.record_paths, progress),
+        Engine::Packet(packet) => {
+            let prepared = wavefront::Prepared::new(scene, packet).with_paths(options.record_paths);
+            timed(build_start, &prepared, |p| wavefront::trace(p, progress))
+        }
+        Engine::Reference => {
+            let oracle = reference::Reference::new(scene);
+            timed(build_start, &oracle, |r| {
+                reference::trace(r, options.record_paths, progress)
+            })
+        }
     })
 }
 
@@ -164,36 +204,65 @@ pub fn render_with(
 /// list while it builds its own arrays, so the peak memory of a large mesh holds it once (the
 /// command line renders this way). The same image as [`render_with`].
 pub fn render_owned(
-    scene: Scene,
+    mut scene: Scene,
     engine: Engine,
-    options: wavefront::PacketOptions,
+    options: RenderOptions,
     progress: Progress,
 ) -> Result<RenderOutput> {
-    check_renderable(&scene, engine, &options)?;
+    check_renderable(&scene, &engine, &options)?;
+    let build_start = Instant::now();
     Ok(match engine {
-        Engine::Packet => wavefront::render_owned(scene, options, progress),
-        Engine::Reference => reference::render(&scene, options.record_paths, progress),
+        Engine::Packet(packet) => {
+            let triangles = std::mem::take(&mut scene.triangles);
+            let materials = std::mem::take(&mut scene.triangle_material);
+            let prepared = wavefront::Prepared::from_owned(&scene, triangles, materials, packet)
+                .with_paths(options.record_paths);
+            timed(build_start, &prepared, |p| wavefront::trace(p, progress))
+        }
+        Engine::Reference => {
+            let oracle = reference::Reference::new(&scene);
+            timed(build_start, &oracle, |r| {
+                reference::trace(r, options.record_paths, progress)
+            })
+        }
     })
+}
+
+/// What an engine built before tracing, as far as the output reports it.
+pub trait Built {
+    /// Bytes of the structures built for tracing (0 when the engine does not count them).
+    fn accel_bytes(&self) -> usize;
+}
+
+/// The one place the phases are timed: `build_start` is when the engine began building
+/// `built`; tracing is `trace(built)`.
+fn timed<B: Built>(
+    build_start: Instant,
+    built: &B,
+    trace: impl FnOnce(&B) -> Traced,
+) -> RenderOutput {
+    let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
+    let render_start = Instant::now();
+    let traced = trace(built);
+    RenderOutput {
+        image: traced.image,
+        rays: traced.rays,
+        background_pixels: traced.background_pixels,
+        peak_level_rays: traced.peak_level_rays,
+        build_ms,
+        render_ms: render_start.elapsed().as_secs_f64() * 1e3,
+        accel_bytes: built.accel_bytes(),
+        path_signatures: traced.path_signatures,
+    }
 }
 
 /// What both entry points refuse before rendering: invalid settings, too much branching, a
 /// scene too small to place, more memory than there is, too many lights.
-fn check_renderable(
-    scene: &Scene,
-    engine: Engine,
-    options: &wavefront::PacketOptions,
-) -> Result<()> {
+fn check_renderable(scene: &Scene, engine: &Engine, options: &RenderOptions) -> Result<()> {
     scene.settings.validate()?;
     scene.check_branching()?;
-    scene
-        .check_extent()
-        .map_err(|message| Error::setting("scene", message))?;
-    memory::check(
-        scene,
-        options,
-        rayon::current_num_threads(),
-        engine == Engine::Packet,
-    )?;
+    scene.check_extent()?;
+    memory::check(scene, engine, options, rayon::current_num_threads())?;
     for (key, count, limit) in [
         ("light", scene.lights.len(), crate::scene::MAX_POINT_LIGHTS),
         (

@@ -9,8 +9,6 @@
 //! packet engine), built over triangle boxes padded enough that f32 box tests can never reject
 //! a triangle the f64 triangle test would hit. Self-intersection: [`super::offset`].
 
-use std::time::Instant;
-
 use glam::{DVec2, DVec3, Vec3A};
 use obvhs::{
     aabb::Aabb,
@@ -27,7 +25,7 @@ use super::offset::{offset_distance, shadow_segment, spawn_origin};
 use super::reference_tree::median_split_tree;
 use super::sampling::{child_key, pixel_sample, root_key, slot};
 use super::shading::{fresnel_normal, mirror_normal, reflect};
-use super::{Progress, RayCounts, RenderOutput, path};
+use super::{Built, Progress, RayCounts, Traced, path};
 use crate::film::Image;
 use crate::scene::texture::TextureMap;
 use crate::scene::{MaterialKind, Scene};
@@ -168,6 +166,13 @@ pub struct Reference<'s> {
     scene: &'s Scene,
     triangles: Vec<Triangle>,
     bvh: Option<Bvh2>,
+}
+
+impl Built for Reference<'_> {
+    /// The oracle's sizes are not reported: it is not the engine whose memory is tuned.
+    fn accel_bytes(&self) -> usize {
+        0
+    }
 }
 
 impl<'s> Reference<'s> {
@@ -397,7 +402,7 @@ impl<'s> Reference<'s> {
                 }
                 (true, _) => m.physical_kd().as_dvec3(),
             };
-        let sp = ShadingPoint {
+        let point = ShadingPoint {
             p,
             n,
             d,
@@ -451,14 +456,14 @@ impl<'s> Reference<'s> {
             if s.physical {
                 radiance_in /= (lp - p).length_squared();
             }
-            colour += phong_term(s.physical, &sp, l, n_dot_l, radiance_in);
+            colour += phong_term(s.physical, &point, l, n_dot_l, radiance_in);
         }
 
         for (qi, quad) in scene.area_lights.iter().enumerate() {
             let samples = s.light_samples;
             for j in 0..samples {
                 let q = area_light_point(&pk, ray.key, qi, j, samples, quad);
-                let Some(term) = area_light_term(s.physical, quad, samples, q, &sp) else {
+                let Some(term) = area_light_term(s.physical, quad, samples, q, &point) else {
                     continue;
                 };
                 rays.shadow += 1;
@@ -566,12 +571,10 @@ pub struct RayPath {
     pub diffuse: bool,
 }
 
-/// Renders the whole image, rows in parallel on the current rayon pool.
-pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOutput {
-    let build_start = Instant::now();
-    let reference = Reference::new(scene);
-    let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
-    let render_start = Instant::now();
+/// Traces the whole image, rows in parallel on the current rayon pool
+/// (`render::render_with` builds the oracle and times both steps).
+pub fn trace(reference: &Reference, record_paths: bool, progress: Progress) -> Traced {
+    let scene = reference.scene;
     let s = &scene.settings;
     let (w, h) = (s.width, s.height);
     let window = s.window();
@@ -625,14 +628,11 @@ pub fn render(scene: &Scene, record_paths: bool, progress: Progress) -> RenderOu
         rays += r;
         background_pixels += b;
     }
-    RenderOutput {
+    Traced {
         image,
         rays,
         background_pixels,
         peak_level_rays: 0,
-        build_ms,
-        render_ms: render_start.elapsed().as_secs_f64() * 1e3,
-        accel_bytes: 0,
         path_signatures: record_paths.then_some(signatures),
     }
 }

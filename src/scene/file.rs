@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 struct SceneFile {
     camera: CameraTable,
     #[serde(default)]
-    render: RenderTable,
+    render: RenderSettings,
     #[serde(default)]
     light: Vec<LightTable>,
     #[serde(default)]
@@ -44,28 +44,6 @@ struct CameraTable {
 
 fn default_up() -> [f64; 3] {
     [0.0, 1.0, 0.0]
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RenderTable {
-    width: Option<u32>,
-    height: Option<u32>,
-    max_depth: Option<u32>,
-    spp: Option<u32>,
-    seed: Option<u64>,
-    background: Option<[f32; 3]>,
-    ambient: Option<[f32; 3]>,
-    glossy_samples: Option<u32>,
-    glossy_depth: Option<u32>,
-    gi_samples: Option<u32>,
-    gi_depth: Option<u32>,
-    physical: Option<bool>,
-    ao_samples: Option<u32>,
-    ao_distance: Option<f32>,
-    light_samples: Option<u32>,
-    /// [x, y, width, height]
-    crop: Option<[u32; 4]>,
 }
 
 #[derive(Deserialize)]
@@ -204,31 +182,7 @@ pub(super) fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<Scen
     Camera::new(c.eye.into(), c.look_at.into(), c.up.into(), c.vfov)
         .map_err(|e| e.in_file(path, "[camera]"))?;
 
-    let r = &parsed.render;
-    let d = RenderSettings::default();
-    let settings = RenderSettings {
-        width: r.width.unwrap_or(d.width),
-        height: r.height.unwrap_or(d.height),
-        max_depth: r.max_depth.unwrap_or(d.max_depth),
-        spp: r.spp.unwrap_or(d.spp),
-        seed: r.seed.unwrap_or(d.seed),
-        background: r.background.map(Vec3::from).unwrap_or(d.background),
-        ambient: r.ambient.map(Vec3::from).unwrap_or(d.ambient),
-        glossy_samples: r.glossy_samples.unwrap_or(d.glossy_samples),
-        glossy_depth: r.glossy_depth.unwrap_or(d.glossy_depth),
-        gi_samples: r.gi_samples.unwrap_or(d.gi_samples),
-        gi_depth: r.gi_depth.unwrap_or(d.gi_depth),
-        physical: r.physical.unwrap_or(d.physical),
-        ao_samples: r.ao_samples.unwrap_or(d.ao_samples),
-        ao_distance: r.ao_distance.unwrap_or(d.ao_distance),
-        light_samples: r.light_samples.unwrap_or(d.light_samples),
-        crop: r.crop.map(|[x, y, width, height]| super::Crop {
-            x,
-            y,
-            width,
-            height,
-        }),
-    };
+    let settings = parsed.render;
     settings
         .validate()
         .map_err(|e| e.in_file(path, "[render]"))?;
@@ -449,11 +403,7 @@ fn apply_material_table(
     if let Some(g) = t.glossy {
         m.glossy = g;
     }
-    for (k, v, dst) in [
-        ("Ns", t.Ns, &mut m.ns),
-        ("Ni", t.Ni, &mut m.ni),
-        ("d", t.d, &mut m.dissolve),
-    ] {
+    for (k, v, dst) in [("Ns", t.Ns, &mut m.ns), ("Ni", t.Ni, &mut m.ni)] {
         if let Some(v) = v {
             if !v.is_finite() || v < 0.0 {
                 return Err(Error::input(
@@ -464,6 +414,14 @@ fn apply_material_table(
             }
             *dst = v;
         }
+    }
+    // `d` is checked like the MTL's but not rendered: only glass transmits, through Tf.
+    if t.d.is_some_and(|d| !d.is_finite() || d < 0.0) {
+        return Err(Error::input(
+            path,
+            key("d"),
+            "must be finite and non-negative",
+        ));
     }
     m.ns = m.ns.min(super::material::MAX_NS);
     if m.ni <= 0.0 {
@@ -480,7 +438,6 @@ fn apply_material_table(
         m.kind = MaterialKind::from_illum(illum).ok_or_else(|| {
             Error::input(path, key("illum"), format!("must be 0 to 10, got {illum}"))
         })?;
-        m.illum = illum;
     }
     Ok(())
 }
@@ -570,7 +527,9 @@ fn place_and_round(
     let offset = super::place(&mesh);
     let rounded = super::round_triangles(mesh, offset);
     warn_dropped(path, rounded.dropped, rounded.too_far, warnings);
-    super::check_extent_of(rounded.bounds).map_err(|message| Error::input(path, None, message))?;
+    if let Some(message) = super::extent_problem(rounded.bounds) {
+        return Err(Error::input(path, None, message));
+    }
     Ok((offset, rounded))
 }
 

@@ -87,9 +87,6 @@ pub struct Material {
     pub ni: f32,
     /// Transmission filter of glass.
     pub tf: Vec3,
-    /// MTL `d` (1 = opaque). Read and kept; only glass transmits, through `tf`.
-    pub dissolve: f32,
-    pub illum: u8,
     pub kind: MaterialKind,
     /// Reflected rays are sampled from the Phong lobe of exponent `ns` around the mirror
     /// direction (`glossy_samples` of them, up to level `glossy_depth`) instead of one mirror
@@ -175,8 +172,6 @@ impl Material {
             ns: 1.0,
             ni: 1.0,
             tf: Vec3::ONE,
-            dissolve: 1.0,
-            illum: 1,
             kind: MaterialKind::Diffuse,
             glossy: false,
             ke: Vec3::ZERO,

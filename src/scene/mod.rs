@@ -16,6 +16,7 @@ pub mod obj;
 pub mod obj_parse;
 pub mod ply;
 pub mod procedural;
+pub mod settings;
 pub mod texture;
 
 use std::path::Path;
@@ -25,82 +26,18 @@ use rayon::prelude::*;
 
 pub use camera::Camera;
 pub use material::{Material, MaterialKind};
+pub use settings::{
+    Crop, MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP, RenderSettings,
+    SettingsOverride,
+};
 
 use crate::error::{Error, Result};
-
-/// Upper bound on image width and height.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
-/// Upper bound on `max_depth`.
-pub const MAX_DEPTH_LIMIT: u32 = 64;
-/// Upper bound on samples per pixel.
-pub const MAX_SPP: u32 = 65536;
 
 /// A point light with no distance fall-off (the seed's convention).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
     pub position: Vec3,
     pub color: Vec3,
-}
-
-/// What to render and how; each field can be overridden on the command line.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RenderSettings {
-    pub width: u32,
-    pub height: u32,
-    /// The primary ray is level 0; reflected and refracted rays are spawned while
-    /// level < max_depth.
-    pub max_depth: u32,
-    /// Samples per pixel; 1 is the pixel centre, more are stratified and jittered.
-    pub spp: u32,
-    /// Seed of the sampling random numbers (`render::sampling`): another seed, another set of
-    /// sample positions; the same seed, the same image.
-    pub seed: u64,
-    /// Colour of a ray that hits nothing.
-    pub background: Vec3,
-    /// Ambient light: each hit adds `Ka * ambient` (times the unoccluded fraction when
-    /// `ao_samples > 0`; nothing in physical mode).
-    pub ambient: Vec3,
-    /// Reflected rays per glossy hit, and the levels below which glossy hits sample
-    /// (deeper ones reflect as a perfect mirror).
-    pub glossy_samples: u32,
-    pub glossy_depth: u32,
-    /// Diffuse inter-reflection: cosine-distributed rays per diffuse hit (0 = off), spawned at
-    /// hits of level below `gi_depth`; past level [`RUSSIAN_ROULETTE_LEVEL`] a ray survives
-    /// with the probability of its material's largest Kd component (and is weighted up).
-    pub gi_samples: u32,
-    pub gi_depth: u32,
-    /// Physically based shading: Lambertian Kd/π, energy-normalised highlight
-    /// Ks·(Ns + 2)/(2π)·cos^Ns, inverse-square point lights, no ambient (README, "Physical mode").
-    pub physical: bool,
-    /// Ambient occlusion: rays per hit (0 = off) and their length.
-    pub ao_samples: u32,
-    pub ao_distance: f32,
-    /// Shadow rays per hit and area light, stratified over the quad.
-    pub light_samples: u32,
-    /// Render only this window of the image (the output is the window's size); every pixel
-    /// is the same as in the full render.
-    pub crop: Option<Crop>,
-}
-
-/// A window of the image: columns `x..x + width`, rows `y..y + height`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Crop {
-    pub x: u32,
-    pub y: u32,
-    pub width: u32,
-    pub height: u32,
-}
-
-impl RenderSettings {
-    /// The window rendered: the crop, or the whole image.
-    pub fn window(&self) -> Crop {
-        self.crop.unwrap_or(Crop {
-            x: 0,
-            y: 0,
-            width: self.width,
-            height: self.height,
-        })
-    }
 }
 
 /// Largest coordinate magnitude (after placement) a triangle may have to be rendered: the
@@ -141,9 +78,6 @@ pub const MAX_POINT_LIGHTS: usize = 65536;
 /// for up to [`MAX_RAYS_PER_HIT`] samples per light (65 536 · 4096 · 2 = 2²⁹).
 pub const MAX_AREA_LIGHTS: usize = 65536;
 
-/// Most sampled rays of one kind per hit (glossy, diffuse, occlusion, area-light shadow).
-pub const MAX_RAYS_PER_HIT: u32 = 4096;
-
 /// A parallelogram light: `corner`, `corner + edge_a`, `corner + edge_a + edge_b`,
 /// `corner + edge_b`, emitting `radiance` from the side `edge_a × edge_b` points to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,117 +96,6 @@ impl QuadLight {
 
     pub fn area(&self) -> f32 {
         self.edge_a.cross(self.edge_b).length()
-    }
-}
-
-impl Default for RenderSettings {
-    fn default() -> Self {
-        RenderSettings {
-            width: 640,
-            height: 480,
-            max_depth: 5,
-            spp: 1,
-            seed: 0,
-            background: Vec3::ZERO,
-            ambient: Vec3::splat(0.1),
-            glossy_samples: 8,
-            glossy_depth: 1,
-            gi_samples: 0,
-            gi_depth: 1,
-            physical: false,
-            ao_samples: 0,
-            ao_distance: 1.0,
-            light_samples: 16,
-            crop: None,
-        }
-    }
-}
-
-impl RenderSettings {
-    /// Checks every field's range; the error ([`Error::Setting`]) names the `[render]` key.
-    pub fn validate(&self) -> Result<()> {
-        self.check_ranges()
-            .map_err(|(key, message)| Error::setting(key, message))
-    }
-
-    fn check_ranges(&self) -> std::result::Result<(), (&'static str, String)> {
-        let side = |key, v: u32| {
-            if v == 0 || v > MAX_IMAGE_SIDE {
-                Err((
-                    key,
-                    format!("must be between 1 and {MAX_IMAGE_SIDE}, got {v}"),
-                ))
-            } else {
-                Ok(())
-            }
-        };
-        side("width", self.width)?;
-        side("height", self.height)?;
-        if self.spp == 0 || self.spp > MAX_SPP {
-            return Err((
-                "spp",
-                format!("must be between 1 and {MAX_SPP}, got {}", self.spp),
-            ));
-        }
-        if self.max_depth > MAX_DEPTH_LIMIT {
-            return Err((
-                "max_depth",
-                format!("must be at most {MAX_DEPTH_LIMIT}, got {}", self.max_depth),
-            ));
-        }
-        for (key, v) in [
-            ("glossy_samples", self.glossy_samples),
-            ("gi_samples", self.gi_samples),
-            ("ao_samples", self.ao_samples),
-            ("light_samples", self.light_samples),
-        ] {
-            if v > MAX_RAYS_PER_HIT {
-                return Err((key, format!("must be at most {MAX_RAYS_PER_HIT}, got {v}")));
-            }
-        }
-        if self.light_samples == 0 || self.glossy_samples == 0 {
-            let key = if self.light_samples == 0 {
-                "light_samples"
-            } else {
-                "glossy_samples"
-            };
-            return Err((key, "must be at least 1".to_string()));
-        }
-        for (key, v) in [
-            ("glossy_depth", self.glossy_depth),
-            ("gi_depth", self.gi_depth),
-        ] {
-            if v > MAX_DEPTH_LIMIT {
-                return Err((key, format!("must be at most {MAX_DEPTH_LIMIT}, got {v}")));
-            }
-        }
-        if let Some(c) = self.crop {
-            let inside = c.width > 0
-                && c.height > 0
-                && c.x as u64 + c.width as u64 <= self.width as u64
-                && c.y as u64 + c.height as u64 <= self.height as u64;
-            if !inside {
-                return Err((
-                    "crop",
-                    format!(
-                        "the window {}x{} at ({}, {}) must be non-empty and inside the {}x{} image",
-                        c.width, c.height, c.x, c.y, self.width, self.height
-                    ),
-                ));
-            }
-        }
-        if !self.ao_distance.is_finite() || self.ao_distance <= 0.0 {
-            return Err((
-                "ao_distance",
-                format!("must be finite and positive, got {}", self.ao_distance),
-            ));
-        }
-        for (key, c) in [("background", self.background), ("ambient", self.ambient)] {
-            if !c.is_finite() || c.min_element() < 0.0 {
-                return Err((key, format!("must be finite and non-negative, got {c:?}")));
-            }
-        }
-        Ok(())
     }
 }
 
@@ -406,9 +229,13 @@ impl Scene {
         ))
     }
 
-    /// Whether the scene is at least [`MIN_EXTENT`] across; the error says what to do.
-    pub fn check_extent(&self) -> std::result::Result<(), String> {
-        check_extent_of(self.bounds())
+    /// Whether the scene is at least [`MIN_EXTENT`] across; the error ([`Error::Setting`],
+    /// key `scene`) says what to do.
+    pub fn check_extent(&self) -> Result<()> {
+        match extent_problem(self.bounds()) {
+            None => Ok(()),
+            Some(message) => Err(Error::setting("scene", message)),
+        }
     }
 
     /// How many rays one camera ray can branch into through sampled children, and whether
@@ -561,16 +388,15 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
     }
 }
 
-/// [`Scene::check_extent`] for a scene of bounds `bounds` (`None`: no triangle, accepted).
-pub fn check_extent_of(bounds: Option<(Vec3, Vec3)>) -> std::result::Result<(), String> {
-    let Some((lo, hi)) = bounds else {
-        return Ok(());
-    };
+/// What [`Scene::check_extent`] refuses in a scene of bounds `bounds` (`None`: no
+/// triangle, accepted), said as the error's message.
+pub(crate) fn extent_problem(bounds: Option<(Vec3, Vec3)>) -> Option<String> {
+    let (lo, hi) = bounds?;
     let extent = (hi - lo).max_element();
     if extent >= MIN_EXTENT {
-        return Ok(());
+        return None;
     }
-    Err(format!(
+    Some(format!(
         "the scene is {extent:e} across, less than {MIN_EXTENT:e}: single-precision intersection cannot resolve it; scale the meshes up ([[mesh]] scale) with the camera and lights"
     ))
 }

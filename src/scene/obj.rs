@@ -762,7 +762,7 @@ impl MtlLines {
 }
 
 /// The lancer material for an MTL entry. Missing values: Kd 0.6 grey, Ka = Kd, Ks 0, Ns 1,
-/// Ni 1, Tf 1, d 1 (or 1 − Tr), illum 2 when Ks > 0 else 1.
+/// Ni 1, Tf 1, illum 2 when Ks > 0 else 1. `d` is checked, not rendered.
 fn convert_mtl(
     path: &Path,
     m: &tobj::Material,
@@ -808,27 +808,21 @@ fn convert_mtl(
     };
     let shininess = valid_number("Ns", m.shininess, false);
     let optical_density = valid_number("Ni", m.optical_density, true);
-    let dissolve = valid_number("d", m.dissolve, false);
+    // `d` is checked so that a bad value is reported, but not rendered: only
+    // glass transmits, through Tf (README, "Materials").
+    valid_number("d", m.dissolve, false);
     let maps = texture_maps(m, origin, textures, warnings);
     let kd = kd.unwrap_or(Vec3::splat(0.6));
     let ks = ks.unwrap_or(Vec3::ZERO);
     let tf = tf.unwrap_or(Vec3::ONE);
-    let dissolve = dissolve
-        .or_else(|| {
-            param("Tr")
-                .and_then(|s| s.parse::<f32>().ok())
-                .map(|tr| 1.0 - tr)
-        })
-        .unwrap_or(1.0);
     let default_illum = if ks.max_element() > 0.0 { 2 } else { 1 };
-    let mut illum = m.illumination_model.unwrap_or(default_illum);
+    let illum = m.illumination_model.unwrap_or(default_illum);
     let kind = MaterialKind::from_illum(illum).unwrap_or_else(|| {
         warnings.push(format!(
             "{}: material {}: illum {illum} is not a Wavefront value (0-10); shaded as illum 2",
             path.display(),
             m.name
         ));
-        illum = 2;
         MaterialKind::Phong
     });
     let mut ns = shininess.unwrap_or(1.0).min(super::material::MAX_NS);
@@ -865,8 +859,6 @@ fn convert_mtl(
         ns,
         ni: optical_density.unwrap_or(1.0),
         tf,
-        dissolve,
-        illum,
         kind,
         glossy,
         ke,

@@ -7,14 +7,6 @@ use lancer::scene::{Camera, Material, MaterialKind, PointLight, RenderSettings, 
 
 /// A material of `kind` with the given colours; Ka = Kd, Ns 1, Ni 1, Tf 1.
 pub fn material(name: &str, kind: MaterialKind, kd: Vec3, ks: Vec3, ns: f32) -> Material {
-    let illum = match kind {
-        MaterialKind::Constant => 0,
-        MaterialKind::Diffuse => 1,
-        MaterialKind::Phong => 2,
-        MaterialKind::Mirror => 3,
-        MaterialKind::FresnelMirror => 5,
-        MaterialKind::Glass => 7,
-    };
     Material {
         name: name.into(),
         ka: kd,
@@ -23,11 +15,9 @@ pub fn material(name: &str, kind: MaterialKind, kd: Vec3, ks: Vec3, ns: f32) -> 
         ns,
         ni: 1.0,
         tf: Vec3::ONE,
-        dissolve: 1.0,
         glossy: false,
         ke: Vec3::ZERO,
         maps: Default::default(),
-        illum,
         kind,
     }
 }

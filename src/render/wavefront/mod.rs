@@ -32,24 +32,20 @@ pub use batches::Scratch;
 pub use prepare::Prepared;
 
 use batches::{RayBatch, RayInfo};
-use prepare::ShadowAccel;
 use sampled::{scattered_shadows, see_emitters};
 use shade::{gather_surfaces, light_surfaces};
 use spawn::{regroup_by_octant, spawn_sampled, spawn_whitted};
-
-use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
 
 use super::sampling::pixel_sample;
 use super::sampling::root_key;
-use super::{Progress, RayCounts, RenderOutput};
+use super::{Progress, RayCounts, Traced};
 use crate::accel::lanes::arr3;
 use crate::accel::packet::trace_closest;
 use crate::accel::{AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
-use crate::scene::Scene;
 
 /// Lanes per packet. The default is the widest the build's CPU features run natively:
 /// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).
@@ -91,8 +87,6 @@ pub struct PacketOptions {
     /// Drop a child ray whose largest weight component is below this. 0 (the default) drops
     /// only children of weight exactly zero, which cannot change the image.
     pub min_weight: f32,
-    /// Record every pixel's path signature (`RenderOutput::path`), for engine comparisons.
-    pub record_paths: bool,
     /// Reorder sampled (glossy, inter-reflection) batches by ray direction octant: 10-18 %
     /// faster on the glossy seed room and a 74k-triangle cathedral with inter-reflection
     /// (PERF.md); the image is the same.
@@ -106,80 +100,31 @@ impl Default for PacketOptions {
             lanes: PacketWidth::default(),
             accel: AccelOptions::default(),
             min_weight: 0.0,
-            record_paths: false,
             regroup: true,
         }
     }
 }
 
-/// Renders `scene` with the packet engine on the current rayon pool.
-pub fn render(scene: &Scene, options: PacketOptions, progress: Progress) -> RenderOutput {
-    let build_start = Instant::now();
-    let prepared = Prepared::new(scene, options);
-    finish_render(prepared, build_start, options, progress)
-}
-
-/// [`render`] of an owned scene: its triangle list is consumed by the build
-/// ([`Prepared::from_owned`]), so a large mesh is not held twice while it is rendered.
-pub fn render_owned(mut scene: Scene, options: PacketOptions, progress: Progress) -> RenderOutput {
-    let build_start = Instant::now();
-    let triangles = std::mem::take(&mut scene.triangles);
-    let materials = std::mem::take(&mut scene.triangle_material);
-    let prepared = Prepared::from_owned(&scene, triangles, materials, options);
-    finish_render(prepared, build_start, options, progress)
-}
-
-fn finish_render(
-    prepared: Prepared,
-    build_start: Instant,
-    options: PacketOptions,
-    progress: Progress,
-) -> RenderOutput {
-    let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
-    let render_start = Instant::now();
-    let r = match options.lanes {
-        PacketWidth::Four => render_prepared::<wide::f32x4>(&prepared, progress),
-        PacketWidth::Eight => render_prepared::<wide::f32x8>(&prepared, progress),
-        PacketWidth::Sixteen => render_prepared::<wide::f32x16>(&prepared, progress),
-    };
-    RenderOutput {
-        image: r.image,
-        rays: r.rays,
-        background_pixels: r.background_pixels,
-        peak_level_rays: r.peak_level_rays,
-        build_ms,
-        render_ms: render_start.elapsed().as_secs_f64() * 1e3,
-        accel_bytes: prepared.accel.bytes()
-            + std::mem::size_of_val(&prepared.scene.normals[..])
-            + std::mem::size_of_val(&prepared.scene.uvs[..])
-            + prepared
-                .scene
-                .textures
-                .iter()
-                .map(|t| t.bytes())
-                .sum::<usize>()
-            + prepared
-                .shadow_accel
-                .iter()
-                .map(ShadowAccel::bytes)
-                .sum::<usize>(),
-        path_signatures: r.path,
+/// Traces a prepared scene with packets of its options' lane count, on the current rayon
+/// pool (`render::render_with` times it).
+pub fn trace(prep: &Prepared, progress: Progress) -> Traced {
+    match prep.options.lanes {
+        PacketWidth::Four => render_prepared::<wide::f32x4>(prep, progress),
+        PacketWidth::Eight => render_prepared::<wide::f32x8>(prep, progress),
+        PacketWidth::Sixteen => render_prepared::<wide::f32x16>(prep, progress),
     }
 }
 
-/// What [`render_prepared`] returns.
-pub struct Rendered {
-    pub image: Image,
-    pub rays: RayCounts,
-    pub background_pixels: u64,
-    /// Per-pixel path signatures, when recorded.
-    pub path: Option<Vec<u64>>,
-    /// The most rays one thread held waiting in its level batches at once.
-    pub peak_level_rays: usize,
+/// What one band of tiles adds to the totals.
+struct BandTotals {
+    rays: RayCounts,
+    background_pixels: u64,
+    path_signatures: Vec<u64>,
+    peak_level_rays: usize,
 }
 
 /// Renders a prepared scene with `L`-lane packets.
-pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendered {
+pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced {
     let s = &prep.scene.settings;
     let window = s.window();
     let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
@@ -194,14 +139,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
             scratch.background = 0;
             let y0 = window.y + band as u32 * tile;
             let th = (pixels.len() / w as usize) as u32;
-            let mut band_path = vec![
-                0u64;
-                if prep.options.record_paths {
-                    pixels.len()
-                } else {
-                    0
-                }
-            ];
+            let mut band_path = vec![0u64; if prep.record_paths { pixels.len() } else { 0 }];
             let x_end = window.x + w;
             for x0 in (window.x..x_end).step_by(tile as usize) {
                 let tw = tile.min(x_end - x0);
@@ -210,35 +148,35 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Rendere
                     let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
                     pixels[dst..dst + tw as usize]
                         .copy_from_slice(&scratch.accum[src..src + tw as usize]);
-                    if prep.options.record_paths {
+                    if prep.record_paths {
                         band_path[dst..dst + tw as usize]
                             .copy_from_slice(&scratch.path[src..src + tw as usize]);
                     }
                 }
             }
             progress(pixels.len() as u64);
-            (
-                scratch.rays,
-                scratch.background,
-                band_path,
-                scratch.peak_held,
-            )
+            BandTotals {
+                rays: scratch.rays,
+                background_pixels: scratch.background,
+                path_signatures: band_path,
+                peak_level_rays: scratch.peak_held,
+            }
         })
         .collect::<Vec<_>>();
     let mut rays = RayCounts::default();
     let (mut background, mut peak) = (0, 0);
     let mut path = Vec::new();
-    for (r, b, p, held) in totals {
-        rays += r;
-        background += b;
-        path.extend(p);
-        peak = peak.max(held);
+    for band in totals {
+        rays += band.rays;
+        background += band.background_pixels;
+        path.extend(band.path_signatures);
+        peak = peak.max(band.peak_level_rays);
     }
-    Rendered {
+    Traced {
         image,
         rays,
         background_pixels: background,
-        path: prep.options.record_paths.then_some(path),
+        path_signatures: prep.record_paths.then_some(path),
         peak_level_rays: peak,
     }
 }

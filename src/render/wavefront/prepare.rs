@@ -91,6 +91,8 @@ pub struct Prepared<'s> {
     /// per hit by what the reflection leaves, 1 − F.
     pub(super) fresnel_diffuse: bool,
     pub(super) options: PacketOptions,
+    /// Every pixel's path signature is recorded (`RenderOptions::record_paths`).
+    pub(super) record_paths: bool,
 }
 
 /// Point lights that get a tree of their own possible occluders (the first ones of a scene).
@@ -253,7 +255,32 @@ impl<'s> Prepared<'s> {
                 .any(|n| !crate::scene::normals::is_flat(n)),
             textured,
             options,
+            record_paths: false,
         }
+    }
+
+    /// This preparation, recording every pixel's path signature or not.
+    pub fn with_paths(self, record_paths: bool) -> Self {
+        Prepared {
+            record_paths,
+            ..self
+        }
+    }
+}
+
+impl crate::render::Built for Prepared<'_> {
+    /// The trees and SoA triangles, the shadow trees, and the shading data the engine reads
+    /// per hit (normals, texture coordinates, textures).
+    fn accel_bytes(&self) -> usize {
+        self.accel.bytes()
+            + std::mem::size_of_val(&self.scene.normals[..])
+            + std::mem::size_of_val(&self.scene.uvs[..])
+            + self.scene.textures.iter().map(|t| t.bytes()).sum::<usize>()
+            + self
+                .shadow_accel
+                .iter()
+                .map(ShadowAccel::bytes)
+                .sum::<usize>()
     }
 }
 
