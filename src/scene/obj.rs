@@ -876,14 +876,19 @@ fn texture_maps(
     textures: &mut super::texture::TextureCache,
     warnings: &mut Vec<String>,
 ) -> super::texture::MaterialMaps {
-    use super::texture::{TextureMap, parse_map_statement};
+    use super::texture::{MapStatement, TextureMap, parse_map_statement};
     let dir = origin
         .path
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
     let mut map = |key: &str, value: &Option<String>| -> Option<TextureMap> {
-        let (file, scale, offset, ignored) = parse_map_statement(value.as_deref()?);
+        let MapStatement {
+            file,
+            scale,
+            offset,
+            ignored,
+        } = parse_map_statement(value.as_deref()?);
         for option in ignored {
             warnings.push(format!(
                 "{}: option {option} is not supported; ignored",

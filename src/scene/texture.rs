@@ -225,7 +225,7 @@ impl TextureCache {
 /// specification says; w is unused), every other option is skipped with its arguments and
 /// named in the returned list, so the caller can warn. The file name is the rest (it may hold
 /// spaces).
-pub fn parse_map_statement(value: &str) -> (String, [f32; 2], [f32; 2], Vec<String>) {
+pub fn parse_map_statement(value: &str) -> MapStatement {
     let words: Vec<&str> = value.split_whitespace().collect();
     let (mut scale, mut offset) = ([1.0f32, 1.0], [0.0f32, 0.0]);
     let mut ignored = Vec::new();
@@ -266,12 +266,24 @@ pub fn parse_map_statement(value: &str) -> (String, [f32; 2], [f32; 2], Vec<Stri
             _ => ignored.push(option.to_string()),
         }
     }
-    (
-        words[i.min(words.len())..].join(" "),
+    MapStatement {
+        file: words[i.min(words.len())..].join(" "),
         scale,
         offset,
         ignored,
-    )
+    }
+}
+
+/// What [`parse_map_statement`] reads from an MTL map statement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapStatement {
+    /// The file name (may be empty, may hold spaces).
+    pub file: String,
+    /// `-s u v` and `-o u v` (1 and 0 where missing).
+    pub scale: [f32; 2],
+    pub offset: [f32; 2],
+    /// The options given that are not applied, for the caller's warning.
+    pub ignored: Vec<String>,
 }
 
 #[cfg(test)]
@@ -332,15 +344,23 @@ mod tests {
 
     #[test]
     fn map_options_are_read_or_named() {
-        let (file, s, o, ignored) =
-            parse_map_statement("-s 2 3 1 -o 0.5 -bm 0.3 -clamp on my tex.png");
-        assert_eq!(file, "my tex.png");
-        assert_eq!((s, o), ([2.0, 3.0], [0.5, 0.0]));
-        assert_eq!(ignored, vec!["-bm", "-clamp"]);
-        let (file, s, o, ignored) = parse_map_statement("kamen.png");
         assert_eq!(
-            (file.as_str(), s, o, ignored.len()),
-            ("kamen.png", [1.0, 1.0], [0.0, 0.0], 0)
+            parse_map_statement("-s 2 3 1 -o 0.5 -bm 0.3 -clamp on my tex.png"),
+            MapStatement {
+                file: "my tex.png".into(),
+                scale: [2.0, 3.0],
+                offset: [0.5, 0.0],
+                ignored: vec!["-bm".into(), "-clamp".into()],
+            }
+        );
+        assert_eq!(
+            parse_map_statement("kamen.png"),
+            MapStatement {
+                file: "kamen.png".into(),
+                scale: [1.0, 1.0],
+                offset: [0.0, 0.0],
+                ignored: vec![],
+            }
         );
     }
 }
