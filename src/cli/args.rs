@@ -66,11 +66,11 @@ pub struct BenchArgs {
     /// `--values`, against a render with `--converged` samples.
     #[arg(long, value_enum, value_name = "COUNT")]
     pub sampling: Option<SampleCountArg>,
-    /// Sample counts for `--sampling` (1 to 4096 each; default 1,4,16,64,256).
+    #[arg(help = format!("Sample counts for `--sampling` (1 to {MAX_RAYS_PER_HIT} each; default 1,4,16,64,256)"))]
     #[arg(long, value_delimiter = ',', requires = "sampling",
           value_parser = clap::value_parser!(u32).range(1..=MAX_RAYS_PER_HIT as i64))]
     pub values: Option<Vec<u32>>,
-    /// Sample count of the converged render for `--sampling` (1 to 65536; default 1024).
+    #[arg(help = format!("Sample count of the converged render for `--sampling` (1 to {MAX_SPP}; default 1024)"))]
     #[arg(long, requires = "sampling", value_parser = clap::value_parser!(u32).range(1..=MAX_SPP as i64))]
     pub converged: Option<u32>,
 }
@@ -120,17 +120,16 @@ pub struct RenderArgs {
 /// become one [`SettingsOverride`] (and the load's [`LoadOptions`]).
 #[derive(clap::Args)]
 pub struct SettingsArgs {
-    /// Image width in pixels (1 to 16384).
+    #[arg(help = format!("Image width in pixels (1 to {MAX_IMAGE_SIDE})"))]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub width: Option<u32>,
-    /// Image height in pixels (1 to 16384).
+    #[arg(help = format!("Image height in pixels (1 to {MAX_IMAGE_SIDE})"))]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE as i64))]
     pub height: Option<u32>,
-    /// Maximum recursion depth (0 to 64): the primary ray is level 0, reflected and refracted
-    /// rays are spawned while level < max depth.
+    #[arg(help = format!("Maximum recursion depth (0 to {MAX_DEPTH_LIMIT}): the primary ray is level 0, reflected and refracted rays are spawned while level < max depth"))]
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_DEPTH_LIMIT as i64))]
     pub max_depth: Option<u32>,
-    /// Samples per pixel (1 to 65536); 1 is the pixel centre.
+    #[arg(help = format!("Samples per pixel (1 to {MAX_SPP}); 1 is the pixel centre"))]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_SPP as i64))]
     pub spp: Option<u32>,
     /// Seed of the sampling random numbers (spp > 1): the same seed gives the same image on any
