@@ -465,7 +465,10 @@ fn random_scene(rng: &mut Rng) -> Option<Scene> {
 
 /// The worst same-path difference in 8-bit levels between the engines, and its pixel.
 fn worst_same_path(scene: &Scene) -> Option<(u8, usize)> {
-    let options = RenderOptions { record_paths: true };
+    let options = RenderOptions {
+        record_paths: true,
+        ..Default::default()
+    };
     let p = render_with(scene, Engine::packet(), options, &|_| {}).ok()?;
     let r = render_with(scene, Engine::Reference, options, &|_| {}).ok()?;
     let (pp, pr) = (p.path_signatures?, r.path_signatures?);
@@ -548,7 +551,10 @@ fn explain_a_render_case() {
 #[test]
 fn fuzz_tiny_renders_packet_against_reference() {
     let mut rng = Rng::new(base_seed() ^ 0x5ce);
-    let options = RenderOptions { record_paths: true };
+    let options = RenderOptions {
+        record_paths: true,
+        ..Default::default()
+    };
     let (mut rendered, mut same_path, mut pixels) = (0, 0, 0);
     for case in 0..cases() {
         let Some(scene) = random_scene(&mut rng) else {

@@ -100,7 +100,10 @@ fn check_scene(name: &str, scene: &Scene) {
 }
 
 fn check_scene_with(name: &str, scene: &Scene, options: PacketOptions) {
-    let paths = RenderOptions { record_paths: true };
+    let paths = RenderOptions {
+        record_paths: true,
+        ..Default::default()
+    };
     let reference = lancer::render_with(scene, Engine::Reference, paths, &|_| {}).unwrap();
     let packet = lancer::render_with(scene, Engine::Packet(options), paths, &|_| {}).unwrap();
     let (pr, pp) = (

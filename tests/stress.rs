@@ -317,7 +317,10 @@ fn degenerate_input_gives_finite_pixels() {
                 // `packet_vs_reference.rs`, but there are about 4.5 % of them, above its
                 // 0.05 %, which f32 cannot reach here; every other pixel must agree within 2
                 // levels.
-                let o = lancer::render::RenderOptions { record_paths: true };
+                let o = lancer::render::RenderOptions {
+                    record_paths: true,
+                    ..Default::default()
+                };
                 let r = lancer::render_with(&sc, Engine::Reference, o, &|_| {}).unwrap();
                 let p = lancer::render_with(&sc, Engine::packet(), o, &|_| {}).unwrap();
                 let (pr, pp) = (r.path_signatures.unwrap(), p.path_signatures.unwrap());
@@ -416,7 +419,10 @@ fn nested_glass_renders_alike_in_both_engines() {
         camera([0.5, 2.2, 4.5], [0.0, 0.9, 0.0], 45.0),
         s,
     );
-    let options = lancer::render::RenderOptions { record_paths: true };
+    let options = lancer::render::RenderOptions {
+        record_paths: true,
+        ..Default::default()
+    };
     let reference = lancer::render_with(&sc, Engine::Reference, options, &|_| {}).unwrap();
     let packet = lancer::render_with(&sc, Engine::packet(), options, &|_| {}).unwrap();
     assert!(packet.image.pixels.iter().all(|p| p.is_finite()));

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use lancer::Engine;
 use lancer::accel::{AccelOptions, BuildQuality};
 use lancer::accuracy::SampleCount;
+use lancer::render::parts::{Part, SampleRange};
 use lancer::render::wavefront::{PacketOptions, PacketWidth};
 use lancer::scene::{
     Crop, LoadOptions, MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP, SettingsOverride,
@@ -40,6 +41,10 @@ flags say otherwise. Settings given as flags override the scene file's [render] 
     /// Compare two images (PNG or EXR, same size): RMSE and PSNR on linear values, largest and
     /// mean absolute error, and how many pixels differ by more than 0, 1 and 2 8-bit levels.
     Compare(CompareArgs),
+    /// Join part files (`render --part I/N`, `--samples A..B`) into the image one render would
+    /// have written: bit-identical for parts of all samples. Refuses missing, duplicate or
+    /// foreign parts, and truncated files, unless --allow-missing.
+    Merge(MergeArgs),
     /// Run time against error for one scene: the packet engine against the reference, the
     /// child-weight cut-offs against the exact render, and lower maximum depths against the
     /// scene's own; a Markdown table on stdout and, with --plot, an SVG of time against RMSE.
@@ -76,6 +81,20 @@ pub struct BenchArgs {
 }
 
 #[derive(clap::Args)]
+pub struct MergeArgs {
+    /// Part files (.exr) written by `lancer render --part` or `--samples`.
+    #[arg(required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Output image: .png (8-bit sRGB) or .exr (linear float), written atomically.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Fill the tiles of missing parts with the background colour (and average the sample
+    /// ranges present), saying which parts were missing.
+    #[arg(long)]
+    pub allow_missing: bool,
+}
+
+#[derive(clap::Args)]
 pub struct CompareArgs {
     /// First image (PNG is decoded from sRGB to linear; EXR is linear).
     pub a: PathBuf,
@@ -108,12 +127,48 @@ pub struct RenderArgs {
     pub engine: EngineArg,
     #[command(flatten)]
     pub packet: PacketArgs,
+    /// Render only part I of N (0-based): tiles of 16 pixels dealt out over the parts, every
+    /// pixel as in the full render. The output must be .exr: a part file for `lancer merge`.
+    #[arg(long, value_name = "I/N", value_parser = parse_part)]
+    pub part: Option<Part>,
+    /// Render only samples A..B (0 <= A < B <= spp) of each pixel, for `lancer merge` to
+    /// average with the other ranges. The output must be .exr.
+    #[arg(long, value_name = "A..B", value_parser = parse_samples)]
+    pub samples: Option<SampleRange>,
     /// Write the run's figures (times, rays by kind, ...) to this JSON file.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
     /// Treat every warning (missing MTL or material, skipped triangles, ...) as an error.
     #[arg(long)]
     pub strict: bool,
+}
+
+pub fn parse_part(s: &str) -> Result<Part, String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| "expected I/N (part I of N, 0-based)".to_string())?;
+    let (index, count) = (
+        i.trim().parse::<u32>().map_err(|e| format!("I: {e}"))?,
+        n.trim().parse::<u32>().map_err(|e| format!("N: {e}"))?,
+    );
+    if count == 0 || index >= count {
+        return Err(format!("part {index}/{count}: I must be 0 to N - 1"));
+    }
+    Ok(Part { index, count })
+}
+
+pub fn parse_samples(s: &str) -> Result<SampleRange, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| "expected A..B (samples A to B - 1)".to_string())?;
+    let (start, end) = (
+        a.trim().parse::<u32>().map_err(|e| format!("A: {e}"))?,
+        b.trim().parse::<u32>().map_err(|e| format!("B: {e}"))?,
+    );
+    if start >= end {
+        return Err(format!("{start}..{end} is empty: A must be below B"));
+    }
+    Ok(SampleRange { start, end })
 }
 
 /// The flags that change a loaded scene, shared by every subcommand that renders: they

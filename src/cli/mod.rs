@@ -5,6 +5,7 @@
 pub mod args;
 mod bench;
 mod compare;
+mod merge;
 mod render;
 mod report;
 
@@ -20,6 +21,7 @@ pub fn run(command: Command) -> Result<(), Error> {
     match command {
         Command::Render(args) => render::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Merge(args) => merge::run(args),
         Command::Bench(args) => bench::run(args),
     }
 }

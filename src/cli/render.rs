@@ -58,7 +58,14 @@ pub(super) struct LevelUtilisation {
 pub fn run(args: RenderArgs) -> Result<(), Error> {
     let engine = args.packet.engine(args.engine);
     let start = Instant::now();
-    film::check_output_path(&args.output)?;
+    let format = film::check_output_path(&args.output)?;
+    let is_part = args.part.is_some() || args.samples.is_some();
+    if is_part && format != film::OutputFormat::Exr {
+        return Err(Error::output(
+            &args.output,
+            "a part (--part, --samples) is written as .exr, with the header lancer merge reads",
+        ));
+    }
     if let Some(stats) = &args.stats {
         check_report_path(stats, "json", &[&args.scene, &args.output])?;
     }
@@ -81,7 +88,14 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     let load_ms = ms(start);
     let peak_rss_load_bytes = lancer::peak_rss_bytes();
 
-    let options = RenderOptions::default();
+    let options = RenderOptions {
+        part: args.part,
+        samples: args.samples,
+        ..RenderOptions::default()
+    };
+    // Before the scene is given up: what the part file's header says.
+    let part_header =
+        is_part.then(|| lancer::render::merge::part_header(&scene, &engine, &options));
     // Before any thread starts: a render that cannot fit is refused with the figures.
     let planned_threads = match args.threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -110,7 +124,10 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     bar.finish_and_clear();
 
     let write_start = Instant::now();
-    film::write_image(&output.image, &args.output)?;
+    match &part_header {
+        Some(header) => film::part::write_part(&output.image, header, &args.output)?,
+        None => film::write_image(&output.image, &args.output)?,
+    }
     let write_ms = ms(write_start);
     let total_ms = ms(start);
 

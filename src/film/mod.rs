@@ -14,6 +14,7 @@ use glam::Vec3;
 
 pub mod cleanup;
 pub mod compare;
+pub mod part;
 pub mod srgb_table;
 
 use crate::error::{Error, Result};

@@ -6,7 +6,9 @@
 
 pub mod effects;
 pub mod memory;
+pub mod merge;
 pub mod offset;
+pub mod parts;
 pub mod reference;
 pub mod reference_tree;
 pub mod sampling;
@@ -59,6 +61,66 @@ pub struct RenderOptions {
     /// Record every pixel's path signature ([`RenderOutput::path_signatures`]), for engine
     /// comparisons.
     pub record_paths: bool,
+    /// Render only this part's tiles ([`parts`]); the image keeps the window's size, with
+    /// zero outside the part.
+    pub part: Option<parts::Part>,
+    /// Render only these samples of each pixel, averaged over their count ([`parts`]).
+    pub samples: Option<parts::SampleRange>,
+}
+
+/// [`RenderOptions`] resolved for a scene: what an engine's trace reads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selection {
+    pub record_paths: bool,
+    /// The pixels to render; `None` is the whole window.
+    pub pixels: Option<parts::PixelSet>,
+    /// The samples of each pixel to render (`0..spp` unless a range is asked for).
+    pub samples: parts::SampleRange,
+}
+
+impl Selection {
+    /// Everything, without path signatures.
+    pub fn all(scene: &Scene) -> Self {
+        Selection {
+            record_paths: false,
+            pixels: None,
+            samples: parts::SampleRange {
+                start: 0,
+                end: scene.settings.spp,
+            },
+        }
+    }
+
+    /// `options` for `scene`; an error names the `part` or `samples` setting that does not fit.
+    pub fn new(scene: &Scene, options: &RenderOptions) -> Result<Self> {
+        let spp = scene.settings.spp;
+        let samples = options
+            .samples
+            .unwrap_or(parts::SampleRange { start: 0, end: spp });
+        if samples.is_empty() || samples.end > spp {
+            return Err(Error::setting(
+                "samples",
+                format!(
+                    "{}..{} is not a non-empty range of the {spp} samples per pixel (0..{spp})",
+                    samples.start, samples.end
+                ),
+            ));
+        }
+        let pixels = match options.part {
+            Some(part) => Some(parts::PixelSet::of_part(scene.settings.window(), part)?),
+            None => None,
+        };
+        Ok(Selection {
+            record_paths: options.record_paths,
+            pixels,
+            samples,
+        })
+    }
+
+    /// Whether image pixel (`x`, `y`) is rendered.
+    pub fn contains(&self, x: u32, y: u32) -> bool {
+        self.pixels.as_ref().is_none_or(|p| p.contains(x, y))
+    }
 }
 
 /// Rays traced, by kind.
@@ -185,16 +247,17 @@ pub fn render_with(
     progress: Progress,
 ) -> Result<RenderOutput> {
     check_renderable(scene, &engine, &options)?;
+    let selection = Selection::new(scene, &options)?;
     let build_start = Instant::now();
     Ok(match engine {
         Engine::Packet(packet) => {
-            let prepared = wavefront::Prepared::new(scene, packet).with_paths(options.record_paths);
+            let prepared = wavefront::Prepared::new(scene, packet).with_selection(selection);
             timed(build_start, &prepared, |p| wavefront::trace(p, progress))
         }
         Engine::Reference => {
             let oracle = reference::Reference::new(scene);
             timed(build_start, &oracle, |r| {
-                reference::trace(r, options.record_paths, progress)
+                reference::trace(r, &selection, progress)
             })
         }
     })
@@ -210,19 +273,20 @@ pub fn render_owned(
     progress: Progress,
 ) -> Result<RenderOutput> {
     check_renderable(&scene, &engine, &options)?;
+    let selection = Selection::new(&scene, &options)?;
     let build_start = Instant::now();
     Ok(match engine {
         Engine::Packet(packet) => {
             let triangles = std::mem::take(&mut scene.triangles);
             let materials = std::mem::take(&mut scene.triangle_material);
             let prepared = wavefront::Prepared::from_owned(&scene, triangles, materials, packet)
-                .with_paths(options.record_paths);
+                .with_selection(selection);
             timed(build_start, &prepared, |p| wavefront::trace(p, progress))
         }
         Engine::Reference => {
             let oracle = reference::Reference::new(&scene);
             timed(build_start, &oracle, |r| {
-                reference::trace(r, options.record_paths, progress)
+                reference::trace(r, &selection, progress)
             })
         }
     })

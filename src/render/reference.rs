@@ -25,7 +25,7 @@ use super::offset::{offset_distance, shadow_segment, spawn_origin};
 use super::reference_tree::median_split_tree;
 use super::sampling::{child_key, pixel_sample, root_key, slot};
 use super::shading::{fresnel_normal, mirror_normal, reflect};
-use super::{Built, Progress, RayCounts, Traced, path};
+use super::{Built, Progress, RayCounts, Selection, Traced, path};
 use crate::film::Image;
 use crate::scene::texture::TextureMap;
 use crate::scene::{MaterialKind, Scene};
@@ -573,7 +573,9 @@ pub struct RayPath {
 
 /// Traces the whole image, rows in parallel on the current rayon pool
 /// (`render::render_with` builds the oracle and times both steps).
-pub fn trace(reference: &Reference, record_paths: bool, progress: Progress) -> Traced {
+pub fn trace(reference: &Reference, selection: &Selection, progress: Progress) -> Traced {
+    let record_paths = selection.record_paths;
+    let samples = selection.samples;
     let scene = reference.scene;
     let s = &scene.settings;
     let (w, h) = (s.width, s.height);
@@ -590,9 +592,15 @@ pub fn trace(reference: &Reference, record_paths: bool, progress: Progress) -> T
             let row = cols
                 .map(|x| {
                     let mut sig = 0u64;
+                    if !selection.contains(x, y) {
+                        if record_paths {
+                            sigs.push(sig);
+                        }
+                        return glam::Vec3::ZERO;
+                    }
                     let mut sum = DVec3::ZERO;
                     let mut all_missed = true;
-                    for i in 0..s.spp {
+                    for i in samples.start..samples.end {
                         let (dx, dy) = pixel_sample(s.seed, x, y, i, s.spp);
                         let d = scene.camera.direction(x as f64 + dx, y as f64 + dy, w, h);
                         rays.primary += 1;
@@ -610,7 +618,7 @@ pub fn trace(reference: &Reference, record_paths: bool, progress: Progress) -> T
                     if record_paths {
                         sigs.push(sig);
                     }
-                    (sum / s.spp as f64).as_vec3()
+                    (sum / samples.len() as f64).as_vec3()
                 })
                 .collect();
             progress(window.width as u64);

@@ -132,6 +132,11 @@ impl Texture {
         }
     }
 
+    /// The 8-bit RGBA texels, rows from the top.
+    pub fn texels(&self) -> &[[u8; 4]] {
+        &self.texels
+    }
+
     pub fn bytes(&self) -> usize {
         self.texels.len() * 4
     }

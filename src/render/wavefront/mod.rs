@@ -143,6 +143,9 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
             let x_end = window.x + w;
             for x0 in (window.x..x_end).step_by(tile as usize) {
                 let tw = tile.min(x_end - x0);
+                if prep.pixels.as_ref().is_some_and(|p| !p.contains(x0, y0)) {
+                    continue;
+                }
                 render_tile::<L>(prep, scratch, x0, y0, tw, th);
                 for yy in 0..th {
                     let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
@@ -188,7 +191,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     let s = &scene.settings;
     begin_tile(sc, (x0, y0, tw, th));
     let max_level = if prep.secondary { s.max_depth } else { 0 };
-    for sample in 0..s.spp {
+    for sample in prep.samples.start..prep.samples.end {
         camera_batch::<L>(prep, sc, (x0, y0, tw, th), sample);
         sc.rays.primary += sc.current.len() as u64;
         trace_levels::<L>(prep, sc, max_level);
@@ -219,7 +222,7 @@ pub(super) fn camera_batch<L: Lanes>(
     let s = &scene.settings;
     let n = (tw * th) as usize;
     let eye = scene.camera.eye.as_vec3();
-    let sample_weight = Vec3::splat(1.0 / s.spp as f32);
+    let sample_weight = Vec3::splat(1.0 / prep.samples.len() as f32);
     sc.current.reset(n, L::N);
     let mut k = 0;
     {

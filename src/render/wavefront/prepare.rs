@@ -93,6 +93,9 @@ pub struct Prepared<'s> {
     pub(super) options: PacketOptions,
     /// Every pixel's path signature is recorded (`RenderOptions::record_paths`).
     pub(super) record_paths: bool,
+    /// The tiles to render (`None`: all) and the samples of each pixel.
+    pub(super) pixels: Option<crate::render::parts::PixelSet>,
+    pub(super) samples: crate::render::parts::SampleRange,
 }
 
 /// Point lights that get a tree of their own possible occluders (the first ones of a scene).
@@ -256,13 +259,25 @@ impl<'s> Prepared<'s> {
             textured,
             options,
             record_paths: false,
+            pixels: None,
+            samples: crate::render::parts::SampleRange {
+                start: 0,
+                end: s.spp,
+            },
         }
     }
 
-    /// This preparation, recording every pixel's path signature or not.
-    pub fn with_paths(self, record_paths: bool) -> Self {
+    /// This preparation rendering `selection`'s pixels and samples, recording path signatures
+    /// or not. A part's tiles are rendered as the engine's tiles (the image does not depend
+    /// on the tile size).
+    pub fn with_selection(mut self, selection: crate::render::Selection) -> Self {
+        if selection.pixels.is_some() {
+            self.options.tile = crate::render::parts::PART_TILE;
+        }
         Prepared {
-            record_paths,
+            record_paths: selection.record_paths,
+            pixels: selection.pixels,
+            samples: selection.samples,
             ..self
         }
     }

@@ -1,0 +1,45 @@
+//! `lancer merge`: read the part files, join them (`render::merge`), write the image
+//! atomically and say what was missing.
+
+use lancer::{Error, film};
+use rayon::prelude::*;
+
+use super::args::MergeArgs;
+use super::same_file;
+
+pub fn run(args: MergeArgs) -> Result<(), Error> {
+    film::check_output_path(&args.output)?;
+    if let Some(part) = args.parts.iter().find(|p| same_file(p, &args.output)) {
+        return Err(Error::output(
+            &args.output,
+            format!(
+                "is also the part {}: merge never overwrites a part",
+                part.display()
+            ),
+        ));
+    }
+    let parts = args
+        .parts
+        .par_iter()
+        .map(|path| film::part::read_part(path).map(|part| (path.clone(), part)))
+        .collect::<Result<Vec<_>, Error>>()?;
+    let merged = lancer::render::merge::merge(&parts, args.allow_missing)?;
+    for m in &merged.missing {
+        eprintln!("lancer: warning: missing {m}");
+    }
+    if merged.filled_pixels > 0 {
+        eprintln!(
+            "lancer: warning: {} pixels filled with the background colour",
+            merged.filled_pixels
+        );
+    }
+    film::write_image(&merged.image, &args.output)?;
+    eprintln!(
+        "lancer: {} parts merged into {} ({}x{})",
+        parts.len(),
+        args.output.display(),
+        merged.image.width,
+        merged.image.height
+    );
+    Ok(())
+}
