@@ -89,12 +89,11 @@ fn quantity(y: &Yaml, what: &str) {
     );
 }
 
+/// A container as the test runs it: its name, command and environment.
+type Container = (String, Vec<String>, HashMap<String, String>);
+
 /// A Job's pod template; returns each container's (name, command, env).
-fn pod_template(
-    y: &Yaml,
-    claim: &str,
-    what: &str,
-) -> Vec<(String, Vec<String>, HashMap<String, String>)> {
+fn pod_template(y: &Yaml, claim: &str, what: &str) -> Vec<Container> {
     keys(y, what, &["metadata", "spec"]);
     let spec = &y["spec"];
     keys(
@@ -175,11 +174,7 @@ fn pod_template(
     out
 }
 
-fn job(
-    y: &Yaml,
-    claim: &str,
-    what: &str,
-) -> (i64, Vec<(String, Vec<String>, HashMap<String, String>)>) {
+fn job(y: &Yaml, claim: &str, what: &str) -> (i64, Vec<Container>) {
     object(y, "batch/v1", "Job", what);
     let spec = &y["spec"];
     keys(
