@@ -8,8 +8,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use lancer::film::part::{read_part, write_part};
-use lancer::render::merge::{merge, part_header};
+use lancer::film::part::read_part;
+use lancer::render::merge::{merge, part_header, write_part};
 use lancer::render::parts::{PART_TILE, Part, SampleRange, tile_count};
 use lancer::render::wavefront::PacketOptions;
 use lancer::{Engine, Image, RenderOptions, Scene};

@@ -125,7 +125,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
 
     let write_start = Instant::now();
     match &part_header {
-        Some(header) => film::part::write_part(&output.image, header, &args.output)?,
+        Some(header) => lancer::render::merge::write_part(&output.image, header, &args.output)?,
         None => film::write_image(&output.image, &args.output)?,
     }
     let write_ms = ms(write_start);

@@ -1,7 +1,7 @@
 //! Part files: a part of a render as a linear float EXR that says what it is.
 //!
-//! The pixels are the render window's (zero outside the part's tiles), RGB f32, losslessly
-//! compressed (ZIP). The header carries, as text attributes named `lancer.*`, everything a
+//! The pixels are the part's tiles, packed in rows (`render::parts::pack_tiles`), RGB f32,
+//! run-length compressed in 64 x 64 blocks (lossless, about as fast as uncompressed). The header carries, as text attributes named `lancer.*`, everything a
 //! merge needs to check that parts belong together and to place them: the full image size,
 //! the window, the tile side, the part index and count, the sample range and samples per
 //! pixel, the background colour, a digest of everything that changes pixels, and the version
@@ -143,7 +143,7 @@ impl PartHeader {
     }
 }
 
-/// Writes `image` (the window's pixels) with `header` to `path` (an `.exr`), atomically.
+/// Writes `image` (the part's packed tiles) with `header` to `path` (an `.exr`), atomically.
 pub fn write_part(image: &Image, header: &PartHeader, path: &Path) -> Result<()> {
     if super::check_output_path(path)? != super::OutputFormat::Exr {
         return Err(Error::output(
@@ -167,7 +167,7 @@ pub fn write_part(image: &Image, header: &PartHeader, path: &Path) -> Result<()>
     let layer = Layer::new(
         (width, image.height as usize),
         attributes,
-        Encoding::SMALL_LOSSLESS,
+        Encoding::FAST_LOSSLESS,
         SpecificChannels::rgb(pixels),
     );
     let exr = ExrImage::from_layer(layer);
@@ -205,13 +205,14 @@ pub fn read_part(path: &Path) -> Result<PartFile> {
     };
     let header = PartHeader::parse(path, get)?;
     let image = exr.layer_data.channel_data.pixels;
-    if [image.width, image.height] != [header.window[2], header.window[3]] {
+    let tile = header.tile.max(1);
+    if image.width % tile != 0 || image.height % tile != 0 {
         return Err(Error::input(
             path,
             None,
             format!(
-                "the pixels are {}x{} but the header's window is {}x{}",
-                image.width, image.height, header.window[2], header.window[3]
+                "the pixels are {}x{}, not tiles of {} pixels",
+                image.width, image.height, header.tile
             ),
         ));
     }

@@ -13,7 +13,10 @@ use std::path::{Path, PathBuf};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::parts::{PART_TILE, Part, SampleRange, part_of_tiles, tile_count};
+use super::parts::{
+    PART_TILE, Part, PixelSet, SampleRange, pack_tiles, packed_origin, packed_size, part_of_tiles,
+    tile_count,
+};
 use super::{Engine, RenderOptions};
 use crate::error::{Error, Result};
 use crate::film::Image;
@@ -117,6 +120,27 @@ pub fn part_header(scene: &Scene, engine: &Engine, options: &RenderOptions) -> P
         digest: digest(scene, engine),
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
+}
+
+/// Writes the part `header` describes of a render's window-sized `image` to `path`: its tiles
+/// packed ([`pack_tiles`]), with the header, atomically.
+pub fn write_part(image: &Image, header: &PartHeader, path: &Path) -> Result<()> {
+    let [x, y, width, height] = header.window;
+    let window = Crop {
+        x,
+        y,
+        width,
+        height,
+    };
+    let set = PixelSet::of_part(
+        window,
+        Part {
+            index: header.part_index,
+            count: header.part_count,
+        },
+    )?;
+    let packed = pack_tiles(image, window, &set.tile_numbers());
+    crate::film::part::write_part(&packed, header, path)
 }
 
 /// What [`merge`] made.
@@ -290,6 +314,31 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
         ));
     }
 
+    // Each tile's place in its part's file: parts hold their tiles in increasing order.
+    let owner = part_of_tiles(tiles as u32, count);
+    let mut per_part = vec![0u32; count as usize];
+    let slot: Vec<u32> = owner
+        .iter()
+        .map(|&p| {
+            per_part[p as usize] += 1;
+            per_part[p as usize] - 1
+        })
+        .collect();
+    for (path, p) in parts {
+        let tiles_of_part = per_part[p.header.part_index as usize];
+        let (w, h) = packed_size(tiles_of_part);
+        if (p.image.width, p.image.height) != (w, h) {
+            return Err(Error::input(
+                path,
+                None,
+                format!(
+                    "{}x{} pixels, but part {}/{count} is {tiles_of_part} tiles packed in {w}x{h}",
+                    p.image.width, p.image.height, p.header.part_index
+                ),
+            ));
+        }
+    }
+
     // Place the pixels, tile by tile.
     let files: BTreeMap<(SampleRange, u32), &PartFile> = parts
         .iter()
@@ -307,7 +356,6 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
             )
         })
         .collect();
-    let owner = part_of_tiles(tiles as u32, count);
     let columns = window.width.div_ceil(PART_TILE);
     let background = Vec3::from(h0.background);
     let mut image = Image::new(window.width, window.height);
@@ -323,13 +371,16 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
         for y in y0..(y0 + PART_TILE).min(window.height) {
             for x in x0..(x0 + PART_TILE).min(window.width) {
                 let i = (y * window.width + x) as usize;
+                let (px, py) = packed_origin(slot[k]);
+                let packed_width = present.first().map_or(0, |(_, p)| p.image.width);
+                let packed = ((py + y - y0) * packed_width + px + x - x0) as usize;
                 image.pixels[i] = if present.is_empty() {
                     filled_pixels += 1;
                     background
                 } else {
                     // One range of all the samples: weight exactly 1, the pixel as rendered.
                     let sum = present.iter().fold(DVec3::ZERO, |acc, (n, p)| {
-                        acc + p.image.pixels[i].as_dvec3() * (*n as f64 / samples as f64)
+                        acc + p.image.pixels[packed].as_dvec3() * (*n as f64 / samples as f64)
                     });
                     sum.as_vec3()
                 };

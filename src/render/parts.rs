@@ -124,6 +124,13 @@ impl PixelSet {
             )
     }
 
+    /// The set's tiles (their numbers, row-major over the window), in increasing order.
+    pub fn tile_numbers(&self) -> Vec<u32> {
+        (0..self.in_part.len() as u32)
+            .filter(|&k| self.in_part[k as usize])
+            .collect()
+    }
+
     /// How many pixels the set holds.
     pub fn pixels(&self) -> u64 {
         let mut n = 0;
@@ -138,6 +145,47 @@ impl PixelSet {
         }
         n
     }
+}
+
+/// Tiles per row of a packed part ([`pack_tiles`]).
+pub const PACK_COLUMNS: u32 = 64;
+
+/// Where tile `j` (0-based, in increasing tile number) of a part sits in its packed image:
+/// rows of [`PACK_COLUMNS`] tiles.
+pub fn packed_origin(j: u32) -> (u32, u32) {
+    (
+        (j % PACK_COLUMNS) * PART_TILE,
+        (j / PACK_COLUMNS) * PART_TILE,
+    )
+}
+
+/// The size of a part of `tiles` tiles, packed.
+pub fn packed_size(tiles: u32) -> (u32, u32) {
+    (
+        PART_TILE * tiles.clamp(1, PACK_COLUMNS),
+        PART_TILE * tiles.div_ceil(PACK_COLUMNS).max(1),
+    )
+}
+
+/// The pixels of `tiles` (tile numbers of `window`) of the window-sized `image`, packed in
+/// rows of [`PACK_COLUMNS`] tiles ([`packed_origin`]), an edge tile's missing pixels and the
+/// last row's missing tiles zero. A part file holds this, so its size is its part's, not the
+/// window's.
+pub fn pack_tiles(image: &crate::film::Image, window: Crop, tiles: &[u32]) -> crate::film::Image {
+    let columns = window.width.div_ceil(PART_TILE);
+    let (pw, ph) = packed_size(tiles.len() as u32);
+    let mut packed = crate::film::Image::new(pw, ph);
+    for (j, &k) in tiles.iter().enumerate() {
+        let (x0, y0) = ((k % columns) * PART_TILE, (k / columns) * PART_TILE);
+        let (px, py) = packed_origin(j as u32);
+        let w = PART_TILE.min(window.width - x0) as usize;
+        for r in 0..PART_TILE.min(window.height - y0) {
+            let src = ((y0 + r) * window.width + x0) as usize;
+            let dst = ((py + r) * pw + px) as usize;
+            packed.pixels[dst..dst + w].copy_from_slice(&image.pixels[src..src + w]);
+        }
+    }
+    packed
 }
 
 #[cfg(test)]
