@@ -27,9 +27,9 @@ if [ ${#need[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi
 
-echo "== building lancer"
-(cd "$root" && cargo build --release -q)
-lancer="$root/target/release/lancer"
+echo "== building lancer (the portable build the recipes use, deploy/build-portable.sh)"
+"$root/deploy/build-portable.sh" -q
+lancer="$root/target/portable/release/lancer"
 
 work=$(mktemp -d /tmp/lancer-slurm.XXXXXX)
 pids=()
