@@ -81,12 +81,7 @@ fn merged_parts_are_the_full_render_bit_for_bit() {
         let tiles = tile_count(scene.settings.window()) as u32;
         for engine in engines() {
             let full = lancer::render(scene, engine, &|_| {}).unwrap().image;
-            // Every N for the packet engine; a few for the (slower) reference.
-            let counts: Vec<u32> = match engine {
-                Engine::Packet(_) => (1..=tiles).collect(),
-                Engine::Reference => vec![1, 2, 5, tiles],
-            };
-            for count in counts {
+            for count in 1..=tiles {
                 let paths: Vec<PathBuf> = (0..count)
                     .map(|index| {
                         let options = RenderOptions {

@@ -23,6 +23,11 @@ pub(super) struct Stats {
     /// The window rendered, [x, y, width, height], when not the whole image.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) crop: Option<[u32; 4]>,
+    /// `--part I/N` and `--samples A..B`, when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) part: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) samples: Option<String>,
     pub(super) triangles: usize,
     pub(super) load_ms: f64,
     pub(super) build_ms: f64,
@@ -141,6 +146,8 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
         max_depth: settings.max_depth,
         spp: settings.spp,
         crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
+        part: args.part.map(|p| format!("{}/{}", p.index, p.count)),
+        samples: args.samples.map(|r| format!("{}..{}", r.start, r.end)),
         triangles,
         load_ms,
         build_ms: output.build_ms,
