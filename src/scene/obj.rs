@@ -403,6 +403,15 @@ fn add_materials(
     let origins = libraries
         .iter()
         .flat_map(|(lines, n)| std::iter::repeat_n(lines, *n));
+    let origins: Vec<&MtlLines> = origins.collect();
+    // Every texture the materials name, decoded in parallel first, in the order the loop
+    // below asks for them (so the indices are the same).
+    let files: Vec<PathBuf> = materials
+        .iter()
+        .zip(&origins)
+        .flat_map(|(m, origin)| texture_files(m, origin))
+        .collect();
+    table.textures.preload(&files);
     let mut ids = Vec::with_capacity(materials.len());
     for (m, origin) in materials.iter().zip(origins) {
         let converted = convert_mtl(path, m, origin, &mut table.textures, warnings);
@@ -870,6 +879,27 @@ fn convert_mtl(
 /// to the MTL, decoded through `textures`. A file that cannot be used, an option other than
 /// `-s` and `-o`, and a map lancer does not apply (`map_bump`, `bump`, `map_Ns`, `disp`,
 /// `decal`, `refl`) are warnings naming the MTL line; the constant colour is used.
+/// The files `texture_maps` will load for `m`, in its order (map_Kd, map_Ka, map_Ks, map_d).
+fn texture_files(m: &tobj::Material, origin: &MtlLines) -> Vec<PathBuf> {
+    let dir = origin
+        .path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    [
+        &m.diffuse_texture,
+        &m.ambient_texture,
+        &m.specular_texture,
+        &m.dissolve_texture,
+    ]
+    .into_iter()
+    .filter_map(|v| {
+        let file = super::texture::parse_map_statement(v.as_deref()?).file;
+        (!file.is_empty()).then(|| dir.join(file))
+    })
+    .collect()
+}
+
 fn texture_maps(
     m: &tobj::Material,
     origin: &MtlLines,

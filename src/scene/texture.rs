@@ -223,6 +223,28 @@ impl TextureCache {
         self.by_path.insert(path.to_path_buf(), r.clone());
         r
     }
+
+    /// Decodes the files of `paths` not decoded yet, in parallel, and keeps them (or why they
+    /// cannot be used) in the order given: [`TextureCache::load`] then finds them, and a scene
+    /// whose materials name them in that order gets the indices a one-by-one load would give.
+    pub fn preload(&mut self, paths: &[PathBuf]) {
+        use rayon::prelude::*;
+        let mut fresh: Vec<&PathBuf> = Vec::new();
+        for p in paths {
+            if !self.by_path.contains_key(p) && !fresh.contains(&p) {
+                fresh.push(p);
+            }
+        }
+        let decoded: Vec<Result<Texture, String>> =
+            fresh.par_iter().map(|p| Texture::load(p)).collect();
+        for (path, r) in fresh.into_iter().zip(decoded) {
+            let r = r.map(|t| {
+                self.list.push(t);
+                (self.list.len() - 1) as u32
+            });
+            self.by_path.insert(path.clone(), r);
+        }
+    }
 }
 
 /// An MTL map statement's value split into its options and file name: `-s u [v [w]]` and
