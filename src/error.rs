@@ -21,6 +21,10 @@ pub enum Error {
     /// The output image cannot be written.
     #[error("{}: {message}", file.display())]
     Output { file: PathBuf, message: String },
+    /// Part files that do not make one render (a part missing, sample ranges that overlap or
+    /// leave samples out); a problem with one file is an [`Error::Input`] naming it.
+    #[error("the parts do not make one render: {0}")]
+    Parts(String),
     /// A warning the caller asked to treat as an error (the CLI's `--strict`).
     #[error("{0} (a warning treated as an error)")]
     Strict(String),

@@ -23,7 +23,12 @@ pub fn run(args: MergeArgs) -> Result<(), Error> {
         .par_iter()
         .map(|path| film::part::read_part(path).map(|part| (path.clone(), part)))
         .collect::<Result<Vec<_>, Error>>()?;
-    let merged = lancer::render::merge::merge(&parts, args.allow_missing)?;
+    let merged = lancer::render::merge::merge(&parts, args.allow_missing).map_err(|e| match e {
+        Error::Parts(m) if m.contains("missing") => Error::Parts(format!(
+            "{m} (--allow-missing fills them with the background colour)"
+        )),
+        other => other,
+    })?;
     for m in &merged.missing {
         eprintln!("lancer: warning: missing {m}");
     }

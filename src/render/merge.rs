@@ -162,7 +162,7 @@ pub struct Merged {
 /// says what was missing.
 pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merged> {
     let Some((first_path, first)) = parts.first() else {
-        return Err(Error::setting("parts", "no part files given"));
+        return Err(Error::Parts("no part files given".to_string()));
     };
     let h0 = &first.header;
     for (path, p) in &parts[1..] {
@@ -262,24 +262,24 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
     let mut end = 0;
     for r in &ranges {
         if r.start < end {
-            return Err(Error::setting(
-                "parts",
-                format!("sample ranges overlap at {}..{}", r.start, r.end),
-            ));
+            return Err(Error::Parts(format!(
+                "sample ranges overlap at {}..{}",
+                r.start, r.end
+            )));
         }
         if r.start > end && !allow_missing {
-            return Err(Error::setting(
-                "parts",
-                format!("samples {end}..{} are in no part", r.start),
-            ));
+            return Err(Error::Parts(format!(
+                "samples {end}..{} are in no part",
+                r.start
+            )));
         }
         end = r.end;
     }
     if end < h0.spp && !allow_missing {
-        return Err(Error::setting(
-            "parts",
-            format!("samples {end}..{} are in no part", h0.spp),
-        ));
+        return Err(Error::Parts(format!(
+            "samples {end}..{} are in no part",
+            h0.spp
+        )));
     }
     let mut missing = Vec::new();
     for r in &ranges {
@@ -300,18 +300,15 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
             .collect::<Vec<_>>()
             .join("; ");
         let more = missing.len().saturating_sub(8);
-        return Err(Error::setting(
-            "parts",
-            format!(
-                "{} part(s) missing: {shown}{} (--allow-missing fills them with the background)",
-                missing.len(),
-                if more > 0 {
-                    format!(" and {more} more")
-                } else {
-                    String::new()
-                }
-            ),
-        ));
+        return Err(Error::Parts(format!(
+            "{} part(s) missing: {shown}{}",
+            missing.len(),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        )));
     }
 
     // Each tile's place in its part's file: parts hold their tiles in increasing order.
