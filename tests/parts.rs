@@ -149,6 +149,8 @@ fn a_part_renders_only_its_tiles() {
     let b = lancer::render_with(&scene, Engine::packet(), options, &|_| {}).unwrap();
     assert_eq!(bits(&a.image), bits(&b.image));
     assert_eq!(PART_TILE, 16);
+    let side = lancer::scene::MAX_IMAGE_SIDE as u64;
+    assert_eq!(lancer::film::part::MAX_PART_PIXELS, side * side);
 }
 
 /// Sample ranges: `--samples A..B` renders those samples of the full render, and the merge
@@ -253,6 +255,24 @@ fn a_merge_refuses_parts_that_are_not_one_render() {
             .to_string()
             .contains("not a lancer part")
     );
+    // A header claiming more than a render makes, and an EXR declaring gigapixels: refused
+    // before anything is allocated for them.
+    let mut forged = read_part(&p1).unwrap();
+    forged.header.image_width = 100_000;
+    let forged_path = d.join("forged.exr");
+    lancer::film::part::write_part(&forged.image, &forged.header, &forged_path).unwrap();
+    let e = merged(&[forged_path], false).unwrap_err().to_string();
+    assert!(e.contains("forged.exr") && e.contains("lancer.image"), "{e}");
+    let mut bytes = std::fs::read(&p1).unwrap();
+    let key = b"dataWindow\0box2i\0";
+    let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
+    for corner in [8, 12] {
+        bytes[at + corner..at + corner + 4].copy_from_slice(&999_999i32.to_le_bytes());
+    }
+    let huge = d.join("huge.exr");
+    std::fs::write(&huge, &bytes).unwrap();
+    let e = read_part(&huge).unwrap_err().to_string();
+    assert!(e.contains("huge.exr") && e.contains("more than any part"), "{e}");
     // Holes allowed: the background fills them, and the merge says which part was missing.
     let m = merged(&[p0, p2], true).unwrap();
     assert_eq!(m.missing, vec!["part 1/3, samples 0..2".to_string()]);

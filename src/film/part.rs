@@ -52,6 +52,12 @@ pub struct PartFile {
 
 const PREFIX: &str = "lancer.";
 
+/// Most pixels a part file may declare: the largest window a render makes (16384², the
+/// `scene::MAX_IMAGE_SIDE` limit squared; `tests/parts.rs` checks the two agree). The declared
+/// size is checked before the pixels are allocated, so a hostile header cannot claim
+/// gigabytes.
+pub const MAX_PART_PIXELS: u64 = 16384 * 16384;
+
 impl PartHeader {
     fn fields(&self) -> Vec<(&'static str, String)> {
         let list = |v: &[String]| v.join(",");
@@ -180,6 +186,19 @@ pub fn write_part(image: &Image, header: &PartHeader, path: &Path) -> Result<()>
 
 /// Reads a part file; an error names the file and, for a bad header, the attribute.
 pub fn read_part(path: &Path) -> Result<PartFile> {
+    let cannot =
+        |e: exr::error::Error| Error::input(path, None, format!("cannot read the part: {e}"));
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(cannot)?;
+    for h in &meta.headers {
+        let (w, h) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        if w * h > MAX_PART_PIXELS {
+            return Err(Error::input(
+                path,
+                None,
+                format!("declares {w}x{h} pixels, more than any part holds ({MAX_PART_PIXELS})"),
+            ));
+        }
+    }
     let exr = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()
@@ -193,7 +212,7 @@ pub fn read_part(path: &Path) -> Result<PartFile> {
         .first_valid_layer()
         .all_attributes()
         .from_file(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read the part: {e}")))?;
+        .map_err(cannot)?;
     let get = |key: &str| match exr
         .layer_data
         .attributes

@@ -21,7 +21,7 @@ use super::{Engine, RenderOptions};
 use crate::error::{Error, Result};
 use crate::film::Image;
 use crate::film::part::{PartFile, PartHeader};
-use crate::scene::{Crop, Scene};
+use crate::scene::{Crop, MAX_IMAGE_SIDE, MAX_SPP, Scene};
 
 /// A 64-bit hash of a stream of words, in chunks hashed in parallel and joined in order.
 fn hash_words(words: &[u32], seed: u64) -> u64 {
@@ -195,6 +195,33 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
                 return Err(differs(what));
             }
         }
+    }
+    // The first header's figures, within what a render makes, before anything is allocated
+    // for them (the others must equal them).
+    let [wx, wy, ww, wh] = h0.window;
+    let bad = |what: &str, message: String| {
+        Err(Error::input(
+            first_path,
+            Some(format!("header lancer.{what}")),
+            message,
+        ))
+    };
+    if h0.image_width == 0
+        || h0.image_height == 0
+        || h0.image_width > MAX_IMAGE_SIDE
+        || h0.image_height > MAX_IMAGE_SIDE
+    {
+        return bad("image", format!("each side must be 1 to {MAX_IMAGE_SIDE}"));
+    }
+    if ww == 0
+        || wh == 0
+        || wx as u64 + ww as u64 > h0.image_width as u64
+        || wy as u64 + wh as u64 > h0.image_height as u64
+    {
+        return bad("window", "must be non-empty and inside the image".into());
+    }
+    if h0.spp == 0 || h0.spp > MAX_SPP {
+        return bad("spp", format!("must be 1 to {MAX_SPP}"));
     }
     if h0.tile != PART_TILE {
         return Err(Error::input(
