@@ -13,7 +13,7 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lancer::scene::obj::{MaterialTable, MeshTransform, load_obj, load_obj_tobj};
-use lancer::scene::ply::{parse_ply, write_ply};
+use lancer::scene::ply::{parse_ply, write_ply_with_normals};
 
 /// The sphere's vertices (poles once) and triangles, as the peer's generator lays them out.
 fn sphere(rings: u32, segments: u32) -> (Vec<[f32; 3]>, Vec<Vec<u32>>) {
@@ -83,13 +83,18 @@ fn loads(c: &mut Criterion) {
             black_box(load_obj_tobj(&obj, &t, &mut table, &mut warnings).unwrap())
         })
     });
+    // With a normal per vertex, as scanners write them (both readers keep it).
+    let normals: Vec<[f32; 3]> = v
+        .iter()
+        .map(|p| glam::Vec3::from(*p).normalize_or(glam::Vec3::Y).to_array())
+        .collect();
     for format in ["binary_little_endian", "ascii"] {
-        let bytes = write_ply(&v, &f, format);
+        let bytes = write_ply_with_normals(&v, Some(&normals), &f, format);
         g.bench_function(format!("ply_{format}_998k_lancer"), |b| {
             b.iter(|| black_box(parse_ply(Path::new("s.ply"), &bytes).unwrap()))
         });
         g.bench_function(format!("ply_{format}_998k_ply_rs_bw"), |b| {
-            b.iter(|| black_box(ply_rs::read_with_ply_rs(&bytes)))
+            b.iter(|| black_box(ply_rs::read_mesh_with_ply_rs(&bytes)))
         });
     }
     g.finish();

@@ -262,7 +262,10 @@ fn a_merge_refuses_parts_that_are_not_one_render() {
     let forged_path = d.join("forged.exr");
     lancer::film::part::write_part(&forged.image, &forged.header, &forged_path).unwrap();
     let e = merged(&[forged_path], false).unwrap_err().to_string();
-    assert!(e.contains("forged.exr") && e.contains("lancer.image"), "{e}");
+    assert!(
+        e.contains("forged.exr") && e.contains("lancer.image"),
+        "{e}"
+    );
     let mut bytes = std::fs::read(&p1).unwrap();
     let key = b"dataWindow\0box2i\0";
     let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
@@ -272,7 +275,10 @@ fn a_merge_refuses_parts_that_are_not_one_render() {
     let huge = d.join("huge.exr");
     std::fs::write(&huge, &bytes).unwrap();
     let e = read_part(&huge).unwrap_err().to_string();
-    assert!(e.contains("huge.exr") && e.contains("more than any part"), "{e}");
+    assert!(
+        e.contains("huge.exr") && e.contains("more than any part"),
+        "{e}"
+    );
     // Holes allowed: the background fills them, and the merge says which part was missing.
     let m = merged(&[p0, p2], true).unwrap();
     assert_eq!(m.missing, vec!["part 1/3, samples 0..2".to_string()]);

@@ -4,8 +4,9 @@
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{DefaultElement, Property, PropertyAccess, PropertyAccessResult};
 
+/// x, y, z, nx, ny, nz, and whether the file gave the normal.
 #[derive(Default)]
-pub struct Vertex([f32; 3]);
+pub struct Vertex([f32; 6], bool);
 
 impl PropertyAccess for Vertex {
     fn new() -> Self {
@@ -16,8 +17,12 @@ impl PropertyAccess for Vertex {
             "x" => 0,
             "y" => 1,
             "z" => 2,
+            "nx" => 3,
+            "ny" => 4,
+            "nz" => 5,
             _ => return PropertyAccessResult::Ignored,
         };
+        self.1 |= k >= 3;
         self.0[k] = match p {
             Property::Float(v) => v,
             Property::Double(v) => v as f32,
@@ -57,20 +62,35 @@ impl PropertyAccess for Face {
 }
 
 /// Positions and fan-triangulated faces, as lancer's reader gives them.
+#[allow(dead_code)] // each includer uses one of the two readers
 pub fn read_with_ply_rs(bytes: &[u8]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let (positions, _, triangles) = read_mesh_with_ply_rs(bytes);
+    (positions, triangles)
+}
+
+/// Positions, per-vertex normals and triangles.
+pub type PlyRsMesh = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+/// Positions, per-vertex normals (empty when the vertices have none) and fan-triangulated
+/// faces, as lancer's reader gives them.
+#[allow(dead_code)]
+pub fn read_mesh_with_ply_rs(bytes: &[u8]) -> PlyRsMesh {
     let mut reader = ply_rs_bw::parser::Reader::new(std::io::BufReader::new(bytes));
     let vertex_parser = Parser::<Vertex>::new();
     let face_parser = Parser::<Face>::new();
     let other_parser = Parser::<DefaultElement>::new();
     let header = vertex_parser.read_header(&mut reader).expect("header");
-    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    let (mut positions, mut normals, mut triangles) = (Vec::new(), Vec::new(), Vec::new());
     for element in header.elements.values() {
         match element.name.as_str() {
             "vertex" => {
                 let v = vertex_parser
                     .read_payload_for_element(&mut reader, element, &header)
                     .expect("vertices");
-                positions.extend(v.into_iter().map(|v| v.0));
+                if v.iter().all(|v| v.1) {
+                    normals.extend(v.iter().map(|v| [v.0[3], v.0[4], v.0[5]]));
+                }
+                positions.extend(v.into_iter().map(|v| [v.0[0], v.0[1], v.0[2]]));
             }
             "face" => {
                 let f = face_parser
@@ -89,5 +109,5 @@ pub fn read_with_ply_rs(bytes: &[u8]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
             }
         }
     }
-    (positions, triangles)
+    (positions, normals, triangles)
 }

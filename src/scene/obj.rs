@@ -321,7 +321,8 @@ impl FileAttributes<'_> {
 }
 
 /// Loads a mesh file by its extension: `.ply` ([`super::ply`]; every face gets the default grey
-/// material, which a `[[mesh]] material` can replace), anything else as OBJ ([`load_obj`]).
+/// material, which a `[[mesh]] material` can replace; its vertex normals shade it smooth),
+/// anything else as OBJ ([`load_obj`]).
 pub fn load_mesh(
     path: &Path,
     transform: &MeshTransform,
@@ -338,12 +339,22 @@ pub fn load_mesh(
     let ply = super::ply::parse_ply(path, &bytes)?;
     drop(bytes);
     let material = vec![table.default_id(); ply.triangles.len()];
+    // PLY normals are per vertex: a corner's normal has its vertex's index.
+    let file = FileAttributes {
+        normals: &ply.normals,
+        normal_corners: if ply.normals.is_empty() {
+            Vec::new()
+        } else {
+            ply.triangles.clone()
+        },
+        ..FileAttributes::NONE
+    };
     Ok(transform_mesh(
         path,
         &ply.positions,
         ply.triangles,
         material,
-        FileAttributes::NONE,
+        file,
         transform,
         warnings,
     ))

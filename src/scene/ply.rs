@@ -3,9 +3,10 @@
 //!
 //! The header is read line by line; then every element in order, row by row. What lancer
 //! takes: the `x`, `y`, `z` of each `vertex` (any numeric type, rounded to f32 like OBJ
-//! positions) and the `vertex_indices` (or `vertex_index`) list of each `face`,
-//! fan-triangulated; other properties (normals, colours, texture coordinates) and other
-//! elements are read past. Every count comes from the file, so none is trusted: a row count
+//! positions), its `nx`, `ny`, `nz` when the vertex element has all three (shading normals,
+//! per vertex), and the `vertex_indices` (or `vertex_index`) list of each `face`,
+//! fan-triangulated; other properties (colours, texture coordinates: no PLY material could
+//! use them) and other elements are read past. Every count comes from the file, so none is trusted: a row count
 //! larger than the bytes left could hold is an error before anything is allocated for it.
 //! Errors name the header line, or the element and row (and for ASCII, the line).
 
@@ -13,10 +14,12 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// A parsed PLY: positions and triangles as position indices (checked to be in range).
+/// A parsed PLY: positions, per-vertex normals (empty when the file has none), and
+/// triangles as vertex indices (checked to be in range).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PlyMesh {
     pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
 }
 
@@ -100,14 +103,14 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
     for e in &elements {
         let is_vertex = e.name == "vertex";
         let is_face = e.name == "face";
-        let xyz: Vec<Option<usize>> = ["x", "y", "z"]
-            .iter()
-            .map(|n| {
-                e.properties
-                    .iter()
-                    .position(|p| matches!(p, Property::Scalar(name, _) if name == n))
-            })
-            .collect();
+        let scalar = |n: &str| {
+            e.properties
+                .iter()
+                .position(|p| matches!(p, Property::Scalar(name, _) if name == n))
+        };
+        let xyz: Vec<Option<usize>> = ["x", "y", "z"].map(scalar).to_vec();
+        let nxyz: Vec<Option<usize>> = ["nx", "ny", "nz"].map(scalar).to_vec();
+        let with_normals = is_vertex && nxyz.iter().all(Option::is_some);
         let indices = e.properties.iter().position(
             |p| matches!(p, Property::List(name, _, _) if name == "vertex_indices" || name == "vertex_index"),
         );
@@ -120,6 +123,9 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
             }
             vertex_count = Some(e.count);
             mesh.positions.reserve(reader.rows_that_fit(e) as usize);
+            if with_normals {
+                mesh.normals.reserve(reader.rows_that_fit(e) as usize);
+            }
         }
         if is_face && indices.is_none() {
             return Err(err(
@@ -131,7 +137,7 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
         for row in 0..e.count {
             let at = |r: &Reader| format!("element {} row {row}{}", e.name, r.where_());
             reader.start_row();
-            let mut p = [0.0f32; 3];
+            let (mut p, mut n) = ([0.0f32; 3], [0.0f32; 3]);
             corners.clear();
             for (k, prop) in e.properties.iter().enumerate() {
                 match prop {
@@ -139,6 +145,9 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
                         let v = reader.value(*t).map_err(|m| err(at(&reader), m))?;
                         if is_vertex && let Some(c) = xyz.iter().position(|&i| i == Some(k)) {
                             p[c] = v as f32;
+                        }
+                        if with_normals && let Some(c) = nxyz.iter().position(|&i| i == Some(k)) {
+                            n[c] = v as f32;
                         }
                     }
                     Property::List(_, count_type, item) => {
@@ -162,6 +171,9 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
             reader.end_row().map_err(|m| err(at(&reader), m))?;
             if is_vertex {
                 mesh.positions.push(p);
+            }
+            if with_normals {
+                mesh.normals.push(n);
             }
             if is_face {
                 if corners.len() < 3 {
@@ -408,12 +420,27 @@ impl Reader<'_> {
 }
 
 /// A PLY text for `mesh` in `format` ("ascii", "binary_little_endian", "binary_big_endian"),
-/// with a normal and a colour per vertex and an extra element, as scanners write them: for
-/// tests and benchmarks.
+/// with a colour per vertex and an extra element, as scanners write them: for tests and
+/// benchmarks.
 pub fn write_ply(positions: &[[f32; 3]], faces: &[Vec<u32>], format: &str) -> Vec<u8> {
+    write_ply_with_normals(positions, None, faces, format)
+}
+
+/// [`write_ply`] with a normal per vertex (`nx`, `ny`, `nz` before the colour).
+pub fn write_ply_with_normals(
+    positions: &[[f32; 3]],
+    normals: Option<&[[f32; 3]]>,
+    faces: &[Vec<u32>],
+    format: &str,
+) -> Vec<u8> {
+    let normal_properties = if normals.is_some() {
+        "property float nx\nproperty float ny\nproperty float nz\n"
+    } else {
+        ""
+    };
     let mut out = format!(
         "ply\nformat {format} 1.0\ncomment written by lancer\nelement vertex {}\nproperty float x\n\
-property float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n\
+property float y\nproperty float z\n{normal_properties}\
 property uchar red\nproperty uchar green\nproperty uchar blue\nelement face {}\n\
 property list uchar int vertex_indices\nelement edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n",
         positions.len(),
@@ -428,11 +455,13 @@ property list uchar int vertex_indices\nelement edge 1\nproperty int vertex1\npr
             out.extend_from_slice(bytes);
         }
     };
-    for p in positions {
+    for (i, p) in positions.iter().enumerate() {
+        let n: &[f32] = normals.map_or(&[], |n| &n[i][..]);
         if format == "ascii" {
-            out.extend(format!("{} {} {} 0 0 1 255 128 0\n", p[0], p[1], p[2]).into_bytes());
+            let values: Vec<String> = p.iter().chain(n).map(f32::to_string).collect();
+            out.extend(format!("{} 255 128 0\n", values.join(" ")).into_bytes());
         } else {
-            for c in p.iter().chain(&[0.0, 0.0, 1.0]) {
+            for c in p.iter().chain(n) {
                 put(&mut out, &c.to_le_bytes());
             }
             out.extend([255, 128, 0]);
