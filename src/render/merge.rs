@@ -178,7 +178,15 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
             )
         };
         if h.digest != h0.digest {
-            return Err(differs("digest"));
+            return Err(Error::input(
+                path,
+                Some("header lancer.digest".into()),
+                format!(
+                    "differs from {}'s: another scene, other settings, other engine options \
+                     (the packet width among them) or another lancer version",
+                    first_path.display()
+                ),
+            ));
         }
         for (what, same) in [
             (
