@@ -1,23 +1,18 @@
 //! `lancer merge`: read the part files, join them (`render::merge`), write the image
 //! atomically and say what was missing.
 
+use std::path::{Path, PathBuf};
+
 use lancer::{Error, film};
 use rayon::prelude::*;
 
 use super::args::MergeArgs;
-use super::same_file;
+use super::refuse_overwrite;
 
 pub fn run(args: MergeArgs) -> Result<(), Error> {
     film::check_output_path(&args.output)?;
-    if let Some(part) = args.parts.iter().find(|p| same_file(p, &args.output)) {
-        return Err(Error::output(
-            &args.output,
-            format!(
-                "is also the part {}: merge never overwrites a part",
-                part.display()
-            ),
-        ));
-    }
+    let parts: Vec<&Path> = args.parts.iter().map(PathBuf::as_path).collect();
+    refuse_overwrite(&args.output, &parts, "merge never overwrites a part")?;
     let parts = args
         .parts
         .par_iter()

@@ -57,17 +57,24 @@ pub(crate) fn check_report_path(path: &Path, ext: &str, inputs: &[&Path]) -> Res
             format!("a report is written as .{ext}: give a path ending in .{ext}"),
         ));
     }
-    if let Some(input) = inputs.iter().find(|i| same_file(path, i)) {
-        return Err(Error::output(
-            path,
-            format!(
-                "is also {}: a report never overwrites an input or the image",
-                input.display()
-            ),
-        ));
-    }
+    refuse_overwrite(
+        path,
+        inputs,
+        "a report never overwrites an input or the image",
+    )?;
     // Not a directory, in a directory that exists and takes a new file: as for images.
     film::check_writable(path)
+}
+
+/// An error naming `path` when it is also one of `inputs` (after links): `rule` says why.
+pub(crate) fn refuse_overwrite(path: &Path, inputs: &[&Path], rule: &str) -> Result<(), Error> {
+    match inputs.iter().find(|i| same_file(path, i)) {
+        Some(input) => Err(Error::output(
+            path,
+            format!("is also {}: {rule}", input.display()),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Whether two paths name the same file (after links), or the same path if neither exists.

@@ -102,18 +102,17 @@ impl PartHeader {
                 format!("cannot read `{value}`"),
             )
         };
+        // `n` values of type T, split at `sep`.
+        fn values<T: std::str::FromStr>(value: &str, sep: &str, n: usize) -> Option<Vec<T>> {
+            let v: Vec<T> = value
+                .split(sep)
+                .map(|p| p.trim().parse().ok())
+                .collect::<Option<_>>()?;
+            (v.len() == n).then_some(v)
+        }
         let numbers = |key: &str, sep: &str, n: usize| -> Result<Vec<u32>> {
             let value = field(key)?;
-            let v: Vec<u32> = value
-                .split(sep)
-                .map(|p| p.trim().parse())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| bad(key, &value))?;
-            if v.len() == n {
-                Ok(v)
-            } else {
-                Err(bad(key, &value))
-            }
+            values(&value, sep, n).ok_or_else(|| bad(key, &value))
         };
         let format = field("format")?;
         if format != "part 1" {
@@ -124,14 +123,8 @@ impl PartHeader {
         let part = numbers("part", "/", 2)?;
         let samples = numbers("samples", "..", 2)?;
         let background_text = field("background")?;
-        let background: Vec<f32> = background_text
-            .split(',')
-            .map(|p| p.trim().parse())
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|_| bad("background", &background_text))?;
-        let [r, g, b] = background[..] else {
-            return Err(bad("background", &background_text));
-        };
+        let background: Vec<f32> =
+            values(&background_text, ",", 3).ok_or_else(|| bad("background", &background_text))?;
         Ok(PartHeader {
             image_width: image[0],
             image_height: image[1],
@@ -142,7 +135,7 @@ impl PartHeader {
             samples_start: samples[0],
             samples_end: samples[1],
             spp: numbers("spp", ",", 1)?[0],
-            background: [r, g, b],
+            background: [background[0], background[1], background[2]],
             digest: field("digest")?,
             version: field("version")?,
         })

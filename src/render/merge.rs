@@ -17,6 +17,7 @@ use super::parts::{
     PART_TILE, Part, PixelSet, SampleRange, pack_tiles, packed_origin, packed_size, part_of_tiles,
     tile_count,
 };
+use super::sampling::mix;
 use super::{Engine, RenderOptions};
 use crate::error::{Error, Result};
 use crate::film::Image;
@@ -38,13 +39,6 @@ fn hash_words(words: &[u32], seed: u64) -> u64 {
     chunk_hashes
         .into_iter()
         .fold(mix(seed ^ words.len() as u64), |h, c| mix(h ^ c))
-}
-
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 /// A digest of everything that changes `scene`'s pixels under `engine`: the triangles,
@@ -257,7 +251,7 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
         ));
     }
     // Each (samples, part) once.
-    let mut by_key: BTreeMap<(SampleRange, u32), &Path> = BTreeMap::new();
+    let mut by_key: BTreeMap<(SampleRange, u32), (&Path, &PartFile)> = BTreeMap::new();
     for (path, p) in parts {
         let h = &p.header;
         let range = SampleRange {
@@ -274,7 +268,7 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
                 ),
             ));
         }
-        if let Some(other) = by_key.insert((range, h.part_index), path) {
+        if let Some((other, _)) = by_key.insert((range, h.part_index), (path, p)) {
             return Err(Error::input(
                 path,
                 None,
@@ -356,7 +350,7 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
             per_part[p as usize] - 1
         })
         .collect();
-    for (path, p) in parts {
+    for (path, p) in by_key.values() {
         let tiles_of_part = per_part[p.header.part_index as usize];
         let (w, h) = packed_size(tiles_of_part);
         if (p.image.width, p.image.height) != (w, h) {
@@ -372,22 +366,6 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
     }
 
     // Place the pixels, tile by tile.
-    let files: BTreeMap<(SampleRange, u32), &PartFile> = parts
-        .iter()
-        .map(|(_, p)| {
-            let h = &p.header;
-            (
-                (
-                    SampleRange {
-                        start: h.samples_start,
-                        end: h.samples_end,
-                    },
-                    h.part_index,
-                ),
-                p,
-            )
-        })
-        .collect();
     let columns = window.width.div_ceil(PART_TILE);
     let background = Vec3::from(h0.background);
     let mut image = Image::new(window.width, window.height);
@@ -396,15 +374,16 @@ pub fn merge(parts: &[(PathBuf, PartFile)], allow_missing: bool) -> Result<Merge
         let (tx, ty) = (k as u32 % columns, k as u32 / columns);
         let present: Vec<(u32, &PartFile)> = ranges
             .iter()
-            .filter_map(|r| files.get(&(*r, index)).map(|p| (r.len(), *p)))
+            .filter_map(|r| by_key.get(&(*r, index)).map(|(_, p)| (r.len(), *p)))
             .collect();
         let samples: u32 = present.iter().map(|(n, _)| n).sum();
         let (x0, y0) = (tx * PART_TILE, ty * PART_TILE);
+        // Where the tile sits in its part's files (all of one part are packed alike).
+        let (px, py) = packed_origin(slot[k]);
+        let packed_width = present.first().map_or(0, |(_, p)| p.image.width);
         for y in y0..(y0 + PART_TILE).min(window.height) {
             for x in x0..(x0 + PART_TILE).min(window.width) {
                 let i = (y * window.width + x) as usize;
-                let (px, py) = packed_origin(slot[k]);
-                let packed_width = present.first().map_or(0, |(_, p)| p.image.width);
                 let packed = ((py + y - y0) * packed_width + px + x - x0) as usize;
                 image.pixels[i] = if present.is_empty() {
                     filled_pixels += 1;

@@ -1,6 +1,6 @@
 //! Parts of a render: which pixels (tiles) and which samples one run renders, so that a render
-//! can be split over machines and joined again (`film::part` writes and reads the parts,
-//! `film::part::merge` joins them).
+//! can be split over machines and joined again (`film::part` writes and reads the part files,
+//! `render::merge` joins them).
 //!
 //! The window (the crop, or the whole image) is cut into [`PART_TILE`]-pixel tiles, numbered
 //! in rows from the top left. Part `index` of `count` holds the tiles a fixed shuffle deals to
@@ -10,6 +10,7 @@
 //! `start..end` of each pixel's `spp` (the sample index keys the random numbers, so these are
 //! the very samples of the full render), averaged over its own count.
 
+use super::sampling::mix;
 use crate::error::{Error, Result};
 use crate::scene::Crop;
 
@@ -68,14 +69,6 @@ pub fn part_of_tiles(tiles: u32, count: u32) -> Vec<u32> {
     part
 }
 
-fn mix(mut z: u64) -> u64 {
-    // splitmix64's finaliser.
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 impl PixelSet {
     /// The tiles of `part` in `window`; an error ([`Error::Setting`], key `part`) when the
     /// part does not exist or there are more parts than tiles.
@@ -109,7 +102,7 @@ impl PixelSet {
     }
 
     /// Whether the tile in column `tx`, row `ty` of the window's tiles is in the set.
-    pub fn contains_tile(&self, tx: u32, ty: u32) -> bool {
+    fn contains_tile(&self, tx: u32, ty: u32) -> bool {
         tx < self.columns && ty < self.rows && self.in_part[(ty * self.columns + tx) as usize]
     }
 
@@ -118,10 +111,7 @@ impl PixelSet {
         let w = self.window;
         (w.x..w.x + w.width).contains(&x)
             && (w.y..w.y + w.height).contains(&y)
-            && self.contains_tile(
-                (x - self.window.x) / PART_TILE,
-                (y - self.window.y) / PART_TILE,
-            )
+            && self.contains_tile((x - w.x) / PART_TILE, (y - w.y) / PART_TILE)
     }
 
     /// The set's tiles (their numbers, row-major over the window), in increasing order.
@@ -129,21 +119,6 @@ impl PixelSet {
         (0..self.in_part.len() as u32)
             .filter(|&k| self.in_part[k as usize])
             .collect()
-    }
-
-    /// How many pixels the set holds.
-    pub fn pixels(&self) -> u64 {
-        let mut n = 0;
-        for ty in 0..self.rows {
-            for tx in 0..self.columns {
-                if self.contains_tile(tx, ty) {
-                    let w = PART_TILE.min(self.window.width - tx * PART_TILE);
-                    let h = PART_TILE.min(self.window.height - ty * PART_TILE);
-                    n += w as u64 * h as u64;
-                }
-            }
-        }
-        n
     }
 }
 
@@ -192,6 +167,21 @@ pub fn pack_tiles(image: &crate::film::Image, window: Crop, tiles: &[u32]) -> cr
 mod tests {
     use super::*;
 
+    /// How many pixels `set` holds.
+    fn pixel_count(set: &PixelSet) -> u64 {
+        let mut n = 0;
+        for ty in 0..set.rows {
+            for tx in 0..set.columns {
+                if set.contains_tile(tx, ty) {
+                    let w = PART_TILE.min(set.window.width - tx * PART_TILE);
+                    let h = PART_TILE.min(set.window.height - ty * PART_TILE);
+                    n += w as u64 * h as u64;
+                }
+            }
+        }
+        n
+    }
+
     #[test]
     fn parts_cover_every_tile_once_and_differ_by_at_most_one_tile() {
         let window = Crop {
@@ -214,7 +204,7 @@ mod tests {
             for k in 0..tiles as usize {
                 assert_eq!(sets.iter().filter(|s| s.in_part[k]).count(), 1);
             }
-            let pixels: u64 = sets.iter().map(PixelSet::pixels).sum();
+            let pixels: u64 = sets.iter().map(pixel_count).sum();
             assert_eq!(pixels, 1080 * 700);
         }
         assert!(PixelSet::of_part(window, Part { index: 2, count: 2 }).is_err());

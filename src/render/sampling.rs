@@ -21,8 +21,9 @@ pub fn uniform(seed: u64, x: u32, y: u32, sample: u32, dim: u32) -> f64 {
     (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-/// splitmix64's finaliser: a bijection on u64 with good avalanche.
-fn mix(mut z: u64) -> u64 {
+/// splitmix64's finaliser: a bijection on u64 with good avalanche (also the hash of
+/// `parts`' tile shuffle and `merge`'s digest).
+pub(crate) fn mix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);

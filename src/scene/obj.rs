@@ -890,25 +890,36 @@ fn convert_mtl(
 /// to the MTL, decoded through `textures`. A file that cannot be used, an option other than
 /// `-s` and `-o`, and a map lancer does not apply (`map_bump`, `bump`, `map_Ns`, `disp`,
 /// `decal`, `refl`) are warnings naming the MTL line; the constant colour is used.
-/// The files `texture_maps` will load for `m`, in its order (map_Kd, map_Ka, map_Ks, map_d).
-fn texture_files(m: &tobj::Material, origin: &MtlLines) -> Vec<PathBuf> {
-    let dir = origin
+/// The map statements `texture_maps` applies, in the order it loads them (map_Kd, map_Ka,
+/// map_Ks, map_d): `texture_files` lists the files in the same order.
+fn map_statements(m: &tobj::Material) -> [(&'static str, &Option<String>); 4] {
+    [
+        ("map_Kd", &m.diffuse_texture),
+        ("map_Ka", &m.ambient_texture),
+        ("map_Ks", &m.specular_texture),
+        ("map_d", &m.dissolve_texture),
+    ]
+}
+
+/// The directory an MTL's map files are relative to.
+fn map_dir(origin: &MtlLines) -> PathBuf {
+    origin
         .path
         .parent()
         .map(Path::to_path_buf)
-        .unwrap_or_default();
-    [
-        &m.diffuse_texture,
-        &m.ambient_texture,
-        &m.specular_texture,
-        &m.dissolve_texture,
-    ]
-    .into_iter()
-    .filter_map(|v| {
-        let file = super::texture::parse_map_statement(v.as_deref()?).file;
-        (!file.is_empty()).then(|| dir.join(file))
-    })
-    .collect()
+        .unwrap_or_default()
+}
+
+/// The files `texture_maps` will load for `m`, in its order.
+fn texture_files(m: &tobj::Material, origin: &MtlLines) -> Vec<PathBuf> {
+    let dir = map_dir(origin);
+    map_statements(m)
+        .into_iter()
+        .filter_map(|(_, v)| {
+            let file = super::texture::parse_map_statement(v.as_deref()?).file;
+            (!file.is_empty()).then(|| dir.join(file))
+        })
+        .collect()
 }
 
 fn texture_maps(
@@ -918,11 +929,7 @@ fn texture_maps(
     warnings: &mut Vec<String>,
 ) -> super::texture::MaterialMaps {
     use super::texture::{MapStatement, TextureMap, parse_map_statement};
-    let dir = origin
-        .path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_default();
+    let dir = map_dir(origin);
     let mut map = |key: &str, value: &Option<String>| -> Option<TextureMap> {
         let MapStatement {
             file,
@@ -958,11 +965,16 @@ fn texture_maps(
             }
         }
     };
+    // In statement order, one after the other: warnings and texture indices follow it.
+    let mut loaded = map_statements(m)
+        .into_iter()
+        .map(|(key, value)| map(key, value));
+    let mut next = || loaded.next().flatten();
     let maps = super::texture::MaterialMaps {
-        kd: map("map_Kd", &m.diffuse_texture),
-        ka: map("map_Ka", &m.ambient_texture),
-        ks: map("map_Ks", &m.specular_texture),
-        d: map("map_d", &m.dissolve_texture),
+        kd: next(),
+        ka: next(),
+        ks: next(),
+        d: next(),
     };
     let mut unsupported: Vec<&str> = Vec::new();
     if m.normal_texture.is_some() {

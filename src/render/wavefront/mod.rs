@@ -139,11 +139,18 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
             scratch.background = 0;
             let y0 = window.y + band as u32 * tile;
             let th = (pixels.len() / w as usize) as u32;
-            let mut band_path = vec![0u64; if prep.record_paths { pixels.len() } else { 0 }];
+            let mut band_path = vec![
+                0u64;
+                if prep.selection.record_paths {
+                    pixels.len()
+                } else {
+                    0
+                }
+            ];
             let x_end = window.x + w;
             for x0 in (window.x..x_end).step_by(tile as usize) {
                 let tw = tile.min(x_end - x0);
-                if prep.pixels.as_ref().is_some_and(|p| !p.contains(x0, y0)) {
+                if !prep.selection.contains(x0, y0) {
                     continue;
                 }
                 render_tile::<L>(prep, scratch, x0, y0, tw, th);
@@ -151,7 +158,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
                     let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
                     pixels[dst..dst + tw as usize]
                         .copy_from_slice(&scratch.accum[src..src + tw as usize]);
-                    if prep.record_paths {
+                    if prep.selection.record_paths {
                         band_path[dst..dst + tw as usize]
                             .copy_from_slice(&scratch.path[src..src + tw as usize]);
                     }
@@ -179,7 +186,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
         image,
         rays,
         background_pixels: background,
-        path_signatures: prep.record_paths.then_some(path),
+        path_signatures: prep.selection.record_paths.then_some(path),
         peak_level_rays: peak,
     }
 }
@@ -191,7 +198,7 @@ fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, x0: u32, y0: u32, tw
     let s = &scene.settings;
     begin_tile(sc, (x0, y0, tw, th));
     let max_level = if prep.secondary { s.max_depth } else { 0 };
-    for sample in prep.samples.start..prep.samples.end {
+    for sample in prep.selection.samples.start..prep.selection.samples.end {
         camera_batch::<L>(prep, sc, (x0, y0, tw, th), sample);
         sc.rays.primary += sc.current.len() as u64;
         trace_levels::<L>(prep, sc, max_level);
@@ -222,7 +229,7 @@ pub(super) fn camera_batch<L: Lanes>(
     let s = &scene.settings;
     let n = (tw * th) as usize;
     let eye = scene.camera.eye.as_vec3();
-    let sample_weight = Vec3::splat(1.0 / prep.samples.len() as f32);
+    let sample_weight = Vec3::splat(1.0 / prep.selection.samples.len() as f32);
     sc.current.reset(n, L::N);
     let mut k = 0;
     {

@@ -8,6 +8,7 @@ use super::PacketOptions;
 use crate::accel::cutout::Cutouts;
 use crate::accel::occluders::possible_occluders;
 use crate::accel::{Accel, AccelOptions};
+use crate::render::Selection;
 use crate::render::effects::lobe_norm;
 use crate::render::offset::offset_distance;
 use crate::render::shading::fresnel_normal_f32;
@@ -91,11 +92,8 @@ pub struct Prepared<'s> {
     /// per hit by what the reflection leaves, 1 − F.
     pub(super) fresnel_diffuse: bool,
     pub(super) options: PacketOptions,
-    /// Every pixel's path signature is recorded (`RenderOptions::record_paths`).
-    pub(super) record_paths: bool,
-    /// The tiles to render (`None`: all) and the samples of each pixel.
-    pub(super) pixels: Option<crate::render::parts::PixelSet>,
-    pub(super) samples: crate::render::parts::SampleRange,
+    /// The pixels and samples to render, and whether path signatures are recorded.
+    pub(super) selection: Selection,
 }
 
 /// Point lights that get a tree of their own possible occluders (the first ones of a scene).
@@ -258,28 +256,18 @@ impl<'s> Prepared<'s> {
                 .any(|n| !crate::scene::normals::is_flat(n)),
             textured,
             options,
-            record_paths: false,
-            pixels: None,
-            samples: crate::render::parts::SampleRange {
-                start: 0,
-                end: s.spp,
-            },
+            selection: Selection::all(scene),
         }
     }
 
     /// This preparation rendering `selection`'s pixels and samples, recording path signatures
     /// or not. A part's tiles are rendered as the engine's tiles (the image does not depend
     /// on the tile size).
-    pub fn with_selection(mut self, selection: crate::render::Selection) -> Self {
+    pub fn with_selection(mut self, selection: Selection) -> Self {
         if selection.pixels.is_some() {
             self.options.tile = crate::render::parts::PART_TILE;
         }
-        Prepared {
-            record_paths: selection.record_paths,
-            pixels: selection.pixels,
-            samples: selection.samples,
-            ..self
-        }
+        Prepared { selection, ..self }
     }
 }
 

@@ -162,7 +162,7 @@ fn scattered_chunk<L: Lanes>(
         .count() as u64;
     sc.rays.occlusion += ao_rays;
     sc.rays.shadow += ex.len as u64 - ao_rays;
-    let record = prep.record_paths;
+    let record = prep.selection.record_paths;
     for i in 0..ex.len {
         let px = ex.pixel[i] as usize;
         let blocked = sc.blocked[i] != 0;

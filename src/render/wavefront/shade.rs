@@ -52,7 +52,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
 ) {
     let tris = &prep.accel.tris;
     let background = prep.scene.settings.background;
-    let record = prep.record_paths;
+    let record = prep.selection.record_paths;
     let batch = &sc.current;
     let count = batch.len();
     let sf = &mut sc.surfaces;
@@ -563,7 +563,7 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
         sc.blocked.clear();
         sc.blocked.resize(padded, 0);
     }
-    let record = prep.record_paths;
+    let record = prep.selection.record_paths;
     // Slices bound once: through the structs, every store into `accum` made the compiler
     // reload the other arrays' pointers.
     let (info, blocked, accum) = (&sf.info[..], &sc.blocked[..], &mut sc.accum[..]);
