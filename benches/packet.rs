@@ -94,8 +94,8 @@ fn bench_kernel(c: &mut Criterion) {
     let tri = (0..accel.tris.len())
         .find(|&i| accel.tris.source[i] == 8)
         .expect("back wall");
-    let v = |a: &[Vec<f32>; 3]| Vec3::new(a[0][tri], a[1][tri], a[2][tri]);
-    let (v0, e1, e2) = (v(&accel.tris.v0), v(&accel.tris.e1), v(&accel.tris.e2));
+    let g = &accel.tris.geom[tri];
+    let (v0, e1, e2) = (g.v0(), g.e1(), g.e2());
     let mut g = c.benchmark_group("kernel");
     g.bench_function("mt_8_rays_x_1_triangle_packet", |b| {
         let p = Packet::<f32x8>::load(&rays, 0);

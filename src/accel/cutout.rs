@@ -92,8 +92,8 @@ impl Cutouts {
             out
         };
         let (o, d) = (lanes(o), lanes(d));
-        let at = |a: &[Vec<f32>; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
-        let (v0, e1, e2) = (at(&tris.v0), at(&tris.e1), at(&tris.e2));
+        let g = &tris.geom[i];
+        let (v0, e1, e2) = (g.v0(), g.e1(), g.e2());
         let mut keep = [0.0f32; 16];
         let mut bits = hit.bitmask();
         while bits != 0 {

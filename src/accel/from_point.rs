@@ -52,9 +52,8 @@ fn intersect<L: Lanes>(
     t_max: L,
 ) -> L {
     let tris = &accel.tris;
-    let e1 = Vec3::new(tris.e1[0][i], tris.e1[1][i], tris.e1[2][i]);
-    let e2 = Vec3::new(tris.e2[0][i], tris.e2[1][i], tris.e2[2][i]);
-    let v0 = Vec3::new(tris.v0[0][i], tris.v0[1][i], tris.v0[2][i]);
+    let g = &tris.geom[i];
+    let (e1, e2, v0) = (g.e1(), g.e2(), g.v0());
     let s = p.o - v0;
     let q = s.cross(e1);
     let e2_dot_q = e2.dot(q);
@@ -75,7 +74,7 @@ fn intersect<L: Lanes>(
         .mul_add(splat(q.x), dy.mul_add(splat(q.y), dz * splat(q.z)))
         .flip_signs(det);
     let t = splat(e2_dot_q).flip_signs(det);
-    let tol = splat(tris.edge_tol[i] * s_max);
+    let tol = splat(g.edge_tol * s_max);
     mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(a + tol) & t.gt(t_min * a) & t.lt(t_max * a)
 }
 

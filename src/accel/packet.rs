@@ -92,9 +92,10 @@ pub fn intersect<L: Lanes>(
     mask: L,
     t_limit: L,
 ) -> (L, L) {
-    let e1 = arr3(|k| L::splat(tris.e1[k][i]));
-    let e2 = arr3(|k| L::splat(tris.e2[k][i]));
-    let v0 = arr3(|k| L::splat(tris.v0[k][i]));
+    let g = &tris.geom[i];
+    let e1 = arr3(|k| L::splat(g.e1[k]));
+    let e2 = arr3(|k| L::splat(g.e2[k]));
+    let v0 = arr3(|k| L::splat(g.v0[k]));
     let [dx, dy, dz] = p.d;
     // Fused multiply-adds: fewer instructions and one rounding less per term.
     let dot = |a: [L; 3], b: [L; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
@@ -116,7 +117,7 @@ pub fn intersect<L: Lanes>(
     let v = dot(p.d, [qx, qy, qz]).flip_signs(det);
     let t_scaled = dot(e2, [qx, qy, qz]).flip_signs(det);
     let s_max = s[0].abs().max(s[1].abs()).max(s[2].abs());
-    let tol = L::splat(tris.edge_tol[i]) * s_max;
+    let tol = L::splat(g.edge_tol) * s_max;
     let zero = L::splat(0.0);
     // det = 0 makes `a` zero and `t_limit · a` zero or NaN: `t_scaled < t_limit · a` then fails.
     let hit = mask

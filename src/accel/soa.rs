@@ -1,105 +1,90 @@
-//! Triangles as structure-of-arrays, in BVH leaf order: each coordinate of the first vertex
-//! and of the two edges in its own array, so the leaf loop reads a few contiguous floats per
-//! triangle and broadcasts them to every lane of a packet.
+//! Triangles in BVH leaf order, as parallel arrays: the geometry the kernels read at every
+//! triangle test (first vertex, two edges, edge tolerance) as one 40-byte record per
+//! triangle ([`TriGeom`]), and the data read once per hit (normals, material, source) each in
+//! its own array.
+//!
+//! The packet kernels broadcast one triangle's ten numbers to every lane; read from ten
+//! separate arrays, a leaf of four touched ten cache lines (and paid ten base loads and
+//! bounds checks), read from records it touches three. On the million-triangle sphere,
+//! whose triangles do not fit in the caches, the records rendered 13 % faster (PERF.md,
+//! session 7).
 //!
 //! Two ways in: [`TriangleSoa::gather`] reads a borrowed triangle list in the tree's order
 //! (random reads, on every core); [`TriangleSoa::from_owned`] takes the list by value,
-//! converts it block by block from its end, giving each converted block's memory back, and
-//! then puts the arrays in the tree's order one at a time, so that the list and the arrays
-//! never both exist whole (the peak of a large mesh is then about one copy of it, PERF.md).
+//! converts it block by block from its end, giving each converted block's memory back, puts
+//! each field in the tree's order on its own, and then interleaves the fields into records
+//! from the end, giving the fields' memory back as it goes, so that no two copies of the
+//! mesh ever exist whole (the peak of a large mesh is then about one copy of it, PERF.md).
 
 use glam::Vec3;
 use rayon::prelude::*;
+
+use super::lanes::arr3;
 
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
 pub const EDGE_TOLERANCE_ULPS: f32 = 2.0;
 
+/// What a triangle test reads: the first vertex, the edges e1 = v1 − v0 and e2 = v2 − v0,
+/// and `EDGE_TOLERANCE_ULPS · ε · max(|e1|, |e2|)`, which scaled per ray by |s| / |det|
+/// bounds the rounding error of the f32 barycentrics (see `packet::intersect`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub struct TriGeom {
+    pub v0: [f32; 3],
+    pub e1: [f32; 3],
+    pub e2: [f32; 3],
+    pub edge_tol: f32,
+}
+
+impl TriGeom {
+    pub fn v0(&self) -> Vec3 {
+        Vec3::from(self.v0)
+    }
+
+    pub fn e1(&self) -> Vec3 {
+        Vec3::from(self.e1)
+    }
+
+    pub fn e2(&self) -> Vec3 {
+        Vec3::from(self.e2)
+    }
+}
+
 /// Triangles for the packet kernels. Index `i` here is the `i`-th triangle in leaf order;
 /// `source[i]` is its index in `Scene::triangles`.
 #[derive(Clone, Debug, Default)]
 pub struct TriangleSoa {
-    pub v0: [Vec<f32>; 3],
-    pub e1: [Vec<f32>; 3],
-    pub e2: [Vec<f32>; 3],
+    pub geom: Vec<TriGeom>,
     /// Unit geometric normals ([`TriangleSoa::normal`]), stored only for scenes of at most
     /// [`super::LARGE_SCENE`] triangles (empty arrays otherwise: 12 bytes a triangle only
     /// matter for large meshes).
     pub normal: [Vec<f32>; 3],
-    /// `EDGE_TOLERANCE_ULPS · ε · max(|e1|, |e2|)`: scaled per ray by |s| / |det| it bounds
-    /// the rounding error of the f32 barycentrics (see `packet::intersect`).
-    pub edge_tol: Vec<f32>,
     pub material: Vec<u32>,
     pub source: Vec<u32>,
 }
 
-impl TriangleSoa {
+/// The ten geometry fields of a [`TriangleSoa`] being built, each its own array (v0, e1, e2
+/// by coordinate, then the edge tolerance), and the normals when stored. Once in leaf order
+/// the fields are held reversed (the last triangle first), so that the records can be
+/// written from the front while the fields give their memory back from their ends.
+struct Fields {
+    floats: [Vec<f32>; 10],
+    normal: [Vec<f32>; 3],
+}
+
+impl Fields {
     /// Arrays for `n` triangles (zeroed, so their pages are only touched when written).
-    fn zeroed(n: usize, source: Vec<u32>, material: Vec<u32>) -> Self {
+    fn zeroed(n: usize) -> Self {
         let normals = if n <= super::LARGE_SCENE { n } else { 0 };
-        TriangleSoa {
-            v0: std::array::from_fn(|_| vec![0.0; n]),
-            e1: std::array::from_fn(|_| vec![0.0; n]),
-            e2: std::array::from_fn(|_| vec![0.0; n]),
+        Fields {
+            floats: std::array::from_fn(|_| vec![0.0; n]),
             normal: std::array::from_fn(|_| vec![0.0; normals]),
-            edge_tol: vec![0.0; n],
-            material,
-            source,
         }
     }
 
-    /// The scene's triangles in the order `order` gives (indices into `triangles`), gathered
-    /// on every core straight into the final arrays (each task fills the same range of every
-    /// array, so nothing is copied twice and no array exists twice).
-    pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
-        let material = order.iter().map(|&i| materials[i as usize]).collect();
-        let mut s = Self::zeroed(order.len(), order.to_vec(), material);
-        fill(s.slices(0..order.len()), 0, &|slot| {
-            triangles[order[slot] as usize]
-        });
-        s
-    }
-
-    /// [`TriangleSoa::gather`] of an owned list, with the same result. The list is converted
-    /// in its own order, block by block from its end, each block's memory returned once
-    /// converted (`shrink_to_fit` of a large allocation unmaps its tail); then each array is
-    /// put in `order` (a permutation of the indices) on its own, a gather on every core into
-    /// a new array, so at most one extra array exists at a time.
-    pub fn from_owned(mut triangles: Vec<[Vec3; 3]>, materials: Vec<u32>, order: Vec<u32>) -> Self {
-        let n = order.len();
-        assert!(triangles.len() == n && materials.len() == n);
-        let mut s = Self::zeroed(n, Vec::new(), materials);
-        const BLOCK: usize = 1 << 16;
-        let mut end = n;
-        while end > 0 {
-            let start = end.saturating_sub(BLOCK);
-            let block = &triangles[start..end];
-            fill(s.slices(start..end), 0, &|slot| block[slot]);
-            triangles.truncate(start);
-            triangles.shrink_to_fit();
-            end = start;
-        }
-        drop(triangles);
-        let arrays =
-            s.v0.iter_mut()
-                .chain(&mut s.e1)
-                .chain(&mut s.e2)
-                .chain(&mut s.normal);
-        for a in arrays.chain([&mut s.edge_tol]) {
-            if !a.is_empty() {
-                *a = in_order(a, &order);
-            }
-        }
-        s.material = in_order(&s.material, &order);
-        s.source = order;
-        s
-    }
-
-    /// Mutable views of every per-triangle float array over `range`.
+    /// Mutable views of every array over `range`.
     fn slices(&mut self, range: std::ops::Range<usize>) -> SoaMut<'_> {
-        let [a, b, c] = &mut self.v0;
-        let [d, e, f] = &mut self.e1;
-        let [g, h, i] = &mut self.e2;
         let normal = if self.normal[0].is_empty() {
             None
         } else {
@@ -107,8 +92,102 @@ impl TriangleSoa {
             Some([x, y, z].map(|v| &mut v[range.clone()]))
         };
         SoaMut {
-            floats: [a, b, c, d, e, f, g, h, i, &mut self.edge_tol].map(|v| &mut v[range.clone()]),
+            floats: self.floats.each_mut().map(|v| &mut v[range.clone()]),
             normal,
+        }
+    }
+
+    /// The records of fields held reversed, written from the front in blocks, each block's
+    /// field memory given back once copied (the records' pages become resident only as they
+    /// are written, so the fields shrink as the records grow).
+    fn into_records(mut self) -> Vec<TriGeom> {
+        let n = self.floats[0].len();
+        let mut geom = Vec::with_capacity(n);
+        const BLOCK: usize = 1 << 18;
+        let mut done = 0;
+        while done < n {
+            // The next records are the fields' last `len` entries, read backwards.
+            let len = BLOCK.min(n - done);
+            let tail: [&[f32]; 10] = self.floats.each_ref().map(|a| &a[a.len() - len..]);
+            geom.par_extend((0..len).into_par_iter().rev().map(|j| TriGeom {
+                v0: [tail[0][j], tail[1][j], tail[2][j]],
+                e1: [tail[3][j], tail[4][j], tail[5][j]],
+                e2: [tail[6][j], tail[7][j], tail[8][j]],
+                edge_tol: tail[9][j],
+            }));
+            for a in self.floats.iter_mut() {
+                a.truncate(a.len() - len);
+                a.shrink_to_fit();
+            }
+            done += len;
+        }
+        geom
+    }
+}
+
+impl TriangleSoa {
+    /// The scene's triangles in the order `order` gives (indices into `triangles`), gathered
+    /// on every core straight into the final arrays.
+    pub fn gather(triangles: &[[Vec3; 3]], materials: &[u32], order: &[u32]) -> Self {
+        let material = order.iter().map(|&i| materials[i as usize]).collect();
+        let geom: Vec<TriGeom> = order
+            .par_iter()
+            .map(|&i| geometry(triangles[i as usize]))
+            .collect();
+        let normal = if order.len() <= super::LARGE_SCENE {
+            let n: Vec<Vec3> = geom.iter().map(|g| edge_normal(g.e1(), g.e2())).collect();
+            arr3(|k| n.iter().map(|v| v[k]).collect())
+        } else {
+            Default::default()
+        };
+        TriangleSoa {
+            geom,
+            normal,
+            material,
+            source: order.to_vec(),
+        }
+    }
+
+    /// [`TriangleSoa::gather`] of an owned list, with the same result. The list is converted
+    /// in its own order, block by block from its end, each block's memory returned once
+    /// converted (`shrink_to_fit` of a large allocation unmaps its tail); then each field is
+    /// put in `order` (a permutation of the indices) on its own, a gather on every core into
+    /// a new array, so at most one extra field exists at a time; then the fields become the
+    /// records (`Fields::into_records`, which also gives their memory back as it goes).
+    pub fn from_owned(mut triangles: Vec<[Vec3; 3]>, materials: Vec<u32>, order: Vec<u32>) -> Self {
+        let n = order.len();
+        assert!(triangles.len() == n && materials.len() == n);
+        let mut fields = Fields::zeroed(n);
+        const BLOCK: usize = 1 << 16;
+        let mut end = n;
+        while end > 0 {
+            let start = end.saturating_sub(BLOCK);
+            let block = &triangles[start..end];
+            fill(fields.slices(start..end), 0, &|slot| block[slot]);
+            triangles.truncate(start);
+            triangles.shrink_to_fit();
+            end = start;
+        }
+        drop(triangles);
+        // The geometry fields in reversed leaf order (see `Fields`), the normals in leaf order.
+        for a in fields.floats.iter_mut() {
+            *a = (0..n)
+                .into_par_iter()
+                .map(|j| a[order[n - 1 - j] as usize])
+                .collect();
+        }
+        for a in fields.normal.iter_mut().filter(|a| !a.is_empty()) {
+            *a = in_order(a, &order);
+        }
+        let material = in_order(&materials, &order);
+        drop(materials);
+        let normal = std::mem::take(&mut fields.normal);
+        let geom = fields.into_records();
+        TriangleSoa {
+            geom,
+            normal,
+            material,
+            source: order,
         }
     }
 
@@ -131,15 +210,14 @@ impl TriangleSoa {
         if !self.normal[0].is_empty() {
             return Vec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i]);
         }
-        let e1 = Vec3::new(self.e1[0][i], self.e1[1][i], self.e1[2][i]);
-        let e2 = Vec3::new(self.e2[0][i], self.e2[1][i], self.e2[2][i]);
-        e1.cross(e2).normalize_or_zero()
+        let g = &self.geom[i];
+        g.e1().cross(g.e2()).normalize_or_zero()
     }
 
     /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
     pub fn bytes(&self) -> usize {
-        let floats = 10 + if self.normal[0].is_empty() { 0 } else { 3 };
-        self.len() * (floats * 4 + 2 * 4)
+        let normals = if self.normal[0].is_empty() { 0 } else { 3 * 4 };
+        self.len() * (std::mem::size_of::<TriGeom>() + normals + 2 * 4)
     }
 }
 
@@ -157,8 +235,7 @@ fn in_order<T: Copy + Send + Sync>(a: &[T], order: &[u32]) -> Vec<T> {
     order.par_iter().map(|&j| a[j as usize]).collect()
 }
 
-/// The float arrays of a [`TriangleSoa`] (v0, e1, e2 by coordinate, then the edge tolerance;
-/// the normals when stored) over one range of triangles.
+/// The field arrays of a [`Fields`] over one range of triangles.
 struct SoaMut<'a> {
     floats: [&'a mut [f32]; 10],
     normal: Option<[&'a mut [f32]; 3]>,
@@ -219,22 +296,32 @@ fn fill(dst: SoaMut<'_>, first: usize, triangle: &(dyn Fn(usize) -> [Vec3; 3] + 
     }
     let SoaMut { floats, mut normal } = dst;
     for slot in 0..n {
-        let [a, b, c] = triangle(first + slot);
-        // Edges in f64 then rounded once: the same inputs the reference rounds nowhere.
-        let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
-        let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
+        let g = geometry(triangle(first + slot));
         for k in 0..3 {
-            floats[k][slot] = a[k];
-            floats[3 + k][slot] = e1[k];
-            floats[6 + k][slot] = e2[k];
+            floats[k][slot] = g.v0[k];
+            floats[3 + k][slot] = g.e1[k];
+            floats[6 + k][slot] = g.e2[k];
         }
-        floats[9][slot] = EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length());
+        floats[9][slot] = g.edge_tol;
         if let Some(nrm) = normal.as_mut() {
-            let v = edge_normal(e1, e2);
+            let v = edge_normal(g.e1(), g.e2());
             for k in 0..3 {
                 nrm[k][slot] = v[k];
             }
         }
+    }
+}
+
+/// A triangle's record: the edges computed in f64 and rounded once (the same inputs the
+/// reference rounds nowhere), and their tolerance.
+fn geometry([a, b, c]: [Vec3; 3]) -> TriGeom {
+    let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+    let (e1, e2) = ((b64 - a64).as_vec3(), (c64 - a64).as_vec3());
+    TriGeom {
+        v0: a.into(),
+        e1: e1.into(),
+        e2: e2.into(),
+        edge_tol: EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length()),
     }
 }
 
@@ -268,11 +355,8 @@ mod tests {
             assert!(check.iter().enumerate().all(|(i, &v)| i as u32 == v));
             let a = TriangleSoa::gather(&triangles, &materials, &order);
             let b = TriangleSoa::from_owned(triangles.clone(), materials.clone(), order.clone());
-            assert_eq!(a.v0, b.v0);
-            assert_eq!(a.e1, b.e1);
-            assert_eq!(a.e2, b.e2);
+            assert_eq!(a.geom, b.geom);
             assert_eq!(a.normal, b.normal);
-            assert_eq!(a.edge_tol, b.edge_tol);
             assert_eq!(a.material, b.material);
             assert_eq!(a.source, b.source);
             assert_eq!(a.normal[0].is_empty(), n > super::super::LARGE_SCENE);
@@ -289,6 +373,10 @@ mod tests {
                     assert_eq!(a.normal(i), exact);
                 }
                 assert_eq!(a.material[i], materials[order[i] as usize]);
+                let g = a.geom[i];
+                assert_eq!((g.v0(), g.e1(), g.e2()), (p, e1, e2));
+                let tol = EDGE_TOLERANCE_ULPS * f32::EPSILON * e1.length().max(e2.length());
+                assert_eq!(g.edge_tol, tol);
             }
         }
     }

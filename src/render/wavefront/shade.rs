@@ -115,10 +115,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                     && m.kind != MaterialKind::Constant
                     && !crate::scene::normals::is_flat(&corner_normals[source]);
                 if textured || normals {
+                    let geom = &tris.geom[t];
                     for k in 0..3 {
-                        gs[ATTR_V0 + k][lane] = tris.v0[k][t];
-                        gs[ATTR_V0 + 3 + k][lane] = tris.e1[k][t];
-                        gs[ATTR_V0 + 6 + k][lane] = tris.e2[k][t];
+                        gs[ATTR_V0 + k][lane] = geom.v0[k];
+                        gs[ATTR_V0 + 3 + k][lane] = geom.e1[k];
+                        gs[ATTR_V0 + 6 + k][lane] = geom.e2[k];
                     }
                 }
                 if textured {
