@@ -6,15 +6,16 @@
 //! The packet kernels broadcast one triangle's ten numbers to every lane; read from ten
 //! separate arrays, a leaf of four touched ten cache lines (and paid ten base loads and
 //! bounds checks), read from records it touches three. On the million-triangle sphere,
-//! whose triangles do not fit in the caches, the records rendered 13 % faster (PERF.md,
-//! session 7).
+//! whose triangles do not fit in the caches, the records rendered 9-13 % faster, and the
+//! seed room takes 2 % fewer instructions (PERF.md, session 7).
 //!
 //! Two ways in: [`TriangleSoa::gather`] reads a borrowed triangle list in the tree's order
 //! (random reads, on every core); [`TriangleSoa::from_owned`] takes the list by value,
 //! converts it block by block from its end, giving each converted block's memory back, puts
-//! each field in the tree's order on its own, and then interleaves the fields into records
-//! from the end, giving the fields' memory back as it goes, so that no two copies of the
-//! mesh ever exist whole (the peak of a large mesh is then about one copy of it, PERF.md).
+//! each field in the tree's order (reversed) on its own, and then interleaves the fields into
+//! records from the front, reading the fields from their ends and giving their memory back
+//! as it goes, so that no two copies of the mesh ever exist whole (the peak of a large mesh
+//! is then about one copy of it, PERF.md).
 
 use glam::Vec3;
 use rayon::prelude::*;
