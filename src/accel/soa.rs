@@ -22,6 +22,9 @@ use rayon::prelude::*;
 
 use super::lanes::arr3;
 
+/// Triangles converted between two returns of memory (`from_owned`, `Fields::into_records`).
+const BLOCK: usize = 1 << 16;
+
 /// How many f32 epsilons of rounding the packet kernel's edge tests allow for (see
 /// `packet::intersect`).
 pub const EDGE_TOLERANCE_ULPS: f32 = 2.0;
@@ -104,7 +107,6 @@ impl Fields {
     fn into_records(mut self) -> Vec<TriGeom> {
         let n = self.floats[0].len();
         let mut geom = Vec::with_capacity(n);
-        const BLOCK: usize = 1 << 18;
         let mut done = 0;
         while done < n {
             // The next records are the fields' last `len` entries, read backwards.
@@ -159,7 +161,6 @@ impl TriangleSoa {
         let n = order.len();
         assert!(triangles.len() == n && materials.len() == n);
         let mut fields = Fields::zeroed(n);
-        const BLOCK: usize = 1 << 16;
         let mut end = n;
         while end > 0 {
             let start = end.saturating_sub(BLOCK);
@@ -172,10 +173,7 @@ impl TriangleSoa {
         drop(triangles);
         // The geometry fields in reversed leaf order (see `Fields`), the normals in leaf order.
         for a in fields.floats.iter_mut() {
-            *a = (0..n)
-                .into_par_iter()
-                .map(|j| a[order[n - 1 - j] as usize])
-                .collect();
+            *a = order.par_iter().rev().map(|&j| a[j as usize]).collect();
         }
         for a in fields.normal.iter_mut().filter(|a| !a.is_empty()) {
             *a = in_order(a, &order);
