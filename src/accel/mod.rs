@@ -15,6 +15,7 @@ pub mod lanes;
 pub mod occluders;
 pub mod packet;
 pub mod soa;
+pub mod solids;
 
 use glam::Vec3;
 use rayon::prelude::*;

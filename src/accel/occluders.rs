@@ -19,27 +19,45 @@
 //! for points that lie on the plane: a point behind T's plane by less than that could be
 //! blocked by T only along a segment crossing the plane within 1e-12/|cos θ| of its end,
 //! which the trim (64 f32 ULPs, ~4e-6 of the magnitude) excludes unless |cos θ| < 3e-7.
+//!
+//! Second, the far sides of closed convex solids (`solids`): a shadow ray that crosses a
+//! triangle of a solid whose plane has the light behind it entered the solid earlier through
+//! one whose plane has the light in front, so the far sides go too, when the light is outside
+//! the solid by more than the trim (every one of its planes farther from the light than the
+//! offset bound, so that the entering crossing lies inside the tested segment). The cubes of
+//! the seed room lose about half their triangles per light.
 
 use glam::{DVec3, Vec3};
+
+use super::solids::ConvexSolid;
 
 /// Largest scene whose triangles are checked (the test is pairwise).
 pub const MAX_CHECKED: usize = 2048;
 
 /// The indices of the triangles that may block a shadow ray from `light` to some surface of
 /// the scene, or `None` if the scene is too large to check. `offset_bound` bounds how far a
-/// shadow ray's surface end is moved off its surface, `magnitude` the largest coordinate
-/// involved (triangles, light, camera).
+/// shadow ray's surface end is moved off its surface (and both trims), `magnitude` the largest
+/// coordinate involved (triangles, light, camera); `solids` are the scene's closed convex
+/// solids (`solids::convex_solids`), found within `solid_tol` of convex.
 pub fn possible_occluders(
     triangles: &[[Vec3; 3]],
     light: Vec3,
     offset_bound: f64,
     magnitude: f64,
+    solids: &[ConvexSolid],
+    solid_tol: f64,
 ) -> Option<Vec<u32>> {
     if triangles.len() > MAX_CHECKED {
         return None;
     }
     let tol = 1e-12 * magnitude.max(f64::MIN_POSITIVE);
     let light = light.as_dvec3();
+    let far_side = far_sides(
+        triangles.len(),
+        light,
+        solids,
+        offset_bound + solid_tol + tol,
+    );
     // Per triangle: first vertex, unit normal oriented towards the light (zero when the light
     // lies in the plane or the triangle has no area), all three vertices.
     let planes: Vec<(DVec3, DVec3, [DVec3; 3])> = triangles
@@ -78,10 +96,27 @@ pub fn possible_occluders(
         planes
             .iter()
             .enumerate()
-            .filter(|(_, p)| blocks(p))
+            .filter(|&(i, p)| !far_side[i] && blocks(p))
             .map(|(i, _)| i as u32)
             .collect(),
     )
+}
+
+/// Per triangle: whether it is on the far side of a solid that `light` is outside of by more
+/// than `margin` from every one of the solid's planes (the light behind its plane).
+fn far_sides(n: usize, light: DVec3, solids: &[ConvexSolid], margin: f64) -> Vec<bool> {
+    let mut far = vec![false; n];
+    for solid in solids {
+        let clear = solid.distances(light).all(|d| d.abs() > margin);
+        let outside = solid.distances(light).any(|d| d > 0.0);
+        if !(clear && outside) {
+            continue;
+        }
+        for (&i, d) in solid.triangles.iter().zip(solid.distances(light)) {
+            far[i as usize] = d < 0.0;
+        }
+    }
+    far
 }
 
 #[cfg(test)]
@@ -140,7 +175,8 @@ mod tests {
     #[test]
     fn walls_of_a_room_lit_from_inside_never_block() {
         let tris = room_with_block();
-        let kept = possible_occluders(&tris, Vec3::new(0.3, 3.0, 0.2), 1e-5, 4.0).unwrap();
+        let kept =
+            possible_occluders(&tris, Vec3::new(0.3, 3.0, 0.2), 1e-5, 4.0, &[], 0.0).unwrap();
         // The 8 wall triangles go; the block's top and side stay (they shadow the floor).
         assert_eq!(kept, vec![8, 9, 10, 11]);
     }
@@ -149,7 +185,8 @@ mod tests {
     fn a_light_outside_keeps_the_wall_between() {
         let tris = room_with_block();
         // Beyond the x = 2 wall: that wall (triangles 6, 7) now has the room behind it.
-        let kept = possible_occluders(&tris, Vec3::new(3.0, 2.0, 0.0), 1e-5, 4.0).unwrap();
+        let kept =
+            possible_occluders(&tris, Vec3::new(3.0, 2.0, 0.0), 1e-5, 4.0, &[], 0.0).unwrap();
         assert!(kept.contains(&6) && kept.contains(&7), "{kept:?}");
         assert!(!kept.contains(&4) && !kept.contains(&0), "{kept:?}");
     }
@@ -158,7 +195,8 @@ mod tests {
     fn a_light_in_a_plane_keeps_that_plane() {
         let tris = room_with_block();
         // On the block's top plane y = 1: the top cannot be decided, so it stays.
-        let kept = possible_occluders(&tris, Vec3::new(1.0, 1.0, 1.0), 1e-5, 4.0).unwrap();
+        let kept =
+            possible_occluders(&tris, Vec3::new(1.0, 1.0, 1.0), 1e-5, 4.0, &[], 0.0).unwrap();
         assert!(kept.contains(&8) && kept.contains(&9), "{kept:?}");
     }
 
@@ -180,17 +218,50 @@ mod tests {
         tris.push(lean);
         // Light above the floor, on the x + y < 0 side of the leaning triangle's plane.
         let light = Vec3::new(-3.0, 1.0, 0.0);
-        let kept = possible_occluders(&tris, light, 1e-5, 5.0).unwrap();
+        let kept = possible_occluders(&tris, light, 1e-5, 5.0, &[], 0.0).unwrap();
         assert!(kept.contains(&0) && kept.contains(&1), "{kept:?}");
         // With no offset at all the floor could go.
-        let kept = possible_occluders(&tris, light, 0.0, 5.0).unwrap();
+        let kept = possible_occluders(&tris, light, 0.0, 5.0, &[], 0.0).unwrap();
         assert!(!kept.contains(&0), "{kept:?}");
+    }
+
+    #[test]
+    fn far_sides_of_a_solid_go_when_the_light_is_clear_of_it() {
+        use crate::accel::solids::{convex_solids, tests::cuboid};
+        let mut tris = cuboid(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5));
+        // A floor under the box, so that there is something for it to shadow.
+        tris.extend(quad(
+            Vec3::new(-5., 0., -5.),
+            Vec3::new(-5., 0., 5.),
+            Vec3::new(5., 0., 5.),
+            Vec3::new(5., 0., -5.),
+        ));
+        let solids = convex_solids(&tris, |_| true, 1e-9);
+        assert_eq!(solids.len(), 1);
+        let kept = |light: Vec3, bound: f64| {
+            possible_occluders(&tris, light, bound, 5.0, &solids, 1e-9).unwrap()
+        };
+        // Above and to the side of the box: its top and the x = 0.5 side face the light
+        // (triangles 6, 7 and 2, 3); the floor cannot block a light above it.
+        assert_eq!(kept(Vec3::new(3.0, 4.0, 0.0), 1e-5), vec![2, 3, 6, 7]);
+        // Without the solid every face of the box stays but the bottom (4, 5: in the floor's
+        // plane, with the light above it).
+        let all = possible_occluders(&tris, Vec3::new(3.0, 4.0, 0.0), 1e-5, 5.0, &[], 0.0);
+        let sides_and_top = [0, 1, 2, 3, 6, 7, 8, 9, 10, 11];
+        assert_eq!(all.unwrap(), sides_and_top);
+        // A light within the offset bound of the top's plane, or inside the box: the solid
+        // takes nothing away (an entering crossing could fall in the trimmed end of a ray).
+        for light in [Vec3::new(3.0, 1.0 + 1e-6, 0.0), Vec3::new(0.1, 0.5, 0.1)] {
+            let without = possible_occluders(&tris, light, 1e-5, 5.0, &[], 0.0);
+            assert_eq!(kept(light, 1e-5), without.unwrap(), "{light}");
+        }
+        assert_eq!(kept(Vec3::new(3.0, 1.0 + 1e-6, 0.0), 1e-5), sides_and_top);
     }
 
     #[test]
     fn large_scenes_are_not_checked() {
         let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
         let tris = vec![tri; MAX_CHECKED + 1];
-        assert!(possible_occluders(&tris, Vec3::Z, 1e-5, 1.0).is_none());
+        assert!(possible_occluders(&tris, Vec3::Z, 1e-5, 1.0, &[], 0.0).is_none());
     }
 }

@@ -7,6 +7,7 @@ use glam::Vec3;
 use super::PacketOptions;
 use crate::accel::cutout::Cutouts;
 use crate::accel::occluders::possible_occluders;
+use crate::accel::solids::{ConvexSolid, convex_solids};
 use crate::accel::{Accel, AccelOptions};
 use crate::render::Selection;
 use crate::render::effects::lobe_norm;
@@ -115,6 +116,7 @@ impl ShadowAccel {
         triangles: &[[Vec3; 3]],
         triangle_material: &[u32],
         light: Vec3,
+        solids: &Solids,
         options: AccelOptions,
     ) -> Self {
         if triangles.len() > crate::accel::occluders::MAX_CHECKED {
@@ -122,14 +124,16 @@ impl ShadowAccel {
         }
         // Every coordinate a hit point or ray origin is computed from: the offset rule's
         // magnitude is at most this, and the offset at most twice its offset (slack).
-        let magnitude = triangles
-            .iter()
-            .flatten()
-            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
-            .max(light.abs().max_element())
-            .max(scene.camera.eye.abs().max_element() as f32) as f64;
+        let magnitude = (solids.magnitude as f32).max(light.abs().max_element()) as f64;
         let offset_bound = 2.0 * offset_distance(magnitude);
-        let Some(kept) = possible_occluders(triangles, light, offset_bound, magnitude) else {
+        let Some(kept) = possible_occluders(
+            triangles,
+            light,
+            offset_bound,
+            magnitude,
+            &solids.solids,
+            solids.tol,
+        ) else {
             return ShadowAccel::Scene;
         };
         if kept.is_empty() {
@@ -318,16 +322,57 @@ fn shadow_accels(
     materials: &[u32],
     options: PacketOptions,
 ) -> Vec<ShadowAccel> {
+    if scene.lights.is_empty() || triangles.len() > crate::accel::occluders::MAX_CHECKED {
+        return scene.lights.iter().map(|_| ShadowAccel::Scene).collect();
+    }
+    let solids = Solids::new(scene, triangles, materials);
     scene
         .lights
         .iter()
         .enumerate()
         .map(|(i, l)| {
             if i < MAX_OCCLUDER_LIGHTS {
-                ShadowAccel::new(scene, triangles, materials, l.position, options.accel)
+                ShadowAccel::new(
+                    scene,
+                    triangles,
+                    materials,
+                    l.position,
+                    &solids,
+                    options.accel,
+                )
             } else {
                 ShadowAccel::Scene
             }
         })
         .collect()
+}
+
+/// What the occluder analysis of every light shares: the scene's largest coordinate (the
+/// triangles' and the camera's) and its closed convex solids.
+pub(super) struct Solids {
+    magnitude: f64,
+    solids: Vec<ConvexSolid>,
+    /// How far from convex a solid may be: 16 f32 ULPs of the magnitude, well above the
+    /// rounding that puts the fourth corner of a rotated cube's face off its partner's plane
+    /// (measured below 1e-7 of the magnitude on the seed room's cubes).
+    tol: f64,
+}
+
+impl Solids {
+    fn new(scene: &Scene, triangles: &[[Vec3; 3]], materials: &[u32]) -> Self {
+        let magnitude = triangles
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
+            .max(scene.camera.eye.abs().max_element() as f32) as f64;
+        let tol = 16.0 * f32::EPSILON as f64 * magnitude.max(f64::MIN_POSITIVE);
+        // A cut-out triangle lets rays through its holes: not part of any solid.
+        let opaque = |i: usize| scene.materials[materials[i] as usize].maps.d.is_none();
+        let solids = convex_solids(triangles, opaque, tol);
+        Solids {
+            magnitude,
+            solids,
+            tol,
+        }
+    }
 }
