@@ -44,18 +44,24 @@ fn build() -> Table {
     }
     let mut base = vec![0u8; ONE_BUCKET];
     let mut next = vec![f32::INFINITY; ONE_BUCKET];
+    // One walk up the sorted steps: `level` is the encoding of the bucket's first value (the
+    // number of steps at or below it); the steps after it up to the bucket's last value are
+    // the ones inside.
+    let mut level = 0usize;
     for b in 0..ONE_BUCKET {
         let first = f32::from_bits((b as u32) << 16);
         let last = f32::from_bits(((b as u32) << 16) | 0xffff);
-        let level = encode_srgb8(first);
-        base[b] = level;
-        let inside = steps[level as usize + 1..]
+        while level < 255 && steps[level + 1] <= first {
+            level += 1;
+        }
+        base[b] = level as u8;
+        let inside = steps[level + 1..]
             .iter()
-            .filter(|&&s| s > first && s <= last)
+            .take_while(|&&s| s <= last)
             .count();
         match inside {
             0 => {}
-            1 => next[b] = steps[level as usize + 1],
+            1 => next[b] = steps[level + 1],
             _ => next[b] = f32::NAN,
         }
     }
