@@ -176,11 +176,20 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
     blocked: &mut [u8],
     stack: &mut S,
 ) {
-    for start in (0..rays.len()).step_by(L::N) {
-        let d = arr3(|k| L::load(&rays.d[k][start..]));
+    // Blocks of one packet, cut to the batch's packets (`Lanes::blocks`).
+    let len = rays.len();
+    let padded = len.next_multiple_of(L::N);
+    let d_blocks = arr3(|k| L::blocks(&rays.d[k][..padded]));
+    let (t_max_blocks, t_min_blocks) = (
+        L::blocks(&rays.t_max[..padded]),
+        L::blocks(&t_min[..padded]),
+    );
+    let out = blocked[..padded].chunks_exact_mut(L::N);
+    for (c, out) in (0..padded / L::N).zip(out) {
+        let d = arr3(|k| L::load_block(&d_blocks[k][c]));
         let inv_d = safe_inverse(d);
-        let t_max = L::load(&rays.t_max[start..]);
-        let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
+        let t_max = L::load_block(&t_max_blocks[c]);
+        let live = L::first_lanes((len - c * L::N).min(L::N));
         let active = live & t_max.gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
         let p = FromPoint {
@@ -196,7 +205,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
             let mut q = OccludedFrom::<L, CUT> {
                 p: &p,
                 accel,
-                t_min: L::load(&t_min[start..]),
+                t_min: L::load_block(&t_min_blocks[c]),
                 t_max,
                 remaining: p.active,
                 blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
@@ -204,7 +213,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
             traverse(accel, &mut q, stack);
             q.blocked.bitmask()
         };
-        for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
+        for (lane, b) in out.iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
         }
     }

@@ -31,6 +31,16 @@ pub trait Lanes:
     + Sync
 {
     const N: usize;
+    /// `N` floats in memory: one packet's lanes of an array.
+    type Block: Copy + Send + Sync;
+    /// `s` as whole blocks (a tail shorter than `N` is left out). A loop over packets indexes
+    /// blocks: one bounds check per array, which the compiler drops when the loop runs to a
+    /// length it has compared, instead of two per load (`&s[start..]`, then `[..N]`).
+    fn blocks(s: &[f32]) -> &[Self::Block];
+    /// [`Lanes::blocks`], to write.
+    fn blocks_mut(s: &mut [f32]) -> &mut [Self::Block];
+    fn load_block(b: &Self::Block) -> Self;
+    fn store_block(self, b: &mut Self::Block);
     fn splat(x: f32) -> Self;
     /// A lane holding these raw bits (a triangle id, say).
     fn splat_bits(bits: u32) -> Self;
@@ -74,6 +84,23 @@ macro_rules! impl_lanes {
     ($t:ty, $u:ty, $n:expr) => {
         impl Lanes for $t {
             const N: usize = $n;
+            type Block = [f32; $n];
+            #[inline(always)]
+            fn blocks(s: &[f32]) -> &[[f32; $n]] {
+                s.as_chunks::<$n>().0
+            }
+            #[inline(always)]
+            fn blocks_mut(s: &mut [f32]) -> &mut [[f32; $n]] {
+                s.as_chunks_mut::<$n>().0
+            }
+            #[inline(always)]
+            fn load_block(b: &[f32; $n]) -> Self {
+                <$t>::from(*b)
+            }
+            #[inline(always)]
+            fn store_block(self, b: &mut [f32; $n]) {
+                *b = self.to_array();
+            }
             #[inline(always)]
             fn splat(x: f32) -> Self {
                 <$t>::splat(x)
@@ -222,6 +249,16 @@ mod tests {
             .store_bits(&mut bits);
         assert_eq!(&bits[..3], &[7, 7, u32::MAX]);
         assert_eq!(L::first_lanes(3).bitmask(), 0b111);
+        // Blocks: whole packets of an array, the tail left out.
+        let long: Vec<f32> = (0..2 * L::N + 1).map(|i| i as f32).collect();
+        let blocks = L::blocks(&long);
+        assert_eq!(blocks.len(), 2);
+        let mut second = vec![0.0; L::N];
+        L::load_block(&blocks[1]).store(&mut second);
+        assert_eq!(second[0], L::N as f32);
+        let mut copy = vec![0.0f32; 2 * L::N];
+        L::splat(3.0).store_block(&mut L::blocks_mut(&mut copy)[1]);
+        assert_eq!((copy[L::N - 1], copy[L::N]), (0.0, 3.0));
         let mut pw = vec![0.0; L::N];
         L::splat(-5.5).exponent_power().store(&mut pw);
         assert_eq!(pw[0], 4.0);

@@ -56,9 +56,17 @@ impl<L: Lanes> Packet<L> {
     pub fn load(rays: &RaySoa, start: usize) -> Self {
         let o = arr3(|k| L::load(&rays.o[k][start..]));
         let d = arr3(|k| L::load(&rays.d[k][start..]));
+        let t_max = L::load(&rays.t_max[start..]);
+        Self::from_lanes(o, d, t_max, rays.len().saturating_sub(start).min(L::N))
+    }
+
+    /// A packet of `live` rays (the first lanes; the others are padding) from their lanes;
+    /// lanes with `t_max <= 0` are inactive too.
+    #[inline(always)]
+    pub fn from_lanes(o: [L; 3], d: [L; 3], t_max: L, live: usize) -> Self {
         let inv_d = safe_inverse(d);
-        let live = L::first_lanes(rays.len().saturating_sub(start).min(L::N));
-        let active = live & L::load(&rays.t_max[start..]).gt(L::splat(0.0));
+        let live = L::first_lanes(live);
+        let active = live & t_max.gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
         let positive = arr3(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1);
         Packet {
@@ -141,9 +149,15 @@ pub trait NodeStack {
 /// Deepest tree the fixed-size stack serves: traversal holds at most one entry per level.
 pub const ARRAY_STACK_DEPTH: usize = 126;
 
+/// Entries of the fixed-size stack: a power of two above `ARRAY_STACK_DEPTH + 1`, so that an
+/// index masked with `ARRAY_STACK_LEN - 1` needs no bounds check (the mask changes nothing
+/// while the tree is no deeper than `ARRAY_STACK_DEPTH`, which `ArrayStack`'s users check).
+const ARRAY_STACK_LEN: usize = 128;
+const _: () = assert!(ARRAY_STACK_LEN.is_power_of_two() && ARRAY_STACK_LEN > ARRAY_STACK_DEPTH + 1);
+
 /// A fixed-size stack on the call stack.
 pub struct ArrayStack {
-    items: [u32; ARRAY_STACK_DEPTH + 2],
+    items: [u32; ARRAY_STACK_LEN],
     len: usize,
 }
 
@@ -151,7 +165,7 @@ impl ArrayStack {
     #[inline(always)]
     pub fn new() -> Self {
         ArrayStack {
-            items: [0; ARRAY_STACK_DEPTH + 2],
+            items: [0; ARRAY_STACK_LEN],
             len: 0,
         }
     }
@@ -170,7 +184,7 @@ impl NodeStack for ArrayStack {
     }
     #[inline(always)]
     fn push(&mut self, node: u32) {
-        self.items[self.len] = node;
+        self.items[self.len & (ARRAY_STACK_LEN - 1)] = node;
         self.len += 1;
     }
     #[inline(always)]
@@ -179,7 +193,7 @@ impl NodeStack for ArrayStack {
             return None;
         }
         self.len -= 1;
-        Some(self.items[self.len])
+        Some(self.items[self.len & (ARRAY_STACK_LEN - 1)])
     }
 }
 
@@ -428,18 +442,34 @@ fn closest_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     hits: &mut HitSoa,
     stack: &mut S,
 ) {
-    for start in (0..rays.len()).step_by(L::N) {
-        let p = Packet::<L>::load(rays, start);
+    // Blocks of one packet, cut to the batch's packets (one bounds check each, dropped by
+    // the loop's range: `Lanes::blocks`).
+    let len = rays.len();
+    let padded = len.next_multiple_of(L::N);
+    let packets = padded / L::N;
+    let o = arr3(|k| L::blocks(&rays.o[k][..padded]));
+    let d = arr3(|k| L::blocks(&rays.d[k][..padded]));
+    let t_max = L::blocks(&rays.t_max[..padded]);
+    let t_out = L::blocks_mut(&mut hits.t[..padded]);
+    let tri_out = hits.tri[..padded].chunks_exact_mut(L::N);
+    for ((c, t_out), tri_out) in (0..packets).zip(t_out).zip(tri_out) {
+        let t_max = L::load_block(&t_max[c]);
+        let p = Packet::<L>::from_lanes(
+            arr3(|k| L::load_block(&o[k][c])),
+            arr3(|k| L::load_block(&d[k][c])),
+            t_max,
+            (len - c * L::N).min(L::N),
+        );
         let mut q = Closest::<L, CUT> {
             p: &p,
             tris: &accel.tris,
             cut: accel.cutouts.as_deref(),
-            t_best: L::load(&rays.t_max[start..]),
+            t_best: t_max,
             id_best: L::splat_bits(NO_HIT),
         };
         traverse(accel, &mut q, stack);
-        q.t_best.store(&mut hits.t[start..]);
-        q.id_best.store_bits(&mut hits.tri[start..]);
+        q.t_best.store_block(t_out);
+        q.id_best.store_bits(tri_out);
     }
 }
 
@@ -450,9 +480,21 @@ fn occluded_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     blocked: &mut [u8],
     stack: &mut S,
 ) {
-    for start in (0..rays.len()).step_by(L::N) {
-        let p = Packet::<L>::load(rays, start);
-        let t_max = L::load(&rays.t_max[start..]);
+    // Blocks of one packet, cut to the batch's packets (`Lanes::blocks`).
+    let len = rays.len();
+    let padded = len.next_multiple_of(L::N);
+    let o = arr3(|k| L::blocks(&rays.o[k][..padded]));
+    let d = arr3(|k| L::blocks(&rays.d[k][..padded]));
+    let t_max_blocks = L::blocks(&rays.t_max[..padded]);
+    let out = blocked[..padded].chunks_exact_mut(L::N);
+    for (c, out) in (0..padded / L::N).zip(out) {
+        let t_max = L::load_block(&t_max_blocks[c]);
+        let p = Packet::<L>::from_lanes(
+            arr3(|k| L::load_block(&o[k][c])),
+            arr3(|k| L::load_block(&d[k][c])),
+            t_max,
+            (len - c * L::N).min(L::N),
+        );
         let mut q = Occluded::<L, CUT> {
             p: &p,
             tris: &accel.tris,
@@ -463,7 +505,7 @@ fn occluded_batch<L: Lanes, S: NodeStack, const CUT: bool>(
         };
         traverse(accel, &mut q, stack);
         let bits = q.blocked.bitmask();
-        for (lane, b) in blocked[start..start + L::N].iter_mut().enumerate() {
+        for (lane, b) in out.iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
         }
     }

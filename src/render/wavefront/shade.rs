@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo};
+use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
 use super::prepare::{Prepared, ShadowAccel};
 use super::sampled::EMITTER_HIT;
 use crate::accel::from_point::trace_occluded_from;
@@ -59,27 +59,47 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     let accum = &mut sc.accum[..];
     let smooth = SMOOTH;
     sf.reset(count, L::N, smooth, TEXTURED);
-    // Every array as a slice bound once: reached through the structs, each store made the
-    // compiler reload the other arrays' pointers.
-    let (out_p, out_n, out_d) = (slices(&mut sf.p), slices(&mut sf.n), slices(&mut sf.d));
-    let (out_ng, out_shadow_p) = (slices(&mut sf.ng), slices(&mut sf.shadow_p));
+    // Every array bound once (reached through the structs, each store made the compiler
+    // reload the other arrays' pointers), the SIMD ones as blocks of one packet cut to the
+    // batch's packets (one bounds check each, dropped by the loop's range: `Lanes::blocks`).
+    let padded = count.next_multiple_of(L::N);
+    let (out_p, out_n) = (
+        blocks_each_mut::<L, _>(&mut sf.p, padded),
+        blocks_each_mut::<L, _>(&mut sf.n, padded),
+    );
+    let out_d = blocks_each_mut::<L, _>(&mut sf.d, padded);
+    // Smooth and textured scenes only: the arrays are sized for them only.
+    let extra = |on: bool| if on { padded } else { 0 };
+    let out_ng = blocks_each_mut::<L, _>(&mut sf.ng, extra(smooth));
+    let out_shadow_p = blocks_each_mut::<L, _>(&mut sf.shadow_p, extra(smooth));
     let (corner_normals, corner_uvs) = (&prep.scene.normals[..], &prep.scene.uvs[..]);
-    let mut out_tint = sf.tint.each_mut().map(|v| &mut v[..]);
+    let mut out_tint = blocks_each_mut::<L, _>(&mut sf.tint, extra(TEXTURED));
     // Smooth and textured scenes, per lane: the `ATTR_` rows.
     let mut gs = [[0.0f32; 16]; ATTR_ROWS];
     // Textured scenes, per lane: the Kd, Ks and Ka texels (1 where untextured), and the
     // material of the textured lanes (constant ones included, which have no surface).
     let mut gt = [[1.0f32; 16]; 9];
     let mut lane_material = [NO_MATERIAL; 16];
-    let (out_kd, out_ks) = (slices(&mut sf.w_kd), slices(&mut sf.w_ks));
-    let (out_offset, out_ns, out_info) = (&mut sf.offset[..], &mut sf.ns[..], &mut sf.info[..]);
-    let (in_info, hit_tri, hit_t) = (&batch.info[..], &sc.hits.tri[..], &sc.hits.t[..]);
+    let (out_kd, out_ks) = (
+        blocks_each_mut::<L, _>(&mut sf.w_kd, padded),
+        blocks_each_mut::<L, _>(&mut sf.w_ks, padded),
+    );
+    let (out_offset, out_ns) = (
+        L::blocks_mut(&mut sf.offset[..padded]),
+        L::blocks_mut(&mut sf.ns[..padded]),
+    );
+    let out_info = &mut sf.info[..];
+    let (in_info, hit_tri) = (&batch.info[..], &sc.hits.tri[..]);
+    let hit_t = L::blocks(&sc.hits.t[..padded]);
+    let in_o = arr3(|k| L::blocks(&batch.rays.o[k][..padded]));
+    let in_d = arr3(|k| L::blocks(&batch.rays.d[k][..padded]));
     let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
     let path_sig = &mut sc.path[..];
     let zero = L::splat(0.0);
     // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
     let mut g = [[0.0f32; 16]; 13];
-    for start in (0..count).step_by(L::N) {
+    for c in 0..padded / L::N {
+        let start = c * L::N;
         let lanes = (count - start).min(L::N);
         for row in g.iter_mut() {
             row[..L::N].fill(0.0);
@@ -162,9 +182,9 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 weight: w,
             };
         }
-        let o = arr3(|k| L::load(&batch.rays.o[k][start..]));
-        let d = arr3(|k| L::load(&batch.rays.d[k][start..]));
-        let t = L::load(&hit_t[start..]);
+        let o = arr3(|k| L::load_block(&in_o[k][c]));
+        let d = arr3(|k| L::load_block(&in_d[k][c]));
+        let t = L::load_block(&hit_t[c]);
         // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
         let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
         let p = arr3(|k| d[k].mul_add(t, o[k]));
@@ -213,14 +233,14 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 }
             }
             for (row, out) in gt.iter().zip(out_tint.iter_mut()) {
-                L::load(row).store(&mut out[start..]);
+                L::load(row).store_block(&mut out[c]);
             }
         }
         let ns = if smooth {
             let (ns, shadow_p) = smooth_lanes::<L>(&gs, b, p, nf);
             for k in 0..3 {
-                nf[k].store(&mut out_ng[k][start..]);
-                shadow_p[k].store(&mut out_shadow_p[k][start..]);
+                nf[k].store_block(&mut out_ng[k][c]);
+                shadow_p[k].store_block(&mut out_shadow_p[k][c]);
             }
             ns
         } else {
@@ -228,14 +248,14 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         };
         for k in 0..3 {
             let w = L::load(&g[10 + k]);
-            p[k].store(&mut out_p[k][start..]);
-            ns[k].store(&mut out_n[k][start..]);
-            d[k].store(&mut out_d[k][start..]);
-            (w * L::load(&g[3 + k])).store(&mut out_kd[k][start..]);
-            (w * L::load(&g[6 + k])).store(&mut out_ks[k][start..]);
+            p[k].store_block(&mut out_p[k][c]);
+            ns[k].store_block(&mut out_n[k][c]);
+            d[k].store_block(&mut out_d[k][c]);
+            (w * L::load(&g[3 + k])).store_block(&mut out_kd[k][c]);
+            (w * L::load(&g[6 + k])).store_block(&mut out_ks[k][c]);
         }
-        offset.store(&mut out_offset[start..]);
-        L::load(&g[9]).store(&mut out_ns[start..]);
+        offset.store_block(&mut out_offset[c]);
+        L::load(&g[9]).store_block(&mut out_ns[c]);
         let mut bits = entering.bitmask();
         while bits != 0 {
             let lane = bits.trailing_zeros() as usize;
@@ -244,21 +264,27 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 out_info[start + lane].entering = true;
             }
         }
-        if prep.fresnel_diffuse {
-            for i in start..start + lanes {
-                let info = out_info[i];
-                if info.material == NO_MATERIAL {
-                    continue;
-                }
-                let m = &prep.materials[info.material as usize];
-                if m.fresnel_diffuse {
-                    let at = |a: &[&mut [f32]; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
-                    let ng = if smooth { at(&out_ng) } else { at(&out_n) };
-                    let keep = m.diffuse_share(at(&out_d), at(&out_n), ng, info.entering);
-                    for k in 0..3 {
-                        out_kd[k][i] *= keep;
-                    }
-                }
+    }
+    if prep.fresnel_diffuse {
+        fresnel_diffuse_shares(prep, sf, count, smooth);
+    }
+}
+
+/// Physical mode: the diffuse weight of each surface whose material loses to its Fresnel
+/// reflection the share the specular layer takes (`ShadeMaterial::diffuse_share`).
+fn fresnel_diffuse_shares(prep: &Prepared, sf: &mut SurfaceSoa, count: usize, smooth: bool) {
+    for i in 0..count {
+        let info = sf.info[i];
+        if info.material == NO_MATERIAL {
+            continue;
+        }
+        let m = &prep.materials[info.material as usize];
+        if m.fresnel_diffuse {
+            let at = |a: &[Vec<f32>; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
+            let ng = if smooth { at(&sf.ng) } else { at(&sf.n) };
+            let keep = m.diffuse_share(at(&sf.d), at(&sf.n), ng, info.entering);
+            for k in 0..3 {
+                sf.w_kd[k][i] *= keep;
             }
         }
     }
@@ -413,9 +439,25 @@ fn smooth_lanes<L: Lanes>(
     (ns, shifted)
 }
 
-/// The three coordinate arrays as slices.
-pub(super) fn slices(a: &mut [Vec<f32>; 3]) -> [&mut [f32]; 3] {
-    a.each_mut().map(|v| &mut v[..])
+/// The first `len` values of `v` as packet blocks.
+#[inline(always)]
+fn blocks_of<L: Lanes>(v: &[f32], len: usize) -> &[L::Block] {
+    L::blocks(&v[..len])
+}
+
+/// The first `len` values of each of `K` arrays as packet blocks, to write.
+#[inline(always)]
+fn blocks_each_mut<L: Lanes, const K: usize>(
+    a: &mut [Vec<f32>; K],
+    len: usize,
+) -> [&mut [L::Block]; K] {
+    a.each_mut().map(|v| L::blocks_mut(&mut v[..len]))
+}
+
+/// The first `len` values of each of three arrays as packet blocks.
+#[inline(always)]
+fn blocks3_of<L: Lanes>(a: &[Vec<f32>; 3], len: usize) -> [&[L::Block]; 3] {
+    arr3(|k| L::blocks(&a[k][..len]))
 }
 
 /// One light, in bulk: for `L` surfaces at a time, the direction to the light, N·L, the
@@ -451,21 +493,21 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     }
     sh.facing.clear();
     sh.facing.resize(padded / L::N, 0);
-    // Slices bound once (see `gather_surfaces`).
-    let (sp, sn, sd) = (
-        sf.p.each_ref().map(|v| &v[..]),
-        sf.n.each_ref().map(|v| &v[..]),
-        sf.d.each_ref().map(|v| &v[..]),
-    );
-    let (s_kd, s_ks) = (
-        sf.w_kd.each_ref().map(|v| &v[..]),
-        sf.w_ks.each_ref().map(|v| &v[..]),
-    );
-    let (s_offset, s_ns) = (&sf.offset[..], &sf.ns[..]);
+    // Every array as blocks of one packet, each cut to the batch's packets: one bounds check
+    // per access, which the loop's range lets the compiler drop (see `Lanes::blocks`).
+    let packets = padded / L::N;
+    let blocks = |v| blocks_of::<L>(v, padded);
+    let blocks3 = |a| blocks3_of::<L>(a, padded);
+    let (sp, sn, sd) = (blocks3(&sf.p), blocks3(&sf.n), blocks3(&sf.d));
+    let (s_kd, s_ks) = (blocks3(&sf.w_kd), blocks3(&sf.w_ks));
+    let (s_offset, s_ns) = (blocks(&sf.offset), blocks(&sf.ns));
     let smooth = SMOOTH;
     let (s_ng, s_shadow_p) = sf.geometric(smooth);
-    let (facing_out, t_min_out) = (&mut sh.facing[..], &mut sh.t_min[..]);
-    let contribution_out = slices(&mut sh.contribution);
+    let (s_ng, s_shadow_p) = (arr3(|k| blocks(s_ng[k])), arr3(|k| blocks(s_shadow_p[k])));
+    let facing_out = &mut sh.facing[..packets];
+    let t_min_out = L::blocks_mut(&mut sh.t_min[..padded]);
+    let [c0, c1, c2] = &mut sh.contribution;
+    let contribution_out = [c0, c1, c2].map(|c| L::blocks_mut(&mut c[..padded]));
     let lp = arr3(|k| L::splat(light.position[k]));
     let intensity = arr3(|k| L::splat(light.color[k]));
     let lp_magnitude = L::splat(light.position.abs().max_element());
@@ -474,9 +516,12 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     let mut cast = 0;
     {
         let rays = sh.rays.slices();
-        for start in (0..count).step_by(L::N) {
-            let p = arr3(|k| L::load(&sp[k][start..]));
-            let n = arr3(|k| L::load(&sn[k][start..]));
+        let [dx, dy, dz] = rays.d;
+        let ray_d = [dx, dy, dz].map(|d| L::blocks_mut(&mut d[..padded]));
+        let ray_t_max = L::blocks_mut(&mut rays.t_max[..padded]);
+        for c in 0..packets {
+            let p = arr3(|k| L::load_block(&sp[k][c]));
+            let n = arr3(|k| L::load_block(&sn[k][c]));
             let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
             let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
             let inv_len = L::splat(1.0) / len2.sqrt();
@@ -490,18 +535,18 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
             let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
             let facing = n_dot_l.gt(zero);
             let bits = facing.bitmask();
-            facing_out[start / L::N] = bits;
+            facing_out[c] = bits;
             if bits == 0 {
-                rays.t_max[start..start + L::N].fill(0.0);
+                zero.store_block(&mut ray_t_max[c]);
                 continue;
             }
             cast += bits.count_ones();
             // Shadow segment: from the light to the offset origin, trimmed at both ends by the
             // offset rule (`offset::shadow_segment`, as the reference's, reversed).
-            let off = L::load(&s_offset[start..]);
+            let off = L::load_block(&s_offset[c]);
             // Smooth: from the terminator-corrected point, off the geometric surface.
             let so = if smooth {
-                arr3(|k| L::load(&s_ng[k][start..]).mul_add(off, L::load(&s_shadow_p[k][start..])))
+                arr3(|k| L::load_block(&s_ng[k][c]).mul_add(off, L::load_block(&s_shadow_p[k][c])))
             } else {
                 arr3(|k| n[k].mul_add(off, p[k]))
             };
@@ -514,13 +559,13 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
                 .max(so[2].abs())
                 .max(lp_magnitude);
             let trim = offset_distance_lanes(magnitude);
-            trim.store(&mut t_min_out[start..]);
+            trim.store_block(&mut t_min_out[c]);
             // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
             // costly power) only where some lane has one: walls of Ks = 0 skip it.
-            let w_ks = arr3(|k| L::load(&s_ks[k][start..]));
+            let w_ks = arr3(|k| L::load_block(&s_ks[k][c]));
             let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
             let spec = if has_highlight.any() {
-                let d = arr3(|k| L::load(&sd[k][start..]));
+                let d = arr3(|k| L::load_block(&sd[k][c]));
                 let two_ndl = n_dot_l + n_dot_l;
                 let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
                 let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
@@ -530,7 +575,7 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
                 // wide's power is wrong for huge exponents (0.3^1e20 = ∞); past 1e9 every
                 // base below 1 gives 0 to f32 (the largest, 1 − 2⁻²⁴, gives e⁻⁶⁰) and 1 gives
                 // 1, so the clamp changes nothing else.
-                let ns = L::load(&s_ns[start..]).min(L::splat(1e9));
+                let ns = L::load_block(&s_ns[c]).min(L::splat(1e9));
                 positive.select(base.powf(ns), zero)
             } else {
                 zero
@@ -538,14 +583,14 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
             // Neither mode weighs the highlight by N·L: Whitted's has no cosine, and physical
             // mode's lobe is a density of directions (`effects::phong_term`).
             for k in 0..3 {
-                let w_kd = L::load(&s_kd[k][start..]);
+                let w_kd = L::load_block(&s_kd[k][c]);
                 let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
-                term.store(&mut contribution_out[k][start..]);
-                (-(t[k] * inv_dist)).store(&mut rays.d[k][start..]);
+                term.store_block(&mut contribution_out[k][c]);
+                (-(t[k] * inv_dist)).store_block(&mut ray_d[k][c]);
             }
             facing
                 .select(dist - trim, zero)
-                .store(&mut rays.t_max[start..]);
+                .store_block(&mut ray_t_max[c]);
         }
     }
     sh.rays.finish(count, L::N);
