@@ -14,6 +14,7 @@ use super::lanes::{Lanes, arr3};
 use super::packet::{
     ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketQuery, safe_inverse, traverse,
 };
+use super::soa::TriGeom;
 use super::{Accel, Node, RaySoa};
 
 /// Rays from one point: per-lane direction and inverse, the active lanes.
@@ -39,20 +40,11 @@ fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active:
     active & t_min.le(t_max * L::splat(BOX_EXIT_SCALE))
 }
 
-/// Möller–Trumbore of triangle `i` for rays from the common origin: lanes of `mask` hitting
+/// Möller–Trumbore of triangle `g` for rays from the common origin: lanes of `mask` hitting
 /// it at `t_min` < t < `t_max`. The same formulas as `packet::intersect` (the scalar parts are
 /// computed once instead of in every lane).
 #[inline(always)]
-fn intersect<L: Lanes>(
-    p: &FromPoint<L>,
-    accel: &Accel,
-    i: usize,
-    mask: L,
-    t_min: L,
-    t_max: L,
-) -> L {
-    let tris = &accel.tris;
-    let g = &tris.geom[i];
+fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: L) -> L {
     let (e1, e2, v0) = (g.e1(), g.e2(), g.v0());
     let s = p.o - v0;
     let q = s.cross(e1);
@@ -103,8 +95,9 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT> {
     #[inline(always)]
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
-        for i in first..first + count {
-            let mut hit = intersect(self.p, self.accel, i, mask, self.t_min, self.t_max);
+        // The leaf's records sliced once: one bounds check per leaf, not per triangle.
+        for (i, g) in (first..).zip(&self.accel.tris.geom[first..first + count]) {
+            let mut hit = intersect(self.p, g, mask, self.t_min, self.t_max);
             if hit.any() {
                 if CUT && let Some(cut) = &self.accel.cutouts {
                     let o = arr3(|k| L::splat(self.p.o[k]));

@@ -16,6 +16,7 @@
 
 use super::cutout::Cutouts;
 use super::lanes::{Lanes, arr3};
+use super::soa::TriGeom;
 use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
 
 /// 1 + 2γ₃ with γₙ = nε/(1 − nε), ε = 2⁻²⁴, rounded up: pbrt's bound on the slab test's
@@ -100,7 +101,12 @@ pub fn intersect<L: Lanes>(
     mask: L,
     t_limit: L,
 ) -> (L, L) {
-    let g = &tris.geom[i];
+    intersect_geom(p, &tris.geom[i], mask, t_limit)
+}
+
+/// [`intersect`] of the triangle record `g`.
+#[inline(always)]
+pub fn intersect_geom<L: Lanes>(p: &Packet<L>, g: &TriGeom, mask: L, t_limit: L) -> (L, L) {
     let e1 = arr3(|k| L::splat(g.e1[k]));
     let e2 = arr3(|k| L::splat(g.e2[k]));
     let v0 = arr3(|k| L::splat(g.v0[k]));
@@ -257,8 +263,11 @@ pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
         return;
     }
     stack.clear();
-    stack.push(0);
-    while let Some(ni) = stack.pop() {
+    // The node to visit next: an entered inner node's nearer child goes straight here and only
+    // the farther one onto the stack (the order of a push of both and a pop, without the
+    // pop).
+    let mut ni = 0u32;
+    loop {
         let node = &accel.nodes[ni as usize];
         let live = q.live();
         let mask = if node.same_box_as_parent {
@@ -268,20 +277,26 @@ pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
         };
         #[cfg(feature = "lane-stats")]
         super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
-        if mask.none() {
-            continue;
-        }
-        if node.count > 0 {
-            q.leaf(node.first as usize, node.count as usize, mask);
-            if q.done() {
-                break;
+        if mask.any() {
+            if node.count > 0 {
+                q.leaf(node.first as usize, node.count as usize, mask);
+                if q.done() {
+                    break;
+                }
+            } else {
+                let (near, far) = if q.first_child_first(node.axis) {
+                    (node.first, node.first + 1)
+                } else {
+                    (node.first + 1, node.first)
+                };
+                stack.push(far);
+                ni = near;
+                continue;
             }
-        } else if q.first_child_first(node.axis) {
-            stack.push(node.first + 1);
-            stack.push(node.first);
-        } else {
-            stack.push(node.first);
-            stack.push(node.first + 1);
+        }
+        match stack.pop() {
+            Some(next) => ni = next,
+            None => break,
         }
     }
 }
@@ -309,8 +324,9 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Closest<'_, L, CUT> {
     }
     #[inline(always)]
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
-        for i in first..first + count {
-            let (mut hit, t) = intersect(self.p, self.tris, i, mask, self.t_best);
+        // The leaf's records sliced once: one bounds check per leaf, not per triangle.
+        for (i, g) in (first..).zip(&self.tris.geom[first..first + count]) {
+            let (mut hit, t) = intersect_geom(self.p, g, mask, self.t_best);
             if hit.any() {
                 if CUT && let Some(cut) = self.cut {
                     hit = cut.keep(self.tris, i, hit, self.p.o, self.p.d);
@@ -356,8 +372,8 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
     #[inline(always)]
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
-        for i in first..first + count {
-            let (mut hit, _) = intersect(self.p, self.tris, i, mask, self.t_max);
+        for (i, g) in (first..).zip(&self.tris.geom[first..first + count]) {
+            let (mut hit, _) = intersect_geom(self.p, g, mask, self.t_max);
             if hit.any() {
                 if CUT && let Some(cut) = self.cut {
                     hit = cut.keep(self.tris, i, hit, self.p.o, self.p.d);
