@@ -576,7 +576,17 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
                 // base below 1 gives 0 to f32 (the largest, 1 − 2⁻²⁴, gives e⁻⁶⁰) and 1 gives
                 // 1, so the clamp changes nothing else.
                 let ns = L::load_block(&s_ns[c]).min(L::splat(1e9));
-                positive.select(base.powf(ns), zero)
+                // The power only where some lane's can show: x^n <= e^(-n (1 - x)) (ln x <=
+                // x - 1), so past n (1 - x) > 104 it is below the least f32 (2^-149 = e^-103.3)
+                // and the power gives exactly 0 anyway. Mirrors (Ns = 500) away from a
+                // light's reflection skip it; the image is bit-identical.
+                let shows =
+                    positive & has_highlight & (ns * (L::splat(1.0) - base)).le(L::splat(104.0));
+                if shows.any() {
+                    positive.select(base.powf(ns), zero)
+                } else {
+                    zero
+                }
             } else {
                 zero
             };
