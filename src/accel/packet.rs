@@ -451,6 +451,49 @@ pub fn trace_occluded<L: Lanes>(accel: &Accel, rays: &RaySoa, blocked: &mut Vec<
     }
 }
 
+/// A batch's rays as blocks of one packet, cut to its packets (one bounds check each, which
+/// a loop over `0..count()` drops: `Lanes::blocks`).
+struct PacketBlocks<'a, L: Lanes> {
+    o: [&'a [L::Block]; 3],
+    d: [&'a [L::Block]; 3],
+    t_max: &'a [L::Block],
+    len: usize,
+    padded: usize,
+}
+
+impl<'a, L: Lanes> PacketBlocks<'a, L> {
+    #[inline(always)]
+    fn new(rays: &'a RaySoa) -> Self {
+        let len = rays.len();
+        let padded = len.next_multiple_of(L::N);
+        PacketBlocks {
+            o: arr3(|k| L::blocks(&rays.o[k][..padded])),
+            d: arr3(|k| L::blocks(&rays.d[k][..padded])),
+            t_max: L::blocks(&rays.t_max[..padded]),
+            len,
+            padded,
+        }
+    }
+
+    #[inline(always)]
+    fn count(&self) -> usize {
+        self.padded / L::N
+    }
+
+    /// Packet `c` and its lanes' `t_max`.
+    #[inline(always)]
+    fn packet(&self, c: usize) -> (Packet<L>, L) {
+        let t_max = L::load_block(&self.t_max[c]);
+        let p = Packet::from_lanes(
+            arr3(|k| L::load_block(&self.o[k][c])),
+            arr3(|k| L::load_block(&self.d[k][c])),
+            t_max,
+            (self.len - c * L::N).min(L::N),
+        );
+        (p, t_max)
+    }
+}
+
 #[inline(always)]
 fn closest_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     accel: &Accel,
@@ -458,24 +501,11 @@ fn closest_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     hits: &mut HitSoa,
     stack: &mut S,
 ) {
-    // Blocks of one packet, cut to the batch's packets (one bounds check each, dropped by
-    // the loop's range: `Lanes::blocks`).
-    let len = rays.len();
-    let padded = len.next_multiple_of(L::N);
-    let packets = padded / L::N;
-    let o = arr3(|k| L::blocks(&rays.o[k][..padded]));
-    let d = arr3(|k| L::blocks(&rays.d[k][..padded]));
-    let t_max = L::blocks(&rays.t_max[..padded]);
-    let t_out = L::blocks_mut(&mut hits.t[..padded]);
-    let tri_out = hits.tri[..padded].chunks_exact_mut(L::N);
-    for ((c, t_out), tri_out) in (0..packets).zip(t_out).zip(tri_out) {
-        let t_max = L::load_block(&t_max[c]);
-        let p = Packet::<L>::from_lanes(
-            arr3(|k| L::load_block(&o[k][c])),
-            arr3(|k| L::load_block(&d[k][c])),
-            t_max,
-            (len - c * L::N).min(L::N),
-        );
+    let packets = PacketBlocks::<L>::new(rays);
+    let t_out = L::blocks_mut(&mut hits.t[..packets.padded]);
+    let tri_out = hits.tri[..packets.padded].chunks_exact_mut(L::N);
+    for ((c, t_out), tri_out) in (0..packets.count()).zip(t_out).zip(tri_out) {
+        let (p, t_max) = packets.packet(c);
         let mut q = Closest::<L, CUT> {
             p: &p,
             tris: &accel.tris,
@@ -496,21 +526,10 @@ fn occluded_batch<L: Lanes, S: NodeStack, const CUT: bool>(
     blocked: &mut [u8],
     stack: &mut S,
 ) {
-    // Blocks of one packet, cut to the batch's packets (`Lanes::blocks`).
-    let len = rays.len();
-    let padded = len.next_multiple_of(L::N);
-    let o = arr3(|k| L::blocks(&rays.o[k][..padded]));
-    let d = arr3(|k| L::blocks(&rays.d[k][..padded]));
-    let t_max_blocks = L::blocks(&rays.t_max[..padded]);
-    let out = blocked[..padded].chunks_exact_mut(L::N);
-    for (c, out) in (0..padded / L::N).zip(out) {
-        let t_max = L::load_block(&t_max_blocks[c]);
-        let p = Packet::<L>::from_lanes(
-            arr3(|k| L::load_block(&o[k][c])),
-            arr3(|k| L::load_block(&d[k][c])),
-            t_max,
-            (len - c * L::N).min(L::N),
-        );
+    let packets = PacketBlocks::<L>::new(rays);
+    let out = blocked[..packets.padded].chunks_exact_mut(L::N);
+    for (c, out) in (0..packets.count()).zip(out) {
+        let (p, t_max) = packets.packet(c);
         let mut q = Occluded::<L, CUT> {
             p: &p,
             tris: &accel.tris,
