@@ -113,6 +113,12 @@ pub fn convex_solids(
 /// `component` as a solid if every one of its vertices lies behind or on (within `tol`) the
 /// plane of every one of its triangles, each of which has an area.
 fn convex(triangles: &[[Vec3; 3]], component: Vec<u32>, tol: f64) -> Option<ConvexSolid> {
+    if !component
+        .iter()
+        .all(|&i| triangles[i as usize].iter().all(|v| v.is_finite()))
+    {
+        return None;
+    }
     let mut planes = Vec::with_capacity(component.len());
     for &i in &component {
         let v = triangles[i as usize].map(|p| p.as_dvec3());
@@ -123,7 +129,11 @@ fn convex(triangles: &[[Vec3; 3]], component: Vec<u32>, tol: f64) -> Option<Conv
         .iter()
         .flat_map(|&i| triangles[i as usize].map(|p| p.as_dvec3()))
         .collect();
-    vertices.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).expect("finite"));
+    vertices.sort_by(|a, b| {
+        (a.x.total_cmp(&b.x))
+            .then(a.y.total_cmp(&b.y))
+            .then(a.z.total_cmp(&b.z))
+    });
     vertices.dedup();
     let convex = planes
         .iter()
@@ -194,6 +204,11 @@ pub(crate) mod tests {
         let m = Vec3::new(0.5, 0.9, 0.5);
         dented.extend([[a, b, m], [b, c, m], [c, d, m], [d, a, m]]);
         assert_eq!(convex_solids(&dented, |_| true, 1e-9).len(), 0);
+        // A non-finite vertex: no solid (and no panic).
+        let mut broken = tris.clone();
+        broken[0][0] = Vec3::new(f32::NAN, 0.0, 0.0);
+        broken[3][1] = Vec3::new(f32::NAN, 0.0, 0.0);
+        assert!(convex_solids(&broken, |_| true, 1e-9).is_empty());
         // The same centre vertex raised: convex again.
         let m = Vec3::new(0.5, 1.1, 0.5);
         dented.truncate(10);
