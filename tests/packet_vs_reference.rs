@@ -209,6 +209,66 @@ fn every_scene_agrees() {
     }
 }
 
+/// Closed boxes on a floor, whose far sides the packet engine leaves out of each light's
+/// occluder tree when the light is clear of them (`accel::solids`): lights beside the boxes,
+/// a hair above one's top (closer to its plane than the offset bound: that box keeps every
+/// face), and inside one (it keeps every face, and everything else is dark to that light).
+#[test]
+fn closed_boxes_shadow_as_in_the_reference() {
+    use common::{camera, cuboid, material, quad, scene, settings};
+    use glam::Vec3;
+    use lancer::scene::{MaterialKind, PointLight};
+    let floor = quad(
+        Vec3::new(-4.0, 0.0, 4.0),
+        Vec3::new(8.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, -8.0),
+    );
+    let grey = Vec3::splat(0.7);
+    let light = |p: [f32; 3]| PointLight {
+        position: Vec3::from(p),
+        color: Vec3::splat(0.5),
+    };
+    let mut rotated = cuboid(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.5, 0.5));
+    // Rotated about y, so that its quads' fourth corners sit off their partners' planes by f32
+    // rounding, as the seed room's cubes do.
+    let (s, c) = 0.5f32.sin_cos();
+    for v in rotated.iter_mut().flatten() {
+        *v = Vec3::new(c * v.x + s * v.z + 1.2, v.y, -s * v.x + c * v.z - 0.3);
+    }
+    let objects = vec![
+        (floor.to_vec(), 0),
+        (
+            cuboid(Vec3::new(-2.0, 0.0, -1.0), Vec3::new(-0.8, 1.0, 0.2)),
+            1,
+        ),
+        (rotated, 1),
+    ];
+    let materials = vec![
+        material("floor", MaterialKind::Phong, grey, Vec3::splat(0.2), 20.0),
+        material(
+            "box",
+            MaterialKind::Phong,
+            Vec3::new(0.8, 0.4, 0.1),
+            Vec3::splat(0.3),
+            40.0,
+        ),
+    ];
+    let lights = vec![
+        light([2.5, 3.0, 2.0]),
+        light([-1.4, 1.0 + 1e-6, -0.4]),
+        light([-1.0, 0.5, -0.5]),
+        light([-3.0, 2.0, -2.5]),
+    ];
+    let scene = scene(
+        objects,
+        materials,
+        lights,
+        camera([0.5, 3.5, 5.0], [0.0, 0.5, 0.0], 50.0),
+        settings(320, 240, 3),
+    );
+    check_scene("closed boxes on a floor, four lights", &scene);
+}
+
 /// The image must not depend on the number of threads (bit for bit), and the closed room must
 /// show no background pixel whatever the tile size.
 #[test]
