@@ -12,7 +12,8 @@ use glam::Vec3;
 
 use super::lanes::{Lanes, arr3};
 use super::packet::{
-    ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketQuery, safe_inverse, traverse,
+    ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketBlocks, PacketQuery,
+    safe_inverse, traverse,
 };
 use super::soa::TriGeom;
 use super::{Accel, Node, RaySoa};
@@ -169,20 +170,15 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
     blocked: &mut [u8],
     stack: &mut S,
 ) {
-    // Blocks of one packet, cut to the batch's packets (`Lanes::blocks`).
-    let len = rays.len();
-    let padded = len.next_multiple_of(L::N);
-    let d_blocks = arr3(|k| L::blocks(&rays.d[k][..padded]));
-    let (t_max_blocks, t_min_blocks) = (
-        L::blocks(&rays.t_max[..padded]),
-        L::blocks(&t_min[..padded]),
-    );
-    let out = blocked[..padded].chunks_exact_mut(L::N);
-    for (c, out) in (0..padded / L::N).zip(out) {
-        let d = arr3(|k| L::load_block(&d_blocks[k][c]));
+    // The rays' directions and ranges (their origins are `from`) as packet blocks.
+    let packets = PacketBlocks::<L>::new(rays);
+    let t_min_blocks = L::blocks(&t_min[..packets.padded]);
+    let out = blocked[..packets.padded].chunks_exact_mut(L::N);
+    for (c, out) in (0..packets.count()).zip(out) {
+        let d = arr3(|k| L::load_block(&packets.d[k][c]));
         let inv_d = safe_inverse(d);
-        let t_max = L::load_block(&t_max_blocks[c]);
-        let live = L::first_lanes((len - c * L::N).min(L::N));
+        let t_max = L::load_block(&packets.t_max[c]);
+        let live = L::first_lanes(packets.live(c));
         let active = live & t_max.gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
         let p = FromPoint {

@@ -452,18 +452,19 @@ pub fn trace_occluded<L: Lanes>(accel: &Accel, rays: &RaySoa, blocked: &mut Vec<
 }
 
 /// A batch's rays as blocks of one packet, cut to its packets (one bounds check each, which
-/// a loop over `0..count()` drops: `Lanes::blocks`).
-struct PacketBlocks<'a, L: Lanes> {
-    o: [&'a [L::Block]; 3],
-    d: [&'a [L::Block]; 3],
-    t_max: &'a [L::Block],
+/// a loop over `0..count()` drops: `Lanes::blocks`). Serves the packet loops here and the
+/// common-origin one of `from_point`.
+pub(crate) struct PacketBlocks<'a, L: Lanes> {
+    pub(crate) o: [&'a [L::Block]; 3],
+    pub(crate) d: [&'a [L::Block]; 3],
+    pub(crate) t_max: &'a [L::Block],
     len: usize,
-    padded: usize,
+    pub(crate) padded: usize,
 }
 
 impl<'a, L: Lanes> PacketBlocks<'a, L> {
     #[inline(always)]
-    fn new(rays: &'a RaySoa) -> Self {
+    pub(crate) fn new(rays: &'a RaySoa) -> Self {
         let len = rays.len();
         let padded = len.next_multiple_of(L::N);
         PacketBlocks {
@@ -476,8 +477,14 @@ impl<'a, L: Lanes> PacketBlocks<'a, L> {
     }
 
     #[inline(always)]
-    fn count(&self) -> usize {
+    pub(crate) fn count(&self) -> usize {
         self.padded / L::N
+    }
+
+    /// Rays in packet `c` (its first lanes; the rest are padding).
+    #[inline(always)]
+    pub(crate) fn live(&self, c: usize) -> usize {
+        (self.len - c * L::N).min(L::N)
     }
 
     /// Packet `c` and its lanes' `t_max`.
@@ -488,7 +495,7 @@ impl<'a, L: Lanes> PacketBlocks<'a, L> {
             arr3(|k| L::load_block(&self.o[k][c])),
             arr3(|k| L::load_block(&self.d[k][c])),
             t_max,
-            (self.len - c * L::N).min(L::N),
+            self.live(c),
         );
         (p, t_max)
     }

@@ -119,9 +119,6 @@ impl ShadowAccel {
         solids: &Solids,
         options: AccelOptions,
     ) -> Self {
-        if triangles.len() > crate::accel::occluders::MAX_CHECKED {
-            return ShadowAccel::Scene; // too large to check: skip the scan for the magnitude
-        }
         // Every coordinate a hit point or ray origin is computed from: the offset rule's
         // magnitude is at most this, and the offset at most twice its offset (slack).
         let magnitude = (solids.magnitude as f32).max(light.abs().max_element()) as f64;
