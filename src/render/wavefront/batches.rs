@@ -247,6 +247,8 @@ pub struct Scratch {
     pub(super) peak_held: usize,
     /// Where [`regroup_by_octant`] writes the next batch before swapping it in.
     pub(super) spare: RayBatch,
+    /// Each ray's place in the regrouped batch.
+    pub(super) regroup_dest: Vec<u32>,
     pub(super) hits: HitSoa,
     pub(super) surfaces: SurfaceSoa,
     pub(super) shadow: ShadowBatch,

@@ -418,7 +418,14 @@ pub(super) fn spawn_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u3
         // Only batches that can hold glossy or inter-reflection rays: mirror and glass
         // rays alone measured slower regrouped (PERF.md).
         if prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0) {
-            regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+            regroup_by_octant(
+                &mut sc.next,
+                &mut sc.spare,
+                &mut sc.regroup_dest,
+                len,
+                L::N,
+                true,
+            );
         }
         len
     } else {
@@ -427,7 +434,8 @@ pub(super) fn spawn_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u3
         // and glass rays stay coherent in tile order and regrouping measured slower (1.02),
         // on the 1 M-triangle sphere, whose reflections scatter, faster (0.89; PERF.md).
         if prep.regroup_whitted {
-            regroup_by_octant(&mut sc.next, &mut sc.spare, len, L::N);
+            let (next, spare, dest) = (&mut sc.next, &mut sc.spare, &mut sc.regroup_dest);
+            regroup_by_octant(next, spare, dest, len, L::N, false);
         }
         len
     };

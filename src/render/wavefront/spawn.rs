@@ -15,43 +15,62 @@ use crate::scene::MaterialKind;
 
 /// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
 /// counting sort through `spare`, which is swapped in), so that a packet holds rays whose
-/// traversals agree on the order of children and on which boxes they can meet.
+/// traversals agree on the order of children and on which boxes they can meet. Path keys and
+/// diffuse flags are moved only where the scene samples (`sampled`); elsewhere they are
+/// unused.
+///
+/// Each ray's destination is computed once (in `dest`), then every array is permuted on its
+/// own: one pass per array over contiguous input, instead of gathering whole rays one at a
+/// time (0.69 of the instructions on the 1 M case, PERF.md).
 pub(super) fn regroup_by_octant(
     batch: &mut RayBatch,
     spare: &mut RayBatch,
+    dest: &mut Vec<u32>,
     len: usize,
     lanes: usize,
+    sampled: bool,
 ) {
-    let d = &batch.rays.d;
-    let octant = |i: usize| {
-        (d[0][i] < 0.0) as usize | ((d[1][i] < 0.0) as usize) << 1 | ((d[2][i] < 0.0) as usize) << 2
+    let [dx, dy, dz] = &batch.rays.d;
+    let (dx, dy, dz) = (&dx[..len], &dy[..len], &dz[..len]);
+    let octant = |((x, y), z): ((&f32, &f32), &f32)| {
+        (*x < 0.0) as u32 | ((*y < 0.0) as u32) << 1 | ((*z < 0.0) as u32) << 2
     };
-    let mut start = [0usize; 9];
-    for i in 0..len {
-        start[octant(i) + 1] += 1;
+    dest.clear();
+    dest.extend(dx.iter().zip(dy).zip(dz).map(octant));
+    let mut start = [0u32; 8];
+    for &o in dest.iter() {
+        start[o as usize] += 1;
     }
-    for o in 0..8 {
-        start[o + 1] += start[o];
+    let mut sum = 0;
+    for s in start.iter_mut() {
+        (*s, sum) = (sum, sum + *s);
+    }
+    for o in dest.iter_mut() {
+        let j = &mut start[*o as usize];
+        (*o, *j) = (*j, *j + 1);
     }
     spare.reset(len, lanes);
-    {
-        let mut out = spare.rays.slices();
-        for i in 0..len {
-            let o = octant(i);
-            let j = start[o];
-            start[o] += 1;
-            out.set(
-                j,
-                batch.rays.origin(i),
-                batch.rays.dir(i),
-                batch.rays.t_max[i],
-            );
-            spare.info[j] = batch.info[i];
-            spare.keys[j] = batch.keys[i];
-            spare.diffuse[j] = batch.diffuse[i];
-        }
+    for k in 0..3 {
+        permute(dest, &batch.rays.o[k], &mut spare.rays.o[k]);
+        permute(dest, &batch.rays.d[k], &mut spare.rays.d[k]);
+    }
+    permute(dest, &batch.rays.t_max, &mut spare.rays.t_max);
+    permute(dest, &batch.info, &mut spare.info);
+    if sampled {
+        permute(dest, &batch.keys, &mut spare.keys);
+        permute(dest, &batch.diffuse, &mut spare.diffuse);
     }
     std::mem::swap(batch, spare);
+}
+
+/// `to[dest[i]] = from[i]` for every `i` of `dest`, a permutation of `0..dest.len()`: every
+/// slot of `to`'s first `dest.len()` is written.
+#[inline(always)]
+fn permute<T: Copy>(dest: &[u32], from: &[T], to: &mut [T]) {
+    let to = &mut to[..dest.len()];
+    for (&j, &x) in dest.iter().zip(from) {
+        to[j as usize] = x;
+    }
 }
 
 /// Reflected and refracted rays of the surfaces into `next` (reset for 2 rays per surface);
