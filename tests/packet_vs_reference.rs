@@ -397,3 +397,83 @@ fn shadows_through_occluder_subsets_agree() {
         check_scene(&format!("occluder subsets, light {i} at {light}"), &s);
     }
 }
+
+/// A scene too large for the whole occluder analysis, split into its large triangles and a
+/// bumpy ground of small ones (`accel::split`): a panel above the ground has nothing but the
+/// small triangles behind it, so only the rest's box keeps it among the light's occluders;
+/// with it left out, the panel's shadow on the ground would vanish (thousands of pixels).
+/// The closed box floating above the panel's plane loses its far sides, as the seed room's cubes do.
+#[test]
+fn a_split_scene_shadows_as_in_the_reference() {
+    use common::{camera, cuboid, material, quad, scene, settings};
+    use glam::Vec3;
+    use lancer::scene::{MaterialKind, PointLight};
+    // Ground: a 2 m heightfield of 40 x 40 cells (3 200 triangles), 0.1 to 0.3 m high.
+    let cells = 40;
+    let h = |i: usize, j: usize| 0.2 + 0.1 * ((i as f32 * 0.7).sin() * (j as f32 * 0.5).cos());
+    let p = |i: usize, j: usize| {
+        let s = 2.0 / cells as f32;
+        Vec3::new(-1.0 + i as f32 * s, h(i, j), -1.0 + j as f32 * s)
+    };
+    let mut ground = Vec::new();
+    for i in 0..cells {
+        for j in 0..cells {
+            ground.push([p(i, j), p(i, j + 1), p(i + 1, j + 1)]);
+            ground.push([p(i, j), p(i + 1, j + 1), p(i + 1, j)]);
+        }
+    }
+    let panel = quad(
+        Vec3::new(-0.6, 1.2, -0.6),
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, 0.0),
+    );
+    let ceiling = quad(
+        Vec3::new(-4.0, 3.0, -4.0),
+        Vec3::new(8.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 8.0),
+    );
+    let block = cuboid(Vec3::new(-2.5, 1.5, -0.5), Vec3::new(-1.5, 2.2, 0.5));
+    let objects = vec![
+        (ground, 0),
+        (panel.to_vec(), 1),
+        (ceiling.to_vec(), 1),
+        (block, 1),
+    ];
+    let materials = vec![
+        material(
+            "ground",
+            MaterialKind::Phong,
+            Vec3::splat(0.7),
+            Vec3::ZERO,
+            1.0,
+        ),
+        material(
+            "panel",
+            MaterialKind::Phong,
+            Vec3::new(0.8, 0.4, 0.1),
+            Vec3::splat(0.3),
+            40.0,
+        ),
+    ];
+    let lights = vec![
+        PointLight {
+            position: Vec3::new(0.2, 2.5, 0.1),
+            color: Vec3::splat(0.8),
+        },
+        PointLight {
+            position: Vec3::new(-3.5, 2.0, 1.5),
+            color: Vec3::splat(0.4),
+        },
+    ];
+    let scene = scene(
+        objects,
+        materials,
+        lights,
+        camera([1.6, 1.9, 1.6], [-0.3, 0.2, -0.3], 50.0),
+        settings(240, 180, 2),
+    );
+    let split =
+        lancer::accel::split::shadow_split(&scene.triangles, |_| true).expect("the scene splits");
+    assert_eq!(split.large.len(), 16, "panel, ceiling and block");
+    check_scene("a panel over 3 200 small triangles, split", &scene);
+}

@@ -152,11 +152,18 @@ pub struct Built {
 /// Builds the tree over `triangles` (finite coordinates, at least one triangle), with at most
 /// `max_leaf` triangles per leaf.
 pub fn build(triangles: &[[Vec3; 3]], max_leaf: u32) -> Built {
-    let n = triangles.len();
+    build_subset(triangles, (0..triangles.len() as u32).collect(), max_leaf)
+}
+
+/// [`build`] over the triangles `ids` of `triangles` only (at least one); the order the leaves
+/// index holds indices into `triangles`.
+pub fn build_subset(triangles: &[[Vec3; 3]], mut ids: Vec<u32>, max_leaf: u32) -> Built {
+    let n = ids.len();
     assert!(n > 0, "a tree needs a triangle");
-    let mut prims: Vec<Prim> = triangles
+    let mut prims: Vec<Prim> = ids
         .par_iter()
-        .map(|t| {
+        .map(|&i| {
+            let t = &triangles[i as usize];
             let (a, b, c) = (Vec3A::from(t[0]), Vec3A::from(t[1]), Vec3A::from(t[2]));
             Prim {
                 lo: a.min(b).min(c).into(),
@@ -164,7 +171,6 @@ pub fn build(triangles: &[[Vec3; 3]], max_leaf: u32) -> Built {
             }
         })
         .collect();
-    let mut ids: Vec<u32> = (0..n as u32).collect();
     let geom = geom_of(&prims);
     let ctx = Ctx {
         max_leaf: max_leaf.clamp(1, u16::MAX as u32) as usize,
@@ -197,6 +203,68 @@ pub fn build(triangles: &[[Vec3; 3]], max_leaf: u32) -> Built {
         depth: depth as usize,
         work,
     }
+}
+
+/// Two trees under one root: `b`'s triangles first in the order, then `a`'s (`a` is meant to
+/// be the small one: `b`'s nodes and order are moved in place, not copied). The children are
+/// placed in the order their centres take along the axis that separates them most, as every
+/// inner node's are; returns the tree and the index of `b`'s root in it (where a traversal of
+/// `b`'s triangles alone starts). The layout stays the builders' (siblings at `2k + 1`,
+/// `2k + 2`): `b`'s nodes follow the root's pair, then `a`'s.
+pub fn join(a: Built, b: Built) -> (Built, u32) {
+    let (ra, rb) = (a.nodes[0], b.nodes[0]);
+    let lo = |n: &Node| Vec3::from(n.min);
+    let hi = |n: &Node| Vec3::from(n.max);
+    let (min, max) = (lo(&ra).min(lo(&rb)), hi(&ra).max(hi(&rb)));
+    let centre = |n: &Node| (lo(n) + hi(n)) * 0.5;
+    let axis = (centre(&rb) - centre(&ra)).abs().max_position();
+    let a_first = centre(&ra)[axis] <= centre(&rb)[axis];
+    let (slot_a, slot_b) = if a_first { (1, 2) } else { (2, 1) };
+    // `b`'s node k >= 1 lands at k + 2, `a`'s at k + b.nodes.len() + 1; `a`'s leaves index
+    // triangles after `b`'s.
+    let (shift_b, shift_a) = (2u32, b.nodes.len() as u32 + 1);
+    let a_tris = b.order.len() as u32;
+    let moved = |mut n: Node, shift: u32, tri_shift: u32| {
+        if n.count == 0 {
+            n.first += shift;
+        } else {
+            n.first += tri_shift;
+        }
+        n
+    };
+    let mut nodes = b.nodes;
+    nodes.reserve(2 + a.nodes.len());
+    nodes.splice(1..1, [Node::default(), Node::default()]);
+    nodes[3..]
+        .par_iter_mut()
+        .for_each(|n| *n = moved(*n, shift_b, 0));
+    let same = |n: &Node| n.min == <[f32; 3]>::from(min) && n.max == <[f32; 3]>::from(max);
+    nodes[0] = Node {
+        min: min.into(),
+        first: 1,
+        max: max.into(),
+        count: 0,
+        axis: axis as u8,
+        same_box_as_parent: false,
+    };
+    nodes[slot_b] = Node {
+        same_box_as_parent: same(&rb),
+        ..moved(rb, shift_b, 0)
+    };
+    nodes[slot_a] = Node {
+        same_box_as_parent: same(&ra),
+        ..moved(ra, shift_a, a_tris)
+    };
+    nodes.extend(a.nodes[1..].iter().map(|&n| moved(n, shift_a, a_tris)));
+    let mut order = b.order;
+    order.extend(a.order);
+    let built = Built {
+        nodes,
+        order,
+        depth: 1 + a.depth.max(b.depth),
+        work: a.work + b.work,
+    };
+    (built, slot_b as u32)
 }
 
 /// `node` with its child index moved by `shift` (leaves index triangles: unchanged).
@@ -605,6 +673,49 @@ mod tests {
             let tris = grid(n);
             let built = build(&tris, 2);
             check_tree(&tris, &built);
+        }
+    }
+
+    /// Two subtrees joined under one root form a valid tree (whichever comes first along the
+    /// axis), and the second's subtree holds exactly its triangles.
+    #[test]
+    fn joined_trees_are_valid_and_the_rest_root_holds_the_rest() {
+        let tris = grid(5000);
+        for (small, shift) in [
+            ((0..40).collect::<Vec<u32>>(), 0.0),
+            ((4000..4003).collect::<Vec<u32>>(), 200.0),
+        ] {
+            let mut tris = tris.clone();
+            for &i in &small {
+                for v in tris[i as usize].iter_mut() {
+                    v.x += shift;
+                }
+            }
+            let rest: Vec<u32> = (0..5000).filter(|i| !small.contains(i)).collect();
+            let (a, b) = (
+                build_subset(&tris, small.clone(), 2),
+                build_subset(&tris, rest.clone(), 2),
+            );
+            let (joined, rest_root) = join(a, b);
+            check_tree(&tris, &joined);
+            assert_eq!(joined.nodes[0].first, 1);
+            // Moved far along +x, the small set goes second.
+            assert_eq!(rest_root, if shift > 0.0 { 1 } else { 2 });
+            // The rest's subtree: every leaf below `rest_root` holds rest triangles only.
+            let mut found: Vec<u32> = Vec::new();
+            let mut stack = vec![rest_root as usize];
+            while let Some(i) = stack.pop() {
+                let n = &joined.nodes[i];
+                if n.count > 0 {
+                    found.extend(
+                        &joined.order[n.first as usize..(n.first + n.count as u32) as usize],
+                    );
+                } else {
+                    stack.extend([n.first as usize, n.first as usize + 1]);
+                }
+            }
+            found.sort_unstable();
+            assert_eq!(found, rest);
         }
     }
 

@@ -137,33 +137,52 @@ pub fn trace_occluded_from<L: Lanes>(
     t_min: &[f32],
     blocked: &mut Vec<u8>,
 ) {
+    trace_occluded_from_in::<L>(accel, 0, from, rays, t_min, blocked, false);
+}
+
+/// [`trace_occluded_from`] through the subtree at node `root` only; with `more`, the rays
+/// `blocked` already marks stay marked and are not traced (a second set of occluders after a
+/// first).
+#[inline(never)]
+pub fn trace_occluded_from_in<L: Lanes>(
+    accel: &Accel,
+    root: u32,
+    from: Vec3,
+    rays: &RaySoa,
+    t_min: &[f32],
+    blocked: &mut Vec<u8>,
+    more: bool,
+) {
     let n = rays.padded_len();
     assert!(
         n.is_multiple_of(L::N),
         "ray batch not padded to the packet width"
     );
     assert!(t_min.len() >= n);
+    assert!(!more || blocked.len() >= n, "no earlier answers to add to");
     if blocked.len() < n {
         blocked.resize(n, 0);
     }
     let cut = accel.cutouts.is_some();
+    let r = (root, more);
     if accel.depth > ARRAY_STACK_DEPTH {
         let mut stack = Vec::with_capacity(accel.depth + 2);
         if cut {
-            batch::<L, _, true>(accel, from, rays, t_min, blocked, &mut stack);
+            batch::<L, _, true>(accel, r, from, rays, t_min, blocked, &mut stack);
         } else {
-            batch::<L, _, false>(accel, from, rays, t_min, blocked, &mut stack);
+            batch::<L, _, false>(accel, r, from, rays, t_min, blocked, &mut stack);
         }
     } else if cut {
-        batch::<L, _, true>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
+        batch::<L, _, true>(accel, r, from, rays, t_min, blocked, &mut ArrayStack::new());
     } else {
-        batch::<L, _, false>(accel, from, rays, t_min, blocked, &mut ArrayStack::new());
+        batch::<L, _, false>(accel, r, from, rays, t_min, blocked, &mut ArrayStack::new());
     }
 }
 
 #[inline(always)]
 fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
     accel: &Accel,
+    (root, more): (u32, bool),
     from: Vec3,
     rays: &RaySoa,
     t_min: &[f32],
@@ -179,7 +198,18 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
         let inv_d = safe_inverse(d);
         let t_max = L::load_block(&packets.t_max[c]);
         let live = L::first_lanes(packets.live(c));
-        let active = live & t_max.gt(L::splat(0.0));
+        let mut active = live & t_max.gt(L::splat(0.0));
+        // Rays an earlier set of occluders blocked: answered.
+        let before = if more {
+            let b = out
+                .iter()
+                .enumerate()
+                .fold(0u32, |m, (lane, &b)| m | (b as u32) << lane);
+            active = active & !L::from_bitmask(b);
+            b
+        } else {
+            0
+        };
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
         let p = FromPoint {
             o: from,
@@ -199,9 +229,9 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
                 remaining: p.active,
                 blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
             };
-            traverse(accel, &mut q, stack);
+            traverse(accel, root, &mut q, stack);
             q.blocked.bitmask()
-        };
+        } | before;
         for (lane, b) in out.iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
         }

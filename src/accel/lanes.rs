@@ -75,6 +75,8 @@ pub trait Lanes:
     fn none(self) -> bool;
     /// The mask of the first `n` lanes.
     fn first_lanes(n: usize) -> Self;
+    /// A mask with the lanes of bit `i` of `bits` set.
+    fn from_bitmask(bits: u32) -> Self;
     /// The power of two of each lane's binary exponent (its sign, mantissa cleared):
     /// 2^⌊log2 |x|⌋ for normal numbers, 0 for zero and subnormals.
     fn exponent_power(self) -> Self;
@@ -201,6 +203,18 @@ macro_rules! impl_lanes {
                 }
                 <$t>::from(a)
             }
+            #[inline(always)]
+            fn from_bitmask(bits: u32) -> Self {
+                let mut a = [0.0f32; $n];
+                for (i, v) in a.iter_mut().enumerate() {
+                    *v = if (bits >> i) & 1 == 1 {
+                        f32::from_bits(u32::MAX)
+                    } else {
+                        0.0
+                    };
+                }
+                <$t>::from(a)
+            }
         }
     };
 }
@@ -249,6 +263,10 @@ mod tests {
             .store_bits(&mut bits);
         assert_eq!(&bits[..3], &[7, 7, u32::MAX]);
         assert_eq!(L::first_lanes(3).bitmask(), 0b111);
+        assert_eq!(
+            L::from_bitmask(0b1010_0110).bitmask(),
+            0b1010_0110 & ((1u32 << L::N) - 1)
+        );
         // Blocks: whole packets of an array, the tail left out.
         let long: Vec<f32> = (0..2 * L::N + 1).map(|i| i as f32).collect();
         let blocks = L::blocks(&long);

@@ -16,6 +16,7 @@ pub mod occluders;
 pub mod packet;
 pub mod soa;
 pub mod solids;
+pub mod split;
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -71,6 +72,32 @@ impl AccelOptions {
     fn tree(&self, triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, usize) {
         bvh::build(triangles, self.quality, self.leaf_size(triangles.len()))
     }
+
+    /// The tree of [`Accel::build_split`]: one tree over the triangles `small` (sorted
+    /// indices), one over the rest, joined under a root; also the rest's root node.
+    fn split_tree(
+        &self,
+        triangles: &[[Vec3; 3]],
+        small: &[u32],
+    ) -> (Vec<Node>, Vec<u32>, usize, u32) {
+        let leaf = self.leaf_size(triangles.len());
+        let mut in_small = small.iter().copied().peekable();
+        let rest: Vec<u32> = (0..triangles.len() as u32)
+            .filter(|&i| {
+                let hit = in_small.peek() == Some(&i);
+                if hit {
+                    in_small.next();
+                }
+                !hit
+            })
+            .collect();
+        let (a, b) = rayon::join(
+            || build::build_subset(triangles, small.to_vec(), leaf),
+            || build::build_subset(triangles, rest, leaf),
+        );
+        let (joined, rest_root) = build::join(a, b);
+        (joined.nodes, joined.order, joined.depth, rest_root)
+    }
 }
 
 /// Triangles in leaf order and the tree over them (empty for a flat scene).
@@ -82,6 +109,10 @@ pub struct Accel {
     pub depth: usize,
     /// The cut-out triangles (`map_d`), when some are: the kernels alpha-test their hits.
     pub cutouts: Option<Box<cutout::Cutouts>>,
+    /// For a tree built split ([`Accel::build_split`]): the node whose subtree holds every
+    /// triangle but the small set, where shadow traversals that checked the small set
+    /// through their own trees start.
+    pub rest_root: Option<u32>,
 }
 
 impl Accel {
@@ -98,6 +129,7 @@ impl Accel {
                 nodes: Vec::new(),
                 depth: 0,
                 cutouts: None,
+                rest_root: None,
             };
         }
         let subset: Vec<[Vec3; 3]>;
@@ -114,6 +146,7 @@ impl Accel {
             nodes,
             depth,
             cutouts: None,
+            rest_root: None,
         }
     }
 
@@ -136,6 +169,47 @@ impl Accel {
             nodes,
             depth,
             cutouts: None,
+            rest_root: None,
+        }
+    }
+
+    /// The tree over `triangles` as two subtrees under its root: one over the triangles
+    /// `small` (sorted indices, at least one, not all), one over the rest, whose root is
+    /// [`Accel::rest_root`]. Nearest hits traverse the whole tree; a light whose possible
+    /// occluders among `small` have a tree of their own traces its shadow rays through that
+    /// tree and then the rest's subtree only. Every triangle must be within the coordinate
+    /// limit (`scene::in_range`) and `options` must ask for our builder.
+    pub fn build_split(
+        triangles: &[[Vec3; 3]],
+        materials: &[u32],
+        options: AccelOptions,
+        small: &[u32],
+    ) -> Self {
+        let (nodes, order, depth, rest_root) = options.split_tree(triangles, small);
+        Accel {
+            tris: TriangleSoa::gather(triangles, materials, &order),
+            nodes,
+            depth,
+            cutouts: None,
+            rest_root: Some(rest_root),
+        }
+    }
+
+    /// [`Accel::build_split`] of an owned triangle list (consumed as in
+    /// [`Accel::build_owned`]).
+    pub fn build_owned_split(
+        triangles: Vec<[Vec3; 3]>,
+        materials: Vec<u32>,
+        options: AccelOptions,
+        small: &[u32],
+    ) -> Self {
+        let (nodes, order, depth, rest_root) = options.split_tree(&triangles, small);
+        Accel {
+            tris: TriangleSoa::from_owned(triangles, materials, order),
+            nodes,
+            depth,
+            cutouts: None,
+            rest_root: Some(rest_root),
         }
     }
 

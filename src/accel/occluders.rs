@@ -47,6 +47,32 @@ pub fn possible_occluders(
     solids: &[ConvexSolid],
     solid_tol: f64,
 ) -> Option<Vec<u32>> {
+    possible_occluders_in(
+        triangles,
+        light,
+        offset_bound,
+        magnitude,
+        solids,
+        solid_tol,
+        None,
+    )
+}
+
+/// [`possible_occluders`] of part of a scene: with `rest_box`, `triangles` are part of a
+/// scene (`split`) whose other triangles lie in that box. Those are not candidates (the
+/// caller traces them all), and as surfaces shadow rays end at they count through the box's
+/// corners, with the whole offset bound as margin (any normal): a linear function over the
+/// box is least at a corner, so a plane with every corner on the light's side by more than
+/// the offset bound has every such end there too.
+pub fn possible_occluders_in(
+    triangles: &[[Vec3; 3]],
+    light: Vec3,
+    offset_bound: f64,
+    magnitude: f64,
+    solids: &[ConvexSolid],
+    solid_tol: f64,
+    rest_box: Option<[DVec3; 2]>,
+) -> Option<Vec<u32>> {
     if triangles.len() > MAX_CHECKED {
         return None;
     }
@@ -76,6 +102,20 @@ pub fn possible_occluders(
             (v[0], n_light, v)
         })
         .collect();
+    let corners: Vec<DVec3> = rest_box
+        .map(|[lo, hi]| {
+            (0..8)
+                .map(|k| {
+                    let pick = |bit: usize, l: f64, h: f64| if k >> bit & 1 == 0 { l } else { h };
+                    DVec3::new(
+                        pick(0, lo.x, hi.x),
+                        pick(1, lo.y, hi.y),
+                        pick(2, lo.z, hi.z),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let blocks = |&(a, n_t, _): &(DVec3, DVec3, [DVec3; 3])| {
         if n_t == DVec3::ZERO {
             return true; // light in the plane, or no area: keep it (conservative)
@@ -90,7 +130,9 @@ pub fn possible_occluders(
             };
             let margin = offset_bound * towards_back;
             vs.iter().any(|v| n_t.dot(*v - a) - margin < -tol)
-        })
+        }) || corners
+            .iter()
+            .any(|c| n_t.dot(*c - a) - offset_bound < -tol)
     };
     Some(
         planes

@@ -248,12 +248,13 @@ pub(crate) trait PacketQuery<L: Lanes> {
     fn done(&self) -> bool;
 }
 
-/// Depth first over the flattened tree (or a sweep of every triangle when there is none): a
-/// popped node's box is tested against the live lanes (unless it equals its parent's) and
-/// skipped when none enters it.
+/// Depth first over the flattened tree from node `root` (0, or a subtree's root; a sweep of
+/// every triangle when there is no tree): a popped node's box is tested against the live
+/// lanes (unless it equals its parent's) and skipped when none enters it.
 #[inline(always)]
 pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
     accel: &Accel,
+    root: u32,
     q: &mut Q,
     stack: &mut S,
 ) {
@@ -266,7 +267,8 @@ pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
     // The node to visit next: an entered inner node's nearer child goes straight here and only
     // the farther one onto the stack (the order of a push of both and a pop, without the
     // pop).
-    let mut ni = 0u32;
+    // A subtree's root that shares its parent's box goes untested, which only culls less.
+    let mut ni = root;
     loop {
         let node = &accel.nodes[ni as usize];
         let live = q.live();
@@ -520,7 +522,7 @@ fn closest_batch<L: Lanes, S: NodeStack, const CUT: bool>(
             t_best: t_max,
             id_best: L::splat_bits(NO_HIT),
         };
-        traverse(accel, &mut q, stack);
+        traverse(accel, 0, &mut q, stack);
         q.t_best.store_block(t_out);
         q.id_best.store_bits(tri_out);
     }
@@ -545,7 +547,7 @@ fn occluded_batch<L: Lanes, S: NodeStack, const CUT: bool>(
             remaining: p.active,
             blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
         };
-        traverse(accel, &mut q, stack);
+        traverse(accel, 0, &mut q, stack);
         let bits = q.blocked.bitmask();
         for (lane, b) in out.iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
@@ -615,12 +617,14 @@ mod tests {
             nodes,
             depth: depth + 1,
             cutouts: None,
+            rest_root: None,
         };
         let flat = Accel {
             tris,
             nodes: Vec::new(),
             depth: 0,
             cutouts: None,
+            rest_root: None,
         };
         assert!(deep.depth > ARRAY_STACK_DEPTH);
         let mut rays = RaySoa::default();

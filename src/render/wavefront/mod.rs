@@ -26,6 +26,7 @@ pub mod passes;
 mod prepare;
 mod sampled;
 mod shade;
+mod shadows;
 mod spawn;
 
 pub use batches::Scratch;

@@ -5,11 +5,10 @@
 //! alone (the accumulators only grow).
 
 use super::batches::Scratch;
-use super::prepare::{Prepared, ShadowAccel};
+use super::prepare::Prepared;
 use super::shade::{gather_surfaces, light_surfaces};
 use super::{begin_tile, camera_batch, spawn_level, trace_and_shade};
 use crate::accel::Lanes;
-use crate::accel::from_point::trace_occluded_from;
 use crate::accel::packet::trace_closest;
 
 /// One level's batch of a window, ready to have its passes timed.
@@ -71,13 +70,14 @@ impl<'a, 's, L: Lanes> PassBench<'a, 's, L> {
     /// [`PassBench::light`] built.
     pub fn shadow(&mut self, light: usize) {
         let position = self.prep.scene.lights[light].position;
-        let accel = match &self.prep.shadow_accel[light] {
-            ShadowAccel::Scene => &self.prep.accel,
-            ShadowAccel::Occluders(a) => &**a,
-            ShadowAccel::Unblockable => return,
-        };
         let sh = &self.sc.shadow;
-        trace_occluded_from::<L>(accel, position, &sh.rays, &sh.t_min, &mut self.sc.blocked);
+        self.prep.shadow_accel[light].trace::<L>(
+            &self.prep.accel,
+            position,
+            &sh.rays,
+            &sh.t_min,
+            &mut self.sc.blocked,
+        );
     }
 
     /// The next level's rays, regrouped where the renderer regroups them (`spawn_level`).

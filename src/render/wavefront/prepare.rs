@@ -5,13 +5,11 @@
 use glam::Vec3;
 
 use super::PacketOptions;
+use super::shadows::{ShadowAccel, shadow_accels, shadow_split_of};
+use crate::accel::Accel;
 use crate::accel::cutout::Cutouts;
-use crate::accel::occluders::possible_occluders;
-use crate::accel::solids::{ConvexSolid, convex_solids};
-use crate::accel::{Accel, AccelOptions};
 use crate::render::Selection;
 use crate::render::effects::lobe_norm;
-use crate::render::offset::offset_distance;
 use crate::render::shading::fresnel_normal_f32;
 use crate::scene::texture::MaterialMaps;
 use crate::scene::{MaterialKind, Scene};
@@ -97,72 +95,15 @@ pub struct Prepared<'s> {
     pub(super) selection: Selection,
 }
 
-/// Point lights that get a tree of their own possible occluders (the first ones of a scene).
-pub const MAX_OCCLUDER_LIGHTS: usize = 64;
-
-/// What one light's shadow rays are traced through: the scene's tree, a tree of only the
-/// triangles that can block that light ([`possible_occluders`]), or nothing at all.
-pub(super) enum ShadowAccel {
-    Scene,
-    Occluders(Box<Accel>),
-    Unblockable,
-}
-
-impl ShadowAccel {
-    /// Leaves out the triangles that cannot block `light`'s shadow rays, when the scene is
-    /// small enough to check and that leaves out any.
-    pub(super) fn new(
-        scene: &Scene,
-        triangles: &[[Vec3; 3]],
-        triangle_material: &[u32],
-        light: Vec3,
-        solids: &Solids,
-        options: AccelOptions,
-    ) -> Self {
-        // Every coordinate a hit point or ray origin is computed from: the offset rule's
-        // magnitude is at most this, and the offset at most twice its offset (slack).
-        let magnitude = (solids.magnitude as f32).max(light.abs().max_element()) as f64;
-        let offset_bound = 2.0 * offset_distance(magnitude);
-        let Some(kept) = possible_occluders(
-            triangles,
-            light,
-            offset_bound,
-            magnitude,
-            &solids.solids,
-            solids.tol,
-        ) else {
-            return ShadowAccel::Scene;
-        };
-        if kept.is_empty() {
-            ShadowAccel::Unblockable
-        } else if kept.len() == triangles.len() {
-            ShadowAccel::Scene
-        } else {
-            let tris: Vec<_> = kept.iter().map(|&i| triangles[i as usize]).collect();
-            let materials: Vec<_> = kept
-                .iter()
-                .map(|&i| triangle_material[i as usize])
-                .collect();
-            let mut accel = Accel::build(&tris, &materials, options);
-            // Its triangles' sources index `kept`.
-            accel.cutouts = cutouts_of(scene, &accel, |j| kept[j] as usize);
-            ShadowAccel::Occluders(Box::new(accel))
-        }
-    }
-
-    pub(super) fn bytes(&self) -> usize {
-        match self {
-            ShadowAccel::Occluders(a) => a.bytes(),
-            _ => 0,
-        }
-    }
-}
-
 impl<'s> Prepared<'s> {
     pub fn new(scene: &'s Scene, options: PacketOptions) -> Self {
-        let accel = Accel::build(&scene.triangles, &scene.triangle_material, options.accel);
-        let shadow_accel =
-            shadow_accels(scene, &scene.triangles, &scene.triangle_material, options);
+        let (tris, mats) = (&scene.triangles, &scene.triangle_material);
+        let split = shadow_split_of(tris, options);
+        let shadow_accel = shadow_accels(scene, tris, mats, options, split.as_ref());
+        let accel = match &split {
+            Some(split) => Accel::build_split(tris, mats, options.accel, &split.large),
+            None => Accel::build(tris, mats, options.accel),
+        };
         Self::with_accel(scene, accel, shadow_accel, options)
     }
 
@@ -174,8 +115,14 @@ impl<'s> Prepared<'s> {
         materials: Vec<u32>,
         options: PacketOptions,
     ) -> Self {
-        let shadow_accel = shadow_accels(scene, &triangles, &materials, options);
-        let accel = Accel::build_owned(triangles, materials, options.accel);
+        let split = shadow_split_of(&triangles, options);
+        let shadow_accel = shadow_accels(scene, &triangles, &materials, options, split.as_ref());
+        let accel = match &split {
+            Some(split) => {
+                Accel::build_owned_split(triangles, materials, options.accel, &split.large)
+            }
+            None => Accel::build_owned(triangles, materials, options.accel),
+        };
         Self::with_accel(scene, accel, shadow_accel, options)
     }
 
@@ -290,7 +237,7 @@ impl crate::render::Built for Prepared<'_> {
 
 /// The cut-out triangles of `accel` (`map_d` materials, with texture coordinates), its
 /// triangles' `source` indices mapped to the scene's by `scene_index`.
-fn cutouts_of(
+pub(super) fn cutouts_of(
     scene: &Scene,
     accel: &Accel,
     scene_index: impl Fn(usize) -> usize,
@@ -308,68 +255,4 @@ fn cutouts_of(
         },
         &scene.textures,
     )
-}
-
-/// Each point light's [`ShadowAccel`]. The occluder analysis is pairwise in the triangles and
-/// its trees cost memory per light: scenes of many lights trace the rest through the scene's
-/// tree.
-fn shadow_accels(
-    scene: &Scene,
-    triangles: &[[Vec3; 3]],
-    materials: &[u32],
-    options: PacketOptions,
-) -> Vec<ShadowAccel> {
-    if scene.lights.is_empty() || triangles.len() > crate::accel::occluders::MAX_CHECKED {
-        return scene.lights.iter().map(|_| ShadowAccel::Scene).collect();
-    }
-    let solids = Solids::new(scene, triangles, materials);
-    scene
-        .lights
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            if i < MAX_OCCLUDER_LIGHTS {
-                ShadowAccel::new(
-                    scene,
-                    triangles,
-                    materials,
-                    l.position,
-                    &solids,
-                    options.accel,
-                )
-            } else {
-                ShadowAccel::Scene
-            }
-        })
-        .collect()
-}
-
-/// What the occluder analysis of every light shares: the scene's largest coordinate (the
-/// triangles' and the camera's) and its closed convex solids.
-pub(super) struct Solids {
-    magnitude: f64,
-    solids: Vec<ConvexSolid>,
-    /// How far from convex a solid may be: 16 f32 ULPs of the magnitude, well above the
-    /// rounding that puts the fourth corner of a rotated cube's face off its partner's plane
-    /// (measured below 1e-7 of the magnitude on the seed room's cubes).
-    tol: f64,
-}
-
-impl Solids {
-    fn new(scene: &Scene, triangles: &[[Vec3; 3]], materials: &[u32]) -> Self {
-        let magnitude = triangles
-            .iter()
-            .flatten()
-            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
-            .max(scene.camera.eye.abs().max_element() as f32) as f64;
-        let tol = 16.0 * f32::EPSILON as f64 * magnitude.max(f64::MIN_POSITIVE);
-        // A cut-out triangle lets rays through its holes: not part of any solid.
-        let opaque = |i: usize| scene.materials[materials[i] as usize].maps.d.is_none();
-        let solids = convex_solids(triangles, opaque, tol);
-        Solids {
-            magnitude,
-            solids,
-            tol,
-        }
-    }
 }

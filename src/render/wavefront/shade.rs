@@ -6,9 +6,8 @@
 use glam::Vec3;
 
 use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
-use super::prepare::{Prepared, ShadowAccel};
+use super::prepare::Prepared;
 use super::sampled::EMITTER_HIT;
-use crate::accel::from_point::trace_occluded_from;
 use crate::accel::lanes::arr3;
 use crate::accel::{Lanes, NO_HIT};
 use crate::render::offset::offset_distance_lanes;
@@ -608,17 +607,13 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
         return;
     }
     sc.rays.shadow += cast as u64;
-    let accel = match &prep.shadow_accel[li] {
-        ShadowAccel::Scene => Some(&prep.accel),
-        ShadowAccel::Occluders(a) => Some(&**a),
-        ShadowAccel::Unblockable => None,
-    };
-    if let Some(accel) = accel {
-        trace_occluded_from::<L>(accel, light.position, &sh.rays, &sh.t_min, &mut sc.blocked);
-    } else {
-        sc.blocked.clear();
-        sc.blocked.resize(padded, 0);
-    }
+    prep.shadow_accel[li].trace::<L>(
+        &prep.accel,
+        light.position,
+        &sh.rays,
+        &sh.t_min,
+        &mut sc.blocked,
+    );
     let record = prep.selection.record_paths;
     // Slices bound once: through the structs, every store into `accum` made the compiler
     // reload the other arrays' pointers.
