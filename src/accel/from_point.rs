@@ -163,26 +163,38 @@ pub fn trace_occluded_from_in<L: Lanes>(
     if blocked.len() < n {
         blocked.resize(n, 0);
     }
-    let cut = accel.cutouts.is_some();
-    let r = (root, more);
+    // `more` and the cut-out test as constants: the plain pass pays for neither.
+    match (accel.cutouts.is_some(), more) {
+        (true, true) => stacked::<L, true, true>(accel, root, from, rays, t_min, blocked),
+        (true, false) => stacked::<L, true, false>(accel, root, from, rays, t_min, blocked),
+        (false, true) => stacked::<L, false, true>(accel, root, from, rays, t_min, blocked),
+        (false, false) => stacked::<L, false, false>(accel, root, from, rays, t_min, blocked),
+    }
+}
+
+/// [`batch`] with the stack the tree's depth needs.
+#[inline(always)]
+fn stacked<L: Lanes, const CUT: bool, const MORE: bool>(
+    accel: &Accel,
+    root: u32,
+    from: Vec3,
+    rays: &RaySoa,
+    t_min: &[f32],
+    blocked: &mut [u8],
+) {
     if accel.depth > ARRAY_STACK_DEPTH {
         let mut stack = Vec::with_capacity(accel.depth + 2);
-        if cut {
-            batch::<L, _, true>(accel, r, from, rays, t_min, blocked, &mut stack);
-        } else {
-            batch::<L, _, false>(accel, r, from, rays, t_min, blocked, &mut stack);
-        }
-    } else if cut {
-        batch::<L, _, true>(accel, r, from, rays, t_min, blocked, &mut ArrayStack::new());
+        batch::<L, _, CUT, MORE>(accel, root, from, rays, t_min, blocked, &mut stack);
     } else {
-        batch::<L, _, false>(accel, r, from, rays, t_min, blocked, &mut ArrayStack::new());
+        let stack = &mut ArrayStack::new();
+        batch::<L, _, CUT, MORE>(accel, root, from, rays, t_min, blocked, stack);
     }
 }
 
 #[inline(always)]
-fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
+fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
     accel: &Accel,
-    (root, more): (u32, bool),
+    root: u32,
     from: Vec3,
     rays: &RaySoa,
     t_min: &[f32],
@@ -200,7 +212,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool>(
         let live = L::first_lanes(packets.live(c));
         let mut active = live & t_max.gt(L::splat(0.0));
         // Rays an earlier set of occluders blocked: answered.
-        let before = if more {
+        let before = if MORE {
             let b = out
                 .iter()
                 .enumerate()
