@@ -205,66 +205,126 @@ pub fn build_subset(triangles: &[[Vec3; 3]], mut ids: Vec<u32>, max_leaf: u32) -
     }
 }
 
-/// Two trees under one root: `b`'s triangles first in the order, then `a`'s (`a` is meant to
-/// be the small one: `b`'s nodes and order are moved in place, not copied). The children are
-/// placed in the order their centres take along the axis that separates them most, as every
-/// inner node's are; returns the tree and the index of `b`'s root in it (where a traversal of
-/// `b`'s triangles alone starts). The layout stays the builders' (siblings at `2k + 1`,
-/// `2k + 2`): `b`'s nodes follow the root's pair, then `a`'s.
-pub fn join(a: Built, b: Built) -> (Built, u32) {
-    let (ra, rb) = (a.nodes[0], b.nodes[0]);
+/// `b`'s tree grafted into `a`'s (`a` is meant to be the small one): below the deepest node
+/// of `a` whose box holds `b`'s box (the root when none does), that node and `b`'s root become
+/// the two children of a new node, in the order their centres take along the axis that
+/// separates them most. Nearest hits then meet `b`'s box only where `a`'s boxes lead them to
+/// it. `b`'s triangles come first in the order, then `a`'s; `b`'s nodes and order are moved in
+/// place, not copied. Returns the tree and the index of `b`'s root in it (where a traversal of
+/// `b`'s triangles alone starts). The layout stays the builders' (depth-first, siblings at
+/// `2k + 1`, `2k + 2`, children after their parent): `a`'s nodes laid out again with the new
+/// node, then `b`'s.
+pub fn graft(a: Built, b: Built) -> (Built, u32) {
     let lo = |n: &Node| Vec3::from(n.min);
     let hi = |n: &Node| Vec3::from(n.max);
-    let (min, max) = (lo(&ra).min(lo(&rb)), hi(&ra).max(hi(&rb)));
+    let rb = b.nodes[0];
+    let holds = |n: &Node| lo(n).cmple(lo(&rb)).all() && hi(n).cmpge(hi(&rb)).all();
+    // The graft point and its depth (the root at 1).
+    let (mut at, mut at_depth) = (0usize, 1usize);
+    loop {
+        let n = &a.nodes[at];
+        if n.count > 0 {
+            break;
+        }
+        let c = n.first as usize;
+        match [c, c + 1].into_iter().find(|&k| holds(&a.nodes[k])) {
+            Some(k) => (at, at_depth) = (k, at_depth + 1),
+            None => break,
+        }
+    }
+    let b_tris = b.order.len() as u32;
+    let x = a.nodes[at];
+    let (min, max) = (lo(&x).min(lo(&rb)), hi(&x).max(hi(&rb)));
+    let grown = min != lo(&x) || max != hi(&x);
     let centre = |n: &Node| (lo(n) + hi(n)) * 0.5;
-    let axis = (centre(&rb) - centre(&ra)).abs().max_position();
-    let a_first = centre(&ra)[axis] <= centre(&rb)[axis];
-    let (slot_a, slot_b) = if a_first { (1, 2) } else { (2, 1) };
-    // `b`'s node k >= 1 lands at k + 2, `a`'s at k + b.nodes.len() + 1; `a`'s leaves index
-    // triangles after `b`'s.
-    let (shift_b, shift_a) = (2u32, b.nodes.len() as u32 + 1);
-    let a_tris = b.order.len() as u32;
-    let moved = |mut n: Node, shift: u32, tri_shift: u32| {
+    let axis = (centre(&rb) - centre(&x)).abs().max_position();
+    let x_first = centre(&x)[axis] <= centre(&rb)[axis];
+    // `a` laid out again depth first, the new node in the graft point's place. Work items:
+    // what goes into a slot, and whether its box equals its parent's.
+    enum Put {
+        A(usize),
+        New,
+        B,
+    }
+    let (mut prefix, mut rest_slot) = (vec![Node::default()], 0);
+    let start = if at == 0 { Put::New } else { Put::A(0) };
+    let mut work = vec![(start, 0usize, false)];
+    while let Some((put, slot, same_box_as_parent)) = work.pop() {
+        let pair = prefix.len();
+        prefix[slot] = match put {
+            Put::B => {
+                rest_slot = slot;
+                continue;
+            }
+            Put::New => {
+                prefix.extend([Node::default(), Node::default()]);
+                let (slot_x, slot_b) = if x_first {
+                    (pair, pair + 1)
+                } else {
+                    (pair + 1, pair)
+                };
+                let b_same = rb.min == <[f32; 3]>::from(min) && rb.max == <[f32; 3]>::from(max);
+                work.push((Put::B, slot_b, b_same));
+                work.push((Put::A(at), slot_x, !grown));
+                Node {
+                    min: min.into(),
+                    first: pair as u32,
+                    max: max.into(),
+                    count: 0,
+                    axis: axis as u8,
+                    same_box_as_parent: x.same_box_as_parent && !grown,
+                }
+            }
+            Put::A(i) => {
+                let mut n = a.nodes[i];
+                if n.count > 0 {
+                    n.first += b_tris;
+                } else {
+                    prefix.extend([Node::default(), Node::default()]);
+                    for (k, c) in [(1, n.first as usize + 1), (0, n.first as usize)] {
+                        let put = if c == at { Put::New } else { Put::A(c) };
+                        let same = if c == at {
+                            x.same_box_as_parent && !grown
+                        } else {
+                            a.nodes[c].same_box_as_parent
+                        };
+                        work.push((put, pair + k, same));
+                    }
+                    n.first = pair as u32;
+                }
+                Node {
+                    same_box_as_parent,
+                    ..n
+                }
+            }
+        };
+    }
+    // `b`'s node k >= 1 lands at k + prefix.len() - 1.
+    let shift_b = prefix.len() as u32 - 1;
+    let moved_b = |mut n: Node| {
         if n.count == 0 {
-            n.first += shift;
-        } else {
-            n.first += tri_shift;
+            n.first += shift_b;
         }
         n
     };
+    let b_same = rb.min == <[f32; 3]>::from(min) && rb.max == <[f32; 3]>::from(max);
+    prefix[rest_slot] = Node {
+        same_box_as_parent: b_same,
+        ..moved_b(rb)
+    };
     let mut nodes = b.nodes;
-    nodes.reserve(2 + a.nodes.len());
-    nodes.splice(1..1, [Node::default(), Node::default()]);
-    nodes[3..]
-        .par_iter_mut()
-        .for_each(|n| *n = moved(*n, shift_b, 0));
-    let same = |n: &Node| n.min == <[f32; 3]>::from(min) && n.max == <[f32; 3]>::from(max);
-    nodes[0] = Node {
-        min: min.into(),
-        first: 1,
-        max: max.into(),
-        count: 0,
-        axis: axis as u8,
-        same_box_as_parent: false,
-    };
-    nodes[slot_b] = Node {
-        same_box_as_parent: same(&rb),
-        ..moved(rb, shift_b, 0)
-    };
-    nodes[slot_a] = Node {
-        same_box_as_parent: same(&ra),
-        ..moved(ra, shift_a, a_tris)
-    };
-    nodes.extend(a.nodes[1..].iter().map(|&n| moved(n, shift_a, a_tris)));
+    let tail = prefix.len();
+    nodes.splice(0..1, prefix);
+    nodes[tail..].par_iter_mut().for_each(|n| *n = moved_b(*n));
     let mut order = b.order;
     order.extend(a.order);
     let built = Built {
         nodes,
         order,
-        depth: 1 + a.depth.max(b.depth),
+        depth: (a.depth + 1).max(at_depth + b.depth),
         work: a.work + b.work,
     };
-    (built, slot_b as u32)
+    (built, rest_slot as u32)
 }
 
 /// `node` with its child index moved by `shift` (leaves index triangles: unchanged).
@@ -676,18 +736,31 @@ mod tests {
         }
     }
 
-    /// Two subtrees joined under one root form a valid tree (whichever comes first along the
-    /// axis), and the second's subtree holds exactly its triangles.
+    /// A tree grafted into another is valid (at the root or deeper, whichever comes first
+    /// along the axis), and the grafted subtree holds exactly its triangles.
     #[test]
-    fn joined_trees_are_valid_and_the_rest_root_holds_the_rest() {
+    fn grafted_trees_are_valid_and_the_rest_root_holds_the_rest() {
         let tris = grid(5000);
-        for (small, shift) in [
-            ((0..40).collect::<Vec<u32>>(), 0.0),
-            ((4000..4003).collect::<Vec<u32>>(), 200.0),
-        ] {
+        // (small set, moved by, around the rest): a row beside the rest, three triangles far
+        // off along +x, and large triangles whose boxes each hold the rest.
+        let cases = [
+            ((0..40).collect::<Vec<u32>>(), 0.0, false),
+            ((4000..4003).collect::<Vec<u32>>(), 200.0, false),
+            ((0..40).collect::<Vec<u32>>(), 0.0, true),
+        ];
+        for (small, shift, around) in cases {
             let mut tris = tris.clone();
             for &i in &small {
-                for v in tris[i as usize].iter_mut() {
+                let t = &mut tris[i as usize];
+                if around {
+                    let f = i as f32;
+                    *t = [
+                        Vec3::new(-100.0 - f, -100.0, 0.0),
+                        Vec3::new(300.0 + f, -100.0, 0.0),
+                        Vec3::new(-100.0, 300.0 + f, 0.0),
+                    ];
+                }
+                for v in t.iter_mut() {
                     v.x += shift;
                 }
             }
@@ -696,11 +769,16 @@ mod tests {
                 build_subset(&tris, small.clone(), 2),
                 build_subset(&tris, rest.clone(), 2),
             );
-            let (joined, rest_root) = join(a, b);
+            let (joined, rest_root) = graft(a, b);
             check_tree(&tris, &joined);
             assert_eq!(joined.nodes[0].first, 1);
-            // Moved far along +x, the small set goes second.
-            assert_eq!(rest_root, if shift > 0.0 { 1 } else { 2 });
+            if !around {
+                // The small set's box does not hold the rest's: grafted at the root.
+                assert!(rest_root == 1 || rest_root == 2);
+            } else {
+                // Large triangles around the rest: grafted below the root.
+                assert!(rest_root > 2, "grafted at {rest_root}");
+            }
             // The rest's subtree: every leaf below `rest_root` holds rest triangles only.
             let mut found: Vec<u32> = Vec::new();
             let mut stack = vec![rest_root as usize];

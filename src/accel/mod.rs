@@ -74,7 +74,8 @@ impl AccelOptions {
     }
 
     /// The tree of [`Accel::build_split`]: one tree over the triangles `small` (sorted
-    /// indices), one over the rest, joined under a root; also the rest's root node.
+    /// indices), one over the rest grafted into it (`build::graft`); also the rest's root
+    /// node.
     fn split_tree(
         &self,
         triangles: &[[Vec3; 3]],
@@ -95,7 +96,7 @@ impl AccelOptions {
             || build::build_subset(triangles, small.to_vec(), leaf),
             || build::build_subset(triangles, rest, leaf),
         );
-        let (joined, rest_root) = build::join(a, b);
+        let (joined, rest_root) = build::graft(a, b);
         (joined.nodes, joined.order, joined.depth, rest_root)
     }
 }
@@ -173,9 +174,9 @@ impl Accel {
         }
     }
 
-    /// The tree over `triangles` as two subtrees under its root: one over the triangles
-    /// `small` (sorted indices, at least one, not all), one over the rest, whose root is
-    /// [`Accel::rest_root`]. Nearest hits traverse the whole tree; a light whose possible
+    /// The tree over `triangles` as a tree over the triangles `small` (sorted indices, at
+    /// least one, not all) with a tree over the rest grafted into it below the deepest node
+    /// whose box holds the rest's (`build::graft`); the rest's root is [`Accel::rest_root`]. Nearest hits traverse the whole tree; a light whose possible
     /// occluders among `small` have a tree of their own traces its shadow rays through that
     /// tree and then the rest's subtree only. Every triangle must be within the coordinate
     /// limit (`scene::in_range`) and `options` must ask for our builder.

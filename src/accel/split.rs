@@ -7,9 +7,9 @@
 //! room's leave out (on the room with a 2 400-triangle sphere that doubled the shadow
 //! traversal's instructions, PERF.md). When the small triangles all lie in a box well inside
 //! the scene, the large ones get the analysis on their own, with the small ones stood for by
-//! their box, and the scene's tree is built as two subtrees (`Accel::build_split`), so a
-//! light's shadow rays go through its occluders among the large triangles, then through the
-//! small ones' subtree.
+//! their box, and the scene's tree is built as a tree over the large ones with the small
+//! ones' tree grafted into it (`Accel::build_split`), so a light's shadow rays go through its
+//! occluders among the large triangles, then through the small ones' subtree.
 //!
 //! Data enters as the scene's triangle list; a [`ShadowSplit`] leaves: the large triangles'
 //! indices and the small ones' bounding box.
@@ -23,8 +23,8 @@ use super::occluders::MAX_CHECKED;
 pub const LARGE_FRACTION: f32 = 1.0 / 64.0;
 
 /// The scene is split only when the small triangles' box holds at most this fraction of the
-/// scene box's volume: otherwise the two subtrees would overlap everywhere and every nearest
-/// hit would pay for both.
+/// scene box's volume: otherwise the small ones' tree would hang near the root and overlap the
+/// large ones' everywhere, and every nearest hit would pay for both.
 pub const REST_VOLUME_FRACTION: f64 = 1.0 / 8.0;
 
 /// The large triangles of a scene and the box of the rest.
