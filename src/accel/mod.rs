@@ -82,15 +82,10 @@ impl AccelOptions {
         small: &[u32],
     ) -> (Vec<Node>, Vec<u32>, usize, u32) {
         let leaf = self.leaf_size(triangles.len());
-        let mut in_small = small.iter().copied().peekable();
+        // Ascending, as `small` is (a parallel filter keeps the order).
         let rest: Vec<u32> = (0..triangles.len() as u32)
-            .filter(|&i| {
-                let hit = in_small.peek() == Some(&i);
-                if hit {
-                    in_small.next();
-                }
-                !hit
-            })
+            .into_par_iter()
+            .filter(|i| small.binary_search(i).is_err())
             .collect();
         let (a, b) = rayon::join(
             || build::build_subset(triangles, small.to_vec(), leaf),
