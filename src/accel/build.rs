@@ -239,6 +239,9 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
     let centre = |n: &Node| (lo(n) + hi(n)) * 0.5;
     let axis = (centre(&rb) - centre(&x)).abs().max_position();
     let x_first = centre(&x)[axis] <= centre(&rb)[axis];
+    let b_same = rb.min == <[f32; 3]>::from(min) && rb.max == <[f32; 3]>::from(max);
+    // What the new node's box is to its parent's: the graft point's, unless `b` grew it.
+    let new_same = x.same_box_as_parent && !grown;
     // `a` laid out again depth first, the new node in the graft point's place. Work items:
     // what goes into a slot, and whether its box equals its parent's.
     enum Put {
@@ -248,11 +251,12 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
     }
     let (mut prefix, mut rest_slot) = (vec![Node::default()], 0);
     let start = if at == 0 { Put::New } else { Put::A(0) };
-    let mut work = vec![(start, 0usize, false)];
+    let mut work = vec![(start, 0usize, at == 0 && new_same)];
     while let Some((put, slot, same_box_as_parent)) = work.pop() {
         let pair = prefix.len();
         prefix[slot] = match put {
             Put::B => {
+                // Placed once `b`'s shift is known, below.
                 rest_slot = slot;
                 continue;
             }
@@ -263,7 +267,6 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
                 } else {
                     (pair + 1, pair)
                 };
-                let b_same = rb.min == <[f32; 3]>::from(min) && rb.max == <[f32; 3]>::from(max);
                 work.push((Put::B, slot_b, b_same));
                 work.push((Put::A(at), slot_x, !grown));
                 Node {
@@ -272,7 +275,7 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
                     max: max.into(),
                     count: 0,
                     axis: axis as u8,
-                    same_box_as_parent: x.same_box_as_parent && !grown,
+                    same_box_as_parent,
                 }
             }
             Put::A(i) => {
@@ -282,13 +285,11 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
                 } else {
                     prefix.extend([Node::default(), Node::default()]);
                     for (k, c) in [(1, n.first as usize + 1), (0, n.first as usize)] {
-                        let put = if c == at { Put::New } else { Put::A(c) };
-                        let same = if c == at {
-                            x.same_box_as_parent && !grown
+                        work.push(if c == at {
+                            (Put::New, pair + k, new_same)
                         } else {
-                            a.nodes[c].same_box_as_parent
-                        };
-                        work.push((put, pair + k, same));
+                            (Put::A(c), pair + k, a.nodes[c].same_box_as_parent)
+                        });
                     }
                     n.first = pair as u32;
                 }
@@ -301,21 +302,16 @@ pub fn graft(a: Built, b: Built) -> (Built, u32) {
     }
     // `b`'s node k >= 1 lands at k + prefix.len() - 1.
     let shift_b = prefix.len() as u32 - 1;
-    let moved_b = |mut n: Node| {
-        if n.count == 0 {
-            n.first += shift_b;
-        }
-        n
-    };
-    let b_same = rb.min == <[f32; 3]>::from(min) && rb.max == <[f32; 3]>::from(max);
     prefix[rest_slot] = Node {
         same_box_as_parent: b_same,
-        ..moved_b(rb)
+        ..shifted(rb, shift_b)
     };
     let mut nodes = b.nodes;
     let tail = prefix.len();
     nodes.splice(0..1, prefix);
-    nodes[tail..].par_iter_mut().for_each(|n| *n = moved_b(*n));
+    nodes[tail..]
+        .par_iter_mut()
+        .for_each(|n| *n = shifted(*n, shift_b));
     let mut order = b.order;
     order.extend(a.order);
     let built = Built {

@@ -171,9 +171,10 @@ impl Accel {
 
     /// The tree over `triangles` as a tree over the triangles `small` (sorted indices, at
     /// least one, not all) with a tree over the rest grafted into it below the deepest node
-    /// whose box holds the rest's (`build::graft`); the rest's root is [`Accel::rest_root`]. Nearest hits traverse the whole tree; a light whose possible
-    /// occluders among `small` have a tree of their own traces its shadow rays through that
-    /// tree and then the rest's subtree only. Every triangle must be within the coordinate
+    /// whose box holds the rest's (`build::graft`); the rest's root is [`Accel::rest_root`].
+    /// Nearest hits traverse the whole tree; a light whose possible occluders among `small`
+    /// have a tree of their own traces its shadow rays through that tree and then the rest's
+    /// subtree only. Every triangle must be within the coordinate
     /// limit (`scene::in_range`) and `options` must ask for our builder.
     pub fn build_split(
         triangles: &[[Vec3; 3]],

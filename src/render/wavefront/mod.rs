@@ -414,32 +414,22 @@ fn shade_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32, spawn: b
 pub(super) fn spawn_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u32) {
     sc.next
         .reset(sc.surfaces.len() * children_per_surface(prep, level), L::N);
-    let len = if prep.sampled {
-        let len = spawn_sampled(prep, sc, level);
+    let (len, regroup) = if prep.sampled {
         // Only batches that can hold glossy or inter-reflection rays: mirror and glass
         // rays alone measured slower regrouped (PERF.md).
-        if prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0) {
-            regroup_by_octant(
-                &mut sc.next,
-                &mut sc.spare,
-                &mut sc.regroup_dest,
-                len,
-                L::N,
-                true,
-            );
-        }
-        len
+        let regroup = prep.options.regroup && (prep.glossy || prep.scene.settings.gi_samples > 0);
+        (spawn_sampled(prep, sc, level), regroup)
     } else {
-        let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
         // Whitted batches are regrouped in large scenes only: in the seed room their mirror
         // and glass rays stay coherent in tile order and regrouping measured slower (1.02),
         // on the 1 M-triangle sphere, whose reflections scatter, faster (0.89; PERF.md).
-        if prep.regroup_whitted {
-            let (next, spare, dest) = (&mut sc.next, &mut sc.spare, &mut sc.regroup_dest);
-            regroup_by_octant(next, spare, dest, len, L::N, false);
-        }
-        len
+        let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
+        (len, prep.regroup_whitted)
     };
+    if regroup {
+        let (next, spare, dest) = (&mut sc.next, &mut sc.spare, &mut sc.regroup_dest);
+        regroup_by_octant(next, spare, dest, len, L::N, prep.sampled);
+    }
     sc.next.finish(len, L::N);
 }
 
