@@ -91,6 +91,9 @@ pub(super) struct SurfaceSoa {
     pub(super) ns: Vec<f32>,
     /// What the scalar passes need: pixel, weight, material, side.
     pub(super) info: Vec<SurfaceInfo>,
+    /// Per packet, the lanes whose material reflects (mirror, Fresnel mirror, glass): the
+    /// only ones a Whitted spawn visits.
+    pub(super) reflecting: Vec<u32>,
     pub(super) len: usize,
 }
 
@@ -139,6 +142,10 @@ impl SurfaceSoa {
         }
         if self.info.len() < cap {
             self.info.resize(cap, SurfaceInfo::default());
+        }
+        let packets = cap / lanes;
+        if self.reflecting.len() < packets {
+            self.reflecting.resize(packets, 0);
         }
         self.len = n;
     }

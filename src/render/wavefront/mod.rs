@@ -423,7 +423,7 @@ pub(super) fn spawn_level<L: Lanes>(prep: &Prepared, sc: &mut Scratch, level: u3
         // Whitted batches are regrouped in large scenes only: in the seed room their mirror
         // and glass rays stay coherent in tile order and regrouping measured slower (1.02),
         // on the 1 M-triangle sphere, whose reflections scatter, faster (0.89; PERF.md).
-        let len = spawn_whitted(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
+        let len = spawn_whitted::<L>(prep, &sc.surfaces, &mut sc.next, &mut sc.rays);
         (len, prep.regroup_whitted)
     };
     if regroup {

@@ -88,6 +88,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         L::blocks_mut(&mut sf.ns[..padded]),
     );
     let out_info = &mut sf.info[..];
+    let out_reflecting = &mut sf.reflecting[..];
     let (in_info, hit_tri) = (&batch.info[..], &sc.hits.tri[..]);
     let hit_t = L::blocks(&sc.hits.t[..padded]);
     let in_o = arr3(|k| L::blocks(&batch.rays.o[k][..padded]));
@@ -103,6 +104,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         for row in g.iter_mut() {
             row[..L::N].fill(0.0);
         }
+        let mut reflecting = 0u32;
         if SMOOTH || TEXTURED {
             gs[ATTR_HAS_NORMALS][..L::N].fill(0.0);
             gs[ATTR_TEXTURED][..L::N].fill(0.0);
@@ -164,6 +166,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 } else {
                     accum[px] += w * if textured { m.ke } else { m.at_hit };
                     material = tri_material[t];
+                    reflecting |= (m.kind.reflects() as u32) << lane;
                     let normal = tris.normal(t);
                     for k in 0..3 {
                         g[k][lane] = normal[k];
@@ -181,6 +184,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 weight: w,
             };
         }
+        out_reflecting[c] = reflecting;
         let o = arr3(|k| L::load_block(&in_o[k][c]));
         let d = arr3(|k| L::load_block(&in_d[k][c]));
         let t = L::load_block(&hit_t[c]);

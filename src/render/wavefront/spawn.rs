@@ -7,6 +7,8 @@ use glam::Vec3;
 use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
 use super::prepare::{Prepared, refraction_indices};
 use super::sampled::pixel_key;
+use crate::accel::Lanes;
+use crate::accel::lanes::arr3;
 use crate::render::RayCounts;
 use crate::render::effects::{SpecularLobe, diffuse_child, glossy_direction};
 use crate::render::sampling::{child_key, slot};
@@ -78,18 +80,118 @@ fn permute<T: Copy>(dest: &[u32], from: &[T], to: &mut [T]) {
 /// same and more, but its closures, which the compiler does not inline, made this pass twice
 /// as slow on the seed room.
 #[inline]
-pub(super) fn spawn_whitted(
+pub(super) fn spawn_whitted<L: Lanes>(
     prep: &Prepared,
     sf: &SurfaceSoa,
     next: &mut RayBatch,
     counts: &mut RayCounts,
 ) -> usize {
     match (prep.smooth, prep.textured) {
-        (false, false) => spawn_whitted_as::<false, false>(prep, sf, next, counts),
+        (false, false) => spawn_whitted_flat::<L>(prep, sf, next, counts),
         (true, false) => spawn_whitted_as::<true, false>(prep, sf, next, counts),
         (false, true) => spawn_whitted_as::<false, true>(prep, sf, next, counts),
         (true, true) => spawn_whitted_as::<true, true>(prep, sf, next, counts),
     }
+}
+
+/// [`spawn_whitted`] for scenes with neither shading normals nor colour textures (the seed
+/// room, most large meshes): only the packets' reflecting lanes are visited (the bits gather
+/// left in `sf.reflecting`, so walls and floors cost nothing here), and the mirror directions
+/// and both offset origins are computed a packet at a time in SIMD, by the same operations in
+/// the same order as [`spawn_whitted_as`] (products and sums, no fused multiply-add: the same
+/// bits). Glass keeps the scalar Fresnel; children come out in the same order as there.
+#[inline(never)]
+fn spawn_whitted_flat<L: Lanes>(
+    prep: &Prepared,
+    sf: &SurfaceSoa,
+    next: &mut RayBatch,
+    counts: &mut RayCounts,
+) -> usize {
+    let min_weight = prep.options.min_weight;
+    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
+    let mut rays = next.rays.slices();
+    let info = &mut next.info[..];
+    let mut k = 0;
+    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3| {
+        rays.set(k, o, d, f32::INFINITY);
+        info[k] = RayInfo { pixel, weight };
+        k += 1;
+    };
+    let packets = sf.len().div_ceil(L::N);
+    let padded = packets * L::N;
+    let (sp, sn, sd) = (
+        arr3(|a| L::blocks(&sf.p[a][..padded])),
+        arr3(|a| L::blocks(&sf.n[a][..padded])),
+        arr3(|a| L::blocks(&sf.d[a][..padded])),
+    );
+    let s_offset = L::blocks(&sf.offset[..padded]);
+    let (s_info, reflecting, materials) = (
+        &sf.info[..padded],
+        &sf.reflecting[..packets],
+        &prep.materials[..],
+    );
+    // Per lane of the packet: mirror direction, origin in front of the surface, behind it.
+    let mut out = [[0.0f32; 16]; 9];
+    for c in 0..packets {
+        let mut bits = reflecting[c];
+        if bits == 0 {
+            continue;
+        }
+        let (p, n, d) = (
+            arr3(|a| L::load_block(&sp[a][c])),
+            arr3(|a| L::load_block(&sn[a][c])),
+            arr3(|a| L::load_block(&sd[a][c])),
+        );
+        // `d - n * (2.0 * d.dot(n))` and `p ± n * off`, as glam evaluates them on `Vec3`.
+        let two_dn = L::splat(2.0) * (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]);
+        let off = L::load_block(&s_offset[c]);
+        for a in 0..3 {
+            (d[a] - n[a] * two_dn).store(&mut out[a]);
+            let along = n[a] * off;
+            (p[a] + along).store(&mut out[3 + a]);
+            (p[a] - along).store(&mut out[6 + a]);
+        }
+        let at = |row: usize, lane: usize| {
+            Vec3::new(out[row][lane], out[row + 1][lane], out[row + 2][lane])
+        };
+        while bits != 0 {
+            let lane = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let j = c * L::N + lane;
+            let si = &s_info[j];
+            let m = &materials[si.material as usize];
+            let (r, front) = (at(0, lane), at(3, lane));
+            match m.kind {
+                MaterialKind::Mirror => {
+                    let cw = si.weight * m.ks;
+                    if keep(cw) {
+                        emit(front, r, si.pixel, cw);
+                        counts.reflection += 1;
+                    }
+                }
+                MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                    let (n1, n2) = refraction_indices(si.entering, m.ni);
+                    let dj = Vec3::new(sf.d[0][j], sf.d[1][j], sf.d[2][j]);
+                    let nj = Vec3::new(sf.n[0][j], sf.n[1][j], sf.n[2][j]);
+                    let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
+                    let rw = si.weight * reflectance;
+                    if reflectance > 0.0 && keep(rw) {
+                        emit(front, r, si.pixel, rw);
+                        counts.reflection += 1;
+                    }
+                    if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
+                        let tw = si.weight * m.tf * (1.0 - reflectance);
+                        if keep(tw) {
+                            emit(at(6, lane), t, si.pixel, tw);
+                            counts.refraction += 1;
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    k
 }
 
 /// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without, with colour
