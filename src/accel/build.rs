@@ -556,51 +556,67 @@ const EMPTY_BINS: Bins = [[Bin {
     count: 0,
 }; BINS]; 3];
 
+/// Ranges of at least this many triangles are binned into two alternating sets.
+const TWO_SETS_MIN: usize = 64;
+
+/// `b`'s triangles added to `a`'s bins (unions of boxes and sums of counts: exact, so the
+/// bins do not depend on how a range was cut).
+fn merge_bins(a: &mut Bins, b: &Bins) {
+    for (x, y) in a.iter_mut().flatten().zip(b.iter().flatten()) {
+        x.bounds = x.bounds.union(y.bounds);
+        x.count += y.count;
+    }
+}
+
 /// The SAH's best (axis, last bin of the first part), or `None` if no bin boundary separates
 /// the triangles.
 fn best_sah_split(prims: &[Prim], geom: RangeGeom) -> Option<(usize, usize)> {
     let extent = geom.centroids.hi - geom.centroids.lo;
     let scale = bin_scale(extent);
     let lo = geom.centroids.lo;
-    let merge = |mut a: Bins, b: Bins| {
-        for (x, y) in a.iter_mut().flatten().zip(b.iter().flatten()) {
-            x.bounds = x.bounds.union(y.bounds);
-            x.count += y.count;
+    let add = |bins: &mut Bins, p: &Prim| {
+        let k = ((p.centroid2() - lo) * scale).as_uvec3();
+        for (a, axis_bins) in bins.iter_mut().enumerate() {
+            let b = &mut axis_bins[(k[a] as usize).min(BINS - 1)];
+            b.bounds.grow(p.lo(), p.hi());
+            b.count += 1;
         }
-        a
     };
-    // Bins are filled in place (folding them by value would copy 2 KB per triangle), in two
-    // sets taking alternate triangles: neighbours in the order usually fall into the same
-    // bin, and one set would make each update wait for the one before.
-    let fill = |prims: &[Prim]| {
-        let mut sets = [EMPTY_BINS; 2];
-        let add = |bins: &mut Bins, p: &Prim| {
-            let k = ((p.centroid2() - lo) * scale).as_uvec3();
-            for (a, axis_bins) in bins.iter_mut().enumerate() {
-                let b = &mut axis_bins[(k[a] as usize).min(BINS - 1)];
-                b.bounds.grow(p.lo(), p.hi());
-                b.count += 1;
-            }
-        };
-        let [even, odd] = &mut sets;
+    // Bins are filled and merged in place: a set is 2.3 KB, and copying sets by value (as
+    // folds and returns do) cost more than binning the small ranges near the leaves, which
+    // are most of the calls.
+    let fill = |bins: &mut Bins, prims: &[Prim]| {
+        if prims.len() < TWO_SETS_MIN {
+            prims.iter().for_each(|p| add(bins, p));
+            return;
+        }
+        // Two sets taking alternate triangles: neighbours in the order usually fall into
+        // the same bin, and one set would make each update wait for the one before.
+        let mut odd = EMPTY_BINS;
         let mut pairs = prims.chunks_exact(2);
         for pair in &mut pairs {
-            add(even, &pair[0]);
-            add(odd, &pair[1]);
+            add(bins, &pair[0]);
+            add(&mut odd, &pair[1]);
         }
         if let [p] = pairs.remainder() {
-            add(even, p);
+            add(bins, p);
         }
-        merge(sets[0], sets[1])
+        merge_bins(bins, &odd);
     };
-    let bins = if prims.len() >= PARALLEL_BINNING_MIN {
-        prims
+    let mut bins = EMPTY_BINS;
+    if prims.len() >= PARALLEL_BINNING_MIN {
+        let parts: Vec<Bins> = prims
             .par_chunks(PARALLEL_BINNING_MIN / 4)
-            .map(fill)
-            .reduce(|| EMPTY_BINS, merge)
+            .map(|chunk| {
+                let mut part = EMPTY_BINS;
+                fill(&mut part, chunk);
+                part
+            })
+            .collect();
+        parts.iter().for_each(|part| merge_bins(&mut bins, part));
     } else {
-        fill(prims)
-    };
+        fill(&mut bins, prims);
+    }
     let mut best: Option<(f32, usize, usize)> = None;
     for (axis, bins) in bins.iter().enumerate() {
         if extent[axis] <= 0.0 {
