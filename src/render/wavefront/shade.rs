@@ -624,19 +624,35 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     let (info, blocked, accum) = (&sf.info[..], &sc.blocked[..], &mut sc.accum[..]);
     let [c0, c1, c2] = &sh.contribution;
     let (c0, c1, c2) = (&c0[..], &c1[..], &c2[..]);
-    for (packet, &bits) in sh.facing.iter().enumerate() {
-        let mut b = bits;
-        while b != 0 {
-            let e = packet * L::N + b.trailing_zeros() as usize;
-            b &= b - 1;
-            let px = info[e].pixel as usize;
-            let is_blocked = blocked[e] != 0;
-            if record {
+    // A packet's answers as bits first: the loop then visits only the lanes that add a term,
+    // with no branch on each lane's answer (half of them go each way near a shadow's edge).
+    // (Sliced to the packets: a short answer array fails here, not by skipping lanes.)
+    let answers = blocked[..sh.facing.len() * L::N].chunks_exact(L::N);
+    for (packet, (&facing, answers)) in sh.facing.iter().zip(answers).enumerate() {
+        if facing == 0 {
+            continue;
+        }
+        let blocked_bits = answers
+            .iter()
+            .enumerate()
+            .fold(0u32, |m, (lane, &b)| m | ((b != 0) as u32) << lane);
+        let lane_index = |bits: u32| packet * L::N + bits.trailing_zeros() as usize;
+        if record {
+            let mut b = facing;
+            while b != 0 {
+                let e = lane_index(b);
+                b &= b - 1;
+                let px = info[e].pixel as usize;
+                let is_blocked = blocked_bits >> (e - packet * L::N) & 1 != 0;
                 sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, is_blocked));
             }
-            if !is_blocked {
-                accum[px] += Vec3::new(c0[e], c1[e], c2[e]);
-            }
+        }
+        // Terms added in lane order, as before: the sums are the same to the bit.
+        let mut b = facing & !blocked_bits;
+        while b != 0 {
+            let e = lane_index(b);
+            b &= b - 1;
+            accum[info[e].pixel as usize] += Vec3::new(c0[e], c1[e], c2[e]);
         }
     }
 }
