@@ -506,7 +506,7 @@ fn split(
         let scale = bin_scale(extent)[axis];
         let lo = geom.centroids.lo[axis];
         let (mid, left, right) = partition_with_geom(prims, ids, |p| {
-            bin_of(p.centroid2()[axis], lo, scale) <= bin
+            in_first_bins(p.centroid2()[axis], lo, scale, bin)
         });
         if mid > 0 && mid < n {
             return (mid, axis, left, right);
@@ -538,9 +538,22 @@ fn bin_scale(extent: Vec3A) -> Vec3A {
     )
 }
 
-#[inline(always)]
+/// The bin of a centroid `c` (the partition's reference: [`in_first_bins`] is tested against it).
+#[cfg(test)]
 fn bin_of(c: f32, lo: f32, scale: f32) -> usize {
     (((c - lo) * scale) as usize).min(BINS - 1)
+}
+
+/// `bin_of(c, lo, scale) <= bin` for `bin < BINS - 1`, without the conversion (a dozen
+/// instructions where the CPU has no unsigned one): `x = (c - lo) * scale` is never negative
+/// (`lo` is the least centroid), and its truncation is at most `bin` exactly when `x` is below
+/// `bin + 1`; NaN (0 × ∞ on a vanishing extent) converts to bin 0, and fails the comparison.
+#[inline(always)]
+// The negation is the point: NaN must answer true, as its bin (0) would.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn in_first_bins(c: f32, lo: f32, scale: f32, bin: usize) -> bool {
+    debug_assert!(bin < BINS - 1);
+    !((c - lo) * scale >= (bin + 1) as f32)
 }
 
 #[derive(Clone, Copy)]
@@ -737,6 +750,40 @@ mod tests {
                 [p, p + Vec3::X * 0.5, p + Vec3::Y * 0.5]
             })
             .collect()
+    }
+
+    /// The partition's side test agrees with the bin it stands for, at bin boundaries, on
+    /// both sides of them, for huge and vanishing extents (infinite scale, NaN products).
+    #[test]
+    fn first_bins_test_matches_the_bin_index() {
+        let mut values = vec![0.0f32, 1e-45, 1e-38, 0.5, 1.0, 15.0, 16.0, 1e30, f32::MAX];
+        for k in 0..=BINS {
+            let b = k as f32;
+            values.extend([b, b.next_down(), b.next_up()]);
+        }
+        let scales = [1.0f32, 0.37, 15.999984, 3.0e-39, 1e38, f32::INFINITY];
+        for lo in [0.0f32, -3.5, 1e-30, 7.25] {
+            for &scale in &scales {
+                for &v in &values {
+                    // Centroids at and above the least, so that c - lo is never negative.
+                    for c in [lo, lo + v / scale.max(1e-30), lo + v] {
+                        if !c.is_finite() || c < lo {
+                            continue;
+                        }
+                        for bin in 0..BINS - 1 {
+                            assert_eq!(
+                                in_first_bins(c, lo, scale, bin),
+                                bin_of(c, lo, scale) <= bin,
+                                "c {c:e} lo {lo:e} scale {scale:e} bin {bin}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        // 0 × ∞ is NaN, which converts to bin 0.
+        assert!((0.0f32 * f32::INFINITY).is_nan());
+        assert!(in_first_bins(1.0, 1.0, f32::INFINITY, 0));
     }
 
     #[test]
