@@ -96,13 +96,18 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
     let path_sig = &mut sc.path[..];
     let zero = L::splat(0.0);
-    // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3).
+    // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3); zero where no surface
+    // is shaded. Every lane's values are written (not the rows cleared per packet: LLVM
+    // merged the clears into a memset call of the 13 rows, 11 % of this pass).
     let mut g = [[0.0f32; 16]; 13];
     for c in 0..padded / L::N {
         let start = c * L::N;
         let lanes = (count - start).min(L::N);
-        for row in g.iter_mut() {
-            row[..L::N].fill(0.0);
+        if lanes < L::N {
+            // The batch's last packet: no surface past its end.
+            for row in g.iter_mut() {
+                row[lanes..L::N].fill(0.0);
+            }
         }
         let mut reflecting = 0u32;
         if SMOOTH || TEXTURED {
@@ -123,6 +128,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 path_sig[px] = path_sig[px].wrapping_add(path::hit(level, id));
             }
             let mut material = NO_MATERIAL;
+            let mut shaded = false;
             if tri == NO_HIT {
                 accum[px] += w * background;
             } else if tri != EMITTER_HIT {
@@ -175,6 +181,12 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                         g[10 + k][lane] = w[k];
                     }
                     g[9][lane] = m.ns;
+                    shaded = true;
+                }
+            }
+            if !shaded {
+                for row in g.iter_mut() {
+                    row[lane] = 0.0;
                 }
             }
             out_info[i] = SurfaceInfo {
