@@ -7,8 +7,8 @@ use glam::Vec3;
 use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
 use super::prepare::{Prepared, refraction_indices};
 use super::sampled::pixel_key;
-use crate::accel::Lanes;
 use crate::accel::lanes::arr3;
+use crate::accel::{Lanes, RaySlices};
 use crate::render::RayCounts;
 use crate::render::effects::{SpecularLobe, diffuse_child, glossy_direction};
 use crate::render::sampling::{child_key, slot};
@@ -94,6 +94,38 @@ pub(super) fn spawn_whitted<L: Lanes>(
     }
 }
 
+/// Where a Whitted spawn writes the next level's rays, one after another from the batch's
+/// start, and which weights are worth a ray (`PacketOptions::min_weight`).
+struct WhittedChildren<'a> {
+    rays: RaySlices<'a>,
+    info: &'a mut [RayInfo],
+    len: usize,
+    min_weight: f32,
+}
+
+impl<'a> WhittedChildren<'a> {
+    fn new(prep: &Prepared, next: &'a mut RayBatch) -> Self {
+        WhittedChildren {
+            rays: next.rays.slices(),
+            info: &mut next.info[..],
+            len: 0,
+            min_weight: prep.options.min_weight,
+        }
+    }
+
+    #[inline(always)]
+    fn keeps(&self, w: Vec3) -> bool {
+        w.max_element() > 0.0 && w.max_element() >= self.min_weight
+    }
+
+    #[inline(always)]
+    fn push(&mut self, o: Vec3, d: Vec3, pixel: u32, weight: Vec3) {
+        self.rays.set(self.len, o, d, f32::INFINITY);
+        self.info[self.len] = RayInfo { pixel, weight };
+        self.len += 1;
+    }
+}
+
 /// [`spawn_whitted`] for scenes with neither shading normals nor colour textures (the seed
 /// room, most large meshes): only the packets' reflecting lanes are visited (the bits gather
 /// left in `sf.reflecting`, so walls and floors cost nothing here), and the mirror directions
@@ -107,16 +139,7 @@ fn spawn_whitted_flat<L: Lanes>(
     next: &mut RayBatch,
     counts: &mut RayCounts,
 ) -> usize {
-    let min_weight = prep.options.min_weight;
-    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
-    let mut rays = next.rays.slices();
-    let info = &mut next.info[..];
-    let mut k = 0;
-    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3| {
-        rays.set(k, o, d, f32::INFINITY);
-        info[k] = RayInfo { pixel, weight };
-        k += 1;
-    };
+    let mut children = WhittedChildren::new(prep, next);
     let packets = sf.len().div_ceil(L::N);
     let padded = packets * L::N;
     let (sp, sn, sd) = (
@@ -164,8 +187,8 @@ fn spawn_whitted_flat<L: Lanes>(
             match m.kind {
                 MaterialKind::Mirror => {
                     let cw = si.weight * m.ks;
-                    if keep(cw) {
-                        emit(front, r, si.pixel, cw);
+                    if children.keeps(cw) {
+                        children.push(front, r, si.pixel, cw);
                         counts.reflection += 1;
                     }
                 }
@@ -175,14 +198,14 @@ fn spawn_whitted_flat<L: Lanes>(
                     let nj = Vec3::new(sf.n[0][j], sf.n[1][j], sf.n[2][j]);
                     let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
                     let rw = si.weight * reflectance;
-                    if reflectance > 0.0 && keep(rw) {
-                        emit(front, r, si.pixel, rw);
+                    if reflectance > 0.0 && children.keeps(rw) {
+                        children.push(front, r, si.pixel, rw);
                         counts.reflection += 1;
                     }
                     if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
                         let tw = si.weight * m.tf * (1.0 - reflectance);
-                        if keep(tw) {
-                            emit(at(6, lane), t, si.pixel, tw);
+                        if children.keeps(tw) {
+                            children.push(at(6, lane), t, si.pixel, tw);
                             counts.refraction += 1;
                         }
                     }
@@ -191,7 +214,7 @@ fn spawn_whitted_flat<L: Lanes>(
             }
         }
     }
-    k
+    children.len
 }
 
 /// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without, with colour
@@ -203,16 +226,7 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
     next: &mut RayBatch,
     counts: &mut RayCounts,
 ) -> usize {
-    let min_weight = prep.options.min_weight;
-    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
-    let mut rays = next.rays.slices();
-    let info = &mut next.info[..];
-    let mut k = 0;
-    let mut emit = |o: Vec3, d: Vec3, pixel: u32, weight: Vec3| {
-        rays.set(k, o, d, f32::INFINITY);
-        info[k] = RayInfo { pixel, weight };
-        k += 1;
-    };
+    let mut children = WhittedChildren::new(prep, next);
     // Slices bound once (see `gather_surfaces`).
     let (sp, sn, sd) = (
         sf.p.each_ref().map(|v| &v[..]),
@@ -239,14 +253,14 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
         match m.kind {
             MaterialKind::Mirror => {
                 let cw = si.weight * m.ks * sf.tints(j, TEXTURED).1;
-                if keep(cw) {
+                if children.keeps(cw) {
                     let mn = if smooth {
                         mirror_normal_f32(d, n, ng)
                     } else {
                         n
                     };
                     let r = d - mn * (2.0 * d.dot(mn));
-                    emit(p + ng * off, r, si.pixel, cw);
+                    children.push(p + ng * off, r, si.pixel, cw);
                     counts.reflection += 1;
                 }
             }
@@ -259,15 +273,15 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
                     (n, f, t)
                 };
                 let rw = si.weight * reflectance;
-                if reflectance > 0.0 && keep(rw) {
+                if reflectance > 0.0 && children.keeps(rw) {
                     let r = d - mn * (2.0 * d.dot(mn));
-                    emit(p + ng * off, r, si.pixel, rw);
+                    children.push(p + ng * off, r, si.pixel, rw);
                     counts.reflection += 1;
                 }
                 if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
                     let tw = si.weight * m.tf * (1.0 - reflectance);
-                    if keep(tw) {
-                        emit(p - ng * off, t, si.pixel, tw);
+                    if children.keeps(tw) {
+                        children.push(p - ng * off, t, si.pixel, tw);
                         counts.refraction += 1;
                     }
                 }
@@ -275,7 +289,7 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
             _ => {}
         }
     }
-    k
+    children.len
 }
 
 /// Reflected, refracted, glossy and inter-reflection rays of the current level's surfaces into
