@@ -644,10 +644,7 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
         if facing == 0 {
             continue;
         }
-        let blocked_bits = answers
-            .iter()
-            .enumerate()
-            .fold(0u32, |m, (lane, &b)| m | ((b != 0) as u32) << lane);
+        let blocked_bits = answer_bits(answers);
         let lane_index = |bits: u32| packet * L::N + bits.trailing_zeros() as usize;
         if record {
             let mut b = facing;
@@ -665,6 +662,45 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
             let e = lane_index(b);
             b &= b - 1;
             accum[info[e].pixel as usize] += Vec3::new(c0[e], c1[e], c2[e]);
+        }
+    }
+}
+
+/// A packet's shadow answers (one byte per lane, 0 or 1, as the traversals write them) as a
+/// mask, lane i at bit i: eight bytes at a time, each byte's bit moved to bit 56 + i of one
+/// product (byte i times 2^(56 − 7i); every other term lands above bit 63 or below bit 56,
+/// and they add up without carrying into the top byte: checked for all 256 patterns).
+#[inline(always)]
+fn answer_bits(answers: &[u8]) -> u32 {
+    debug_assert!(answers.len() <= 32 && answers.iter().all(|&b| b <= 1));
+    let mut bits = 0u32;
+    for (k, chunk) in answers.chunks(8).enumerate() {
+        let mut bytes = [0u8; 8];
+        bytes[..chunk.len()].copy_from_slice(chunk);
+        let spread = u64::from_le_bytes(bytes);
+        bits |= ((spread.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
+    }
+    bits
+}
+
+#[cfg(test)]
+mod tests {
+    use super::answer_bits;
+
+    /// Every pattern of eight answers, and 4 and 16 lanes, against the plain loop.
+    #[test]
+    fn answer_bits_are_the_lanes_answers() {
+        let plain = |a: &[u8]| {
+            a.iter()
+                .enumerate()
+                .fold(0u32, |m, (lane, &b)| m | ((b != 0) as u32) << lane)
+        };
+        for pattern in 0u32..256 {
+            let bytes: Vec<u8> = (0..8).map(|i| (pattern >> i & 1) as u8).collect();
+            assert_eq!(answer_bits(&bytes), plain(&bytes), "{pattern:08b}");
+            assert_eq!(answer_bits(&bytes[..4]), plain(&bytes[..4]));
+            let sixteen: Vec<u8> = bytes.iter().chain(bytes.iter().rev()).copied().collect();
+            assert_eq!(answer_bits(&sixteen), plain(&sixteen));
         }
     }
 }
