@@ -645,21 +645,20 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
             continue;
         }
         let blocked_bits = answer_bits(answers);
-        let lane_index = |bits: u32| packet * L::N + bits.trailing_zeros() as usize;
         if record {
             let mut b = facing;
             while b != 0 {
-                let e = lane_index(b);
+                let lane = b.trailing_zeros();
                 b &= b - 1;
-                let px = info[e].pixel as usize;
-                let is_blocked = blocked_bits >> (e - packet * L::N) & 1 != 0;
+                let px = info[packet * L::N + lane as usize].pixel as usize;
+                let is_blocked = blocked_bits >> lane & 1 != 0;
                 sc.path[px] = sc.path[px].wrapping_add(path::shadow(level, li, is_blocked));
             }
         }
         // Terms added in lane order, as before: the sums are the same to the bit.
         let mut b = facing & !blocked_bits;
         while b != 0 {
-            let e = lane_index(b);
+            let e = packet * L::N + b.trailing_zeros() as usize;
             b &= b - 1;
             accum[info[e].pixel as usize] += Vec3::new(c0[e], c1[e], c2[e]);
         }

@@ -94,6 +94,13 @@ pub(super) fn spawn_whitted<L: Lanes>(
     }
 }
 
+/// Whether a child of weight `w` is worth tracing: it can add something, and at least the
+/// cut-off (`PacketOptions::min_weight`).
+#[inline(always)]
+fn worth_a_ray(w: Vec3, min_weight: f32) -> bool {
+    w.max_element() > 0.0 && w.max_element() >= min_weight
+}
+
 /// Where a Whitted spawn writes the next level's rays, one after another from the batch's
 /// start, and which weights are worth a ray (`PacketOptions::min_weight`).
 struct WhittedChildren<'a> {
@@ -115,7 +122,7 @@ impl<'a> WhittedChildren<'a> {
 
     #[inline(always)]
     fn keeps(&self, w: Vec3) -> bool {
-        w.max_element() > 0.0 && w.max_element() >= self.min_weight
+        worth_a_ray(w, self.min_weight)
     }
 
     #[inline(always)]
@@ -314,7 +321,7 @@ fn spawn_sampled_as<const SMOOTH: bool, const TEXTURED: bool>(
 ) -> usize {
     let s = &prep.scene.settings;
     let min_weight = prep.options.min_weight;
-    let keep = |w: Vec3| w.max_element() > 0.0 && w.max_element() >= min_weight;
+    let keep = |w: Vec3| worth_a_ray(w, min_weight);
     let sampled = prep.sampled;
     let glossy_level = level < s.glossy_depth;
     let gi = s.gi_samples > 0 && level < s.gi_depth;
