@@ -205,6 +205,12 @@ fn every_scene_agrees() {
                 scene.settings.spp,
             ) = (270, 270, 4);
         }
+        if path.ends_with("seed-room-glossy.toml") {
+            // 4 jittered reflection rays per glossy hit at 540² cost the f64 reference 52 s of
+            // CI's time (session 10's Xeon). At 360² the same paths are traced per pixel, and
+            // the bounds are fractions of the pixels, so the check keeps its kind.
+            (scene.settings.width, scene.settings.height) = (360, 360);
+        }
         check_scene(&path.file_name().unwrap().to_string_lossy(), &scene);
     }
 }

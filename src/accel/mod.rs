@@ -306,7 +306,32 @@ pub struct RaySlices<'a> {
     pub t_max: &'a mut [f32],
 }
 
-impl RaySlices<'_> {
+impl<'a> RaySlices<'a> {
+    /// The first `n` rays of every array (all at least that long): a loop that writes ray
+    /// `i` then makes one bounds check for all seven arrays, since their lengths are one value.
+    #[inline(always)]
+    pub fn cut(self, n: usize) -> RaySlices<'a> {
+        let RaySlices {
+            o: [ox, oy, oz],
+            d: [dx, dy, dz],
+            t_max,
+        } = self;
+        RaySlices {
+            o: [&mut ox[..n], &mut oy[..n], &mut oz[..n]],
+            d: [&mut dx[..n], &mut dy[..n], &mut dz[..n]],
+            t_max: &mut t_max[..n],
+        }
+    }
+
+    /// The most rays every array has room for.
+    #[inline(always)]
+    pub fn room(&self) -> usize {
+        self.o
+            .iter()
+            .chain(&self.d)
+            .fold(self.t_max.len(), |n, a| n.min(a.len()))
+    }
+
     #[inline(always)]
     pub fn set(&mut self, i: usize, o: Vec3, d: Vec3, t_max: f32) {
         for k in 0..3 {

@@ -107,17 +107,36 @@ struct WhittedChildren<'a> {
     rays: RaySlices<'a>,
     info: &'a mut [RayInfo],
     len: usize,
+    /// How many of the children are reflected and refracted rays, added to the level's
+    /// counts once at the end ([`WhittedChildren::finish`]): an increment through
+    /// `&mut RayCounts` was a store per child, kept in memory for the panic paths.
+    reflection: u64,
+    refraction: u64,
     min_weight: f32,
 }
 
 impl<'a> WhittedChildren<'a> {
+    #[inline(always)]
     fn new(prep: &Prepared, next: &'a mut RayBatch) -> Self {
+        // Every array cut to one length: a push then makes one bounds check, not eight.
+        let rays = next.rays.slices();
+        let room = rays.room().min(next.info.len());
         WhittedChildren {
-            rays: next.rays.slices(),
-            info: &mut next.info[..],
+            rays: rays.cut(room),
+            info: &mut next.info[..room],
             len: 0,
+            reflection: 0,
+            refraction: 0,
             min_weight: prep.options.min_weight,
         }
+    }
+
+    /// Adds the children's counts to `counts`; returns how many children were written.
+    #[inline(always)]
+    fn finish(self, counts: &mut RayCounts) -> usize {
+        counts.reflection += self.reflection;
+        counts.refraction += self.refraction;
+        self.len
     }
 
     #[inline(always)]
@@ -130,6 +149,18 @@ impl<'a> WhittedChildren<'a> {
         self.rays.set(self.len, o, d, f32::INFINITY);
         self.info[self.len] = RayInfo { pixel, weight };
         self.len += 1;
+    }
+
+    #[inline(always)]
+    fn push_reflection(&mut self, o: Vec3, d: Vec3, pixel: u32, weight: Vec3) {
+        self.push(o, d, pixel, weight);
+        self.reflection += 1;
+    }
+
+    #[inline(always)]
+    fn push_refraction(&mut self, o: Vec3, d: Vec3, pixel: u32, weight: Vec3) {
+        self.push(o, d, pixel, weight);
+        self.refraction += 1;
     }
 }
 
@@ -195,8 +226,7 @@ fn spawn_whitted_flat<L: Lanes>(
                 MaterialKind::Mirror => {
                     let cw = si.weight * m.ks;
                     if children.keeps(cw) {
-                        children.push(front, r, si.pixel, cw);
-                        counts.reflection += 1;
+                        children.push_reflection(front, r, si.pixel, cw);
                     }
                 }
                 MaterialKind::FresnelMirror | MaterialKind::Glass => {
@@ -206,14 +236,12 @@ fn spawn_whitted_flat<L: Lanes>(
                     let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
                     let rw = si.weight * reflectance;
                     if reflectance > 0.0 && children.keeps(rw) {
-                        children.push(front, r, si.pixel, rw);
-                        counts.reflection += 1;
+                        children.push_reflection(front, r, si.pixel, rw);
                     }
                     if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
                         let tw = si.weight * m.tf * (1.0 - reflectance);
                         if children.keeps(tw) {
-                            children.push(at(6, lane), t, si.pixel, tw);
-                            counts.refraction += 1;
+                            children.push_refraction(at(6, lane), t, si.pixel, tw);
                         }
                     }
                 }
@@ -221,7 +249,7 @@ fn spawn_whitted_flat<L: Lanes>(
             }
         }
     }
-    children.len
+    children.finish(counts)
 }
 
 /// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without, with colour
@@ -267,8 +295,7 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
                         n
                     };
                     let r = d - mn * (2.0 * d.dot(mn));
-                    children.push(p + ng * off, r, si.pixel, cw);
-                    counts.reflection += 1;
+                    children.push_reflection(p + ng * off, r, si.pixel, cw);
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
@@ -282,21 +309,19 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
                 let rw = si.weight * reflectance;
                 if reflectance > 0.0 && children.keeps(rw) {
                     let r = d - mn * (2.0 * d.dot(mn));
-                    children.push(p + ng * off, r, si.pixel, rw);
-                    counts.reflection += 1;
+                    children.push_reflection(p + ng * off, r, si.pixel, rw);
                 }
                 if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
                     let tw = si.weight * m.tf * (1.0 - reflectance);
                     if children.keeps(tw) {
-                        children.push(p - ng * off, t, si.pixel, tw);
-                        counts.refraction += 1;
+                        children.push_refraction(p - ng * off, t, si.pixel, tw);
                     }
                 }
             }
             _ => {}
         }
     }
-    children.len
+    children.finish(counts)
 }
 
 /// Reflected, refracted, glossy and inter-reflection rays of the current level's surfaces into
