@@ -197,23 +197,36 @@ macro_rules! impl_lanes {
             }
             #[inline(always)]
             fn first_lanes(n: usize) -> Self {
-                let mut a = [0.0f32; $n];
-                for (i, v) in a.iter_mut().enumerate() {
-                    *v = if i < n { f32::from_bits(u32::MAX) } else { 0.0 };
-                }
-                <$t>::from(a)
+                // Lane i's index, compared with `n` in one step (a loop building the mask
+                // lane by lane was 1.2 % of the seed room's instructions). `n as f32` is
+                // exact up to 2^24 and rounds monotonically above, so every count of at
+                // least N still selects all lanes.
+                const INDEX: [f32; $n] = {
+                    let mut a = [0.0f32; $n];
+                    let mut i = 0;
+                    while i < $n {
+                        a[i] = i as f32;
+                        i += 1;
+                    }
+                    a
+                };
+                <$t>::from(INDEX).simd_lt(<$t>::splat(n as f32))
             }
             #[inline(always)]
             fn from_bitmask(bits: u32) -> Self {
-                let mut a = [0.0f32; $n];
-                for (i, v) in a.iter_mut().enumerate() {
-                    *v = if (bits >> i) & 1 == 1 {
-                        f32::from_bits(u32::MAX)
-                    } else {
-                        0.0
-                    };
-                }
-                <$t>::from(a)
+                // Lane i keeps bit i of every lane's copy of `bits` (one step, not a loop).
+                const BIT: [u32; $n] = {
+                    let mut a = [0u32; $n];
+                    let mut i = 0;
+                    while i < $n {
+                        a[i] = 1 << i;
+                        i += 1;
+                    }
+                    a
+                };
+                let bit = <$u>::from(BIT);
+                let set = (<$u>::splat(bits) & bit).simd_eq(bit);
+                wide::bytemuck::cast(set)
             }
         }
     };
@@ -263,10 +276,10 @@ mod tests {
             .store_bits(&mut bits);
         assert_eq!(&bits[..3], &[7, 7, u32::MAX]);
         assert_eq!(L::first_lanes(3).bitmask(), 0b111);
-        assert_eq!(
-            L::from_bitmask(0b1010_0110).bitmask(),
-            0b1010_0110 & ((1u32 << L::N) - 1)
-        );
+        let all = ((1u64 << L::N) - 1) as u32;
+        for bits in (0..256u32).chain([0xa5a5, 0xffff, 0x8001_8001, u32::MAX]) {
+            assert_eq!(L::from_bitmask(bits).bitmask(), bits & all, "{bits:#x}");
+        }
         // Blocks: whole packets of an array, the tail left out.
         let long: Vec<f32> = (0..2 * L::N + 1).map(|i| i as f32).collect();
         let blocks = L::blocks(&long);
@@ -283,6 +296,22 @@ mod tests {
         L::splat(0.75).exponent_power().store(&mut pw);
         assert_eq!(pw[0], 0.5);
         assert!(L::first_lanes(0).none());
+        for n in [
+            1,
+            L::N - 1,
+            L::N,
+            L::N + 1,
+            1 << 24,
+            (1 << 24) + 1,
+            usize::MAX,
+        ] {
+            let want = if n >= L::N {
+                (1u64 << L::N) - 1
+            } else {
+                (1u64 << n) - 1
+            };
+            assert_eq!(L::first_lanes(n).bitmask() as u64, want, "first_lanes({n})");
+        }
         // powf against std at the exponents materials use.
         for (x, n) in [
             (0.9f32, 500.0f32),
