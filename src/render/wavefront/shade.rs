@@ -100,12 +100,16 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     // is shaded. Every lane's values are written (not the rows cleared per packet: LLVM
     // merged the clears into a memset call of the 13 rows, 11 % of this pass).
     let mut g = [[0.0f32; 16]; 13];
+    // Large scenes store no normals (`TriangleSoa::normal`): per lane the triangle's edges
+    // e1, e2 (zero where no surface is shaded), whose normal is computed a packet at a time.
+    let edge_normals = tris.normal[0].is_empty();
+    let mut ge = [[0.0f32; 16]; 6];
     for c in 0..padded / L::N {
         let start = c * L::N;
         let lanes = (count - start).min(L::N);
         if lanes < L::N {
             // The batch's last packet: no surface past its end.
-            for row in g.iter_mut() {
+            for row in g.iter_mut().chain(ge.iter_mut()) {
                 row[lanes..L::N].fill(0.0);
             }
         }
@@ -173,9 +177,18 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                     accum[px] += w * if textured { m.ke } else { m.at_hit };
                     material = tri_material[t];
                     reflecting |= (m.kind.reflects() as u32) << lane;
-                    let normal = tris.normal(t);
+                    if edge_normals {
+                        let geom = &tris.geom[t];
+                        for k in 0..3 {
+                            ge[k][lane] = geom.e1[k];
+                            ge[3 + k][lane] = geom.e2[k];
+                        }
+                    } else {
+                        for k in 0..3 {
+                            g[k][lane] = tris.normal[k][t];
+                        }
+                    }
                     for k in 0..3 {
-                        g[k][lane] = normal[k];
                         g[3 + k][lane] = m.kd_light[k];
                         g[6 + k][lane] = m.ks_light[k];
                         g[10 + k][lane] = w[k];
@@ -187,6 +200,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
             if !shaded {
                 for row in g.iter_mut() {
                     row[lane] = 0.0;
+                }
+                if edge_normals {
+                    for row in ge.iter_mut() {
+                        row[lane] = 0.0;
+                    }
                 }
             }
             out_info[i] = SurfaceInfo {
@@ -203,7 +221,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
         let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
         let p = arr3(|k| d[k].mul_add(t, o[k]));
-        let n = arr3(|k| L::load(&g[k]));
+        let n = if edge_normals {
+            edge_normal_lanes::<L>(&ge)
+        } else {
+            arr3(|k| L::load(&g[k]))
+        };
         let n_dot_d = n[0].mul_add(d[0], n[1].mul_add(d[1], n[2] * d[2]));
         let entering = n_dot_d.lt(zero);
         let nf = arr3(|k| entering.select(n[k], -n[k]));
@@ -283,6 +305,25 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     if prep.fresnel_diffuse {
         fresnel_diffuse_shares(prep, sf, count, smooth);
     }
+}
+
+/// Per lane, `TriangleSoa::normal` of a large scene's triangle from its edges (rows e1 x, y,
+/// z, e2 x, y, z): glam's `e1.cross(e2).normalize_or_zero()` by the same operations in the
+/// same order (products and sums, no fused multiply-add), so every lane's bits are the
+/// scalar ones; zero edges (lanes without a surface) give a zero normal, as there.
+#[inline(always)]
+fn edge_normal_lanes<L: Lanes>(ge: &[[f32; 16]; 6]) -> [L; 3] {
+    let a = arr3(|k| L::load(&ge[k]));
+    let b = arr3(|k| L::load(&ge[3 + k]));
+    let c = [
+        a[1] * b[2] - b[1] * a[2],
+        a[2] * b[0] - b[2] * a[0],
+        a[0] * b[1] - b[0] * a[1],
+    ];
+    let length = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let rcp = L::splat(1.0) / length;
+    let usable = rcp.lt(L::splat(f32::INFINITY)) & rcp.gt(L::splat(0.0));
+    arr3(|k| usable.select(c[k] * rcp, L::splat(0.0)))
 }
 
 /// Physical mode: the diffuse weight of each surface whose material loses to its Fresnel
@@ -684,7 +725,61 @@ fn answer_bits(answers: &[u8]) -> u32 {
 
 #[cfg(test)]
 mod tests {
-    use super::answer_bits;
+    use super::{answer_bits, edge_normal_lanes};
+    use crate::accel::Lanes;
+    use glam::Vec3;
+
+    /// The packet's normals are glam's scalar ones to the bit, at every width: ordinary,
+    /// long, tiny and degenerate edges (zero, parallel, squares that overflow or underflow).
+    #[test]
+    fn edge_normals_are_the_scalar_ones() {
+        fn check<L: Lanes>(edges: &[(Vec3, Vec3)]) {
+            for chunk in edges.chunks(L::N) {
+                let mut ge = [[0.0f32; 16]; 6];
+                for (lane, (a, b)) in chunk.iter().enumerate() {
+                    for k in 0..3 {
+                        (ge[k][lane], ge[3 + k][lane]) = (a[k], b[k]);
+                    }
+                }
+                let n = edge_normal_lanes::<L>(&ge);
+                let mut rows = [[0.0f32; 16]; 3];
+                for k in 0..3 {
+                    n[k].store(&mut rows[k]);
+                }
+                for (lane, (a, b)) in chunk.iter().enumerate() {
+                    let want = a.cross(*b).normalize_or_zero();
+                    for k in 0..3 {
+                        assert_eq!(rows[k][lane].to_bits(), want[k].to_bits(), "{a} x {b}");
+                    }
+                }
+            }
+        }
+        let mut edges = vec![
+            (Vec3::X, Vec3::Y),
+            (Vec3::ZERO, Vec3::Y),
+            (Vec3::new(1.0, 2.0, 3.0), Vec3::new(2.0, 4.0, 6.0)),
+            (Vec3::splat(1e30), Vec3::new(-1e30, 1e30, 2e30)),
+            (Vec3::splat(1e-30), Vec3::new(-1e-30, 1e-30, 2e-30)),
+            (Vec3::new(1e-20, 0.0, 0.0), Vec3::new(0.0, 1e-20, 0.0)),
+        ];
+        // A fixed pseudo-random spread of ordinary edges (xorshift).
+        let mut x = 0x9e37_79b9u32;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x as f32 / u32::MAX as f32 * 4.0 - 2.0
+        };
+        for _ in 0..200 {
+            let a = Vec3::new(next(), next(), next());
+            let b = Vec3::new(next(), next(), next());
+            edges.push((a, b * 1e-3));
+            edges.push((a, b));
+        }
+        check::<wide::f32x4>(&edges);
+        check::<wide::f32x8>(&edges);
+        check::<wide::f32x16>(&edges);
+    }
 
     /// Every pattern of eight answers, and 4 and 16 lanes, against the plain loop.
     #[test]
