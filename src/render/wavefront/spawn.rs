@@ -53,25 +53,41 @@ pub(super) fn regroup_by_octant(
     }
     spare.reset(len, lanes);
     for k in 0..3 {
-        permute(dest, &batch.rays.o[k], &mut spare.rays.o[k]);
-        permute(dest, &batch.rays.d[k], &mut spare.rays.d[k]);
+        permute_pair(
+            dest,
+            (&batch.rays.o[k], &batch.rays.d[k]),
+            (&mut spare.rays.o[k], &mut spare.rays.d[k]),
+        );
     }
-    permute(dest, &batch.rays.t_max, &mut spare.rays.t_max);
-    permute(dest, &batch.info, &mut spare.info);
+    permute_pair(
+        dest,
+        (&batch.rays.t_max, &batch.info),
+        (&mut spare.rays.t_max, &mut spare.info),
+    );
     if sampled {
-        permute(dest, &batch.keys, &mut spare.keys);
-        permute(dest, &batch.diffuse, &mut spare.diffuse);
+        permute_pair(
+            dest,
+            (&batch.keys, &batch.diffuse),
+            (&mut spare.keys, &mut spare.diffuse),
+        );
     }
     std::mem::swap(batch, spare);
 }
 
-/// `to[dest[i]] = from[i]` for every `i` of `dest`, a permutation of `0..dest.len()`: every
-/// slot of `to`'s first `dest.len()` is written.
+/// `to[dest[i]] = from[i]` for every `i` of `dest`, a permutation of `0..dest.len()`, for two
+/// arrays at once: every slot of both `to`s' first `dest.len()` is written. Both arrays are
+/// cut to that length, so one destination load and one bounds check serve both stores (one
+/// array at a time, each store had its own; all seven coordinates in one loop ran out of
+/// registers: PERF.md, session 9).
 #[inline(always)]
-fn permute<T: Copy>(dest: &[u32], from: &[T], to: &mut [T]) {
-    let to = &mut to[..dest.len()];
-    for (&j, &x) in dest.iter().zip(from) {
-        to[j as usize] = x;
+fn permute_pair<A: Copy, B: Copy>(dest: &[u32], from: (&[A], &[B]), to: (&mut [A], &mut [B])) {
+    let n = dest.len();
+    let (from_a, from_b) = (&from.0[..n], &from.1[..n]);
+    let (to_a, to_b) = (&mut to.0[..n], &mut to.1[..n]);
+    for ((&j, &a), &b) in dest.iter().zip(from_a).zip(from_b) {
+        let j = j as usize;
+        to_a[j] = a;
+        to_b[j] = b;
     }
 }
 
