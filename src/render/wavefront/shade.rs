@@ -87,9 +87,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         L::blocks_mut(&mut sf.offset[..padded]),
         L::blocks_mut(&mut sf.ns[..padded]),
     );
-    let out_info = &mut sf.info[..];
+    // The per-ray arrays cut to the batch's length, one value: a lane's reads and writes
+    // then make one bounds check between them.
+    let out_info = &mut sf.info[..count];
     let out_reflecting = &mut sf.reflecting[..];
-    let (in_info, hit_tri) = (&batch.info[..], &sc.hits.tri[..]);
+    let (in_info, hit_tri) = (&batch.info[..count], &sc.hits.tri[..count]);
     let hit_t = L::blocks(&sc.hits.t[..padded]);
     let in_o = arr3(|k| L::blocks(&batch.rays.o[k][..padded]));
     let in_d = arr3(|k| L::blocks(&batch.rays.d[k][..padded]));
@@ -674,9 +676,12 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     let record = prep.selection.record_paths;
     // Slices bound once: through the structs, every store into `accum` made the compiler
     // reload the other arrays' pointers.
-    let (info, blocked, accum) = (&sf.info[..], &sc.blocked[..], &mut sc.accum[..]);
+    // The per-surface arrays cut to the packets' length, one value: a lane's four reads then
+    // make one bounds check.
+    let n = sh.facing.len() * L::N;
+    let (info, blocked, accum) = (&sf.info[..n], &sc.blocked[..], &mut sc.accum[..]);
     let [c0, c1, c2] = &sh.contribution;
-    let (c0, c1, c2) = (&c0[..], &c1[..], &c2[..]);
+    let (c0, c1, c2) = (&c0[..n], &c1[..n], &c2[..n]);
     // A packet's answers as bits first: the loop then visits only the lanes that add a term,
     // with no branch on each lane's answer (half of them go each way near a shadow's edge).
     // (Sliced to the packets: a short answer array fails here, not by skipping lanes.)
