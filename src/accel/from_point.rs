@@ -24,8 +24,8 @@ struct FromPoint<L: Lanes> {
     d: [L; 3],
     inv_d: [L; 3],
     active: L,
-    /// Per axis, whether the first active lane's direction is non-negative.
-    positive: [bool; 3],
+    /// Bit k: whether the first active lane's direction is non-negative along axis k.
+    positive: u32,
 }
 
 #[inline(always)]
@@ -118,7 +118,7 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT> {
     }
     #[inline(always)]
     fn first_child_first(&self, axis: u8) -> bool {
-        self.p.positive[axis as usize]
+        (self.p.positive >> axis) & 1 != 0
     }
     #[inline(always)]
     fn done(&self) -> bool {
@@ -228,7 +228,9 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
             d,
             inv_d,
             active,
-            positive: arr3(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1),
+            positive: (0..3).fold(0, |bits, k| {
+                bits | ((d[k].ge(L::splat(0.0)).bitmask() >> first) & 1) << k
+            }),
         };
         let bits = if p.active.none() {
             0

@@ -45,9 +45,10 @@ pub struct Packet<L: Lanes> {
     pub d: [L; 3],
     pub inv_d: [L; 3],
     pub active: L,
-    /// Per axis: whether the first active lane's direction is non-negative, which orders a
-    /// node's children.
-    positive: [bool; 3],
+    /// Bit k: whether the first active lane's direction is non-negative along axis k, which
+    /// orders a node's children (bits: a lookup in a `[bool; 3]` made a bounds check and a
+    /// load per inner node).
+    positive: u32,
 }
 
 impl<L: Lanes> Packet<L> {
@@ -69,7 +70,9 @@ impl<L: Lanes> Packet<L> {
         let live = L::first_lanes(live);
         let active = live & t_max.gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
-        let positive = arr3(|k| (d[k].ge(L::splat(0.0)).bitmask() >> first) & 1 == 1);
+        let positive = (0..3).fold(0, |bits, k| {
+            bits | ((d[k].ge(L::splat(0.0)).bitmask() >> first) & 1) << k
+        });
         Packet {
             o,
             d,
@@ -343,7 +346,7 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Closest<'_, L, CUT> {
     }
     #[inline(always)]
     fn first_child_first(&self, axis: u8) -> bool {
-        self.p.positive[axis as usize]
+        (self.p.positive >> axis) & 1 != 0
     }
     #[inline(always)]
     fn done(&self) -> bool {
@@ -394,7 +397,7 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
     }
     #[inline(always)]
     fn first_child_first(&self, axis: u8) -> bool {
-        self.p.positive[axis as usize]
+        (self.p.positive >> axis) & 1 != 0
     }
     #[inline(always)]
     fn done(&self) -> bool {
