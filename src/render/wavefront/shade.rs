@@ -95,16 +95,26 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     let hit_t = L::blocks(&sc.hits.t[..padded]);
     let in_o = arr3(|k| L::blocks(&batch.rays.o[k][..padded]));
     let in_d = arr3(|k| L::blocks(&batch.rays.d[k][..padded]));
-    let (tri_material, tri_source) = (&tris.material[..], &tris.source[..]);
+    // Large scenes store no normals (`TriangleSoa::normal`): per lane the triangle's edges
+    // e1, e2 (zero where no surface is shaded), whose normal is computed a packet at a time.
+    let edge_normals = tris.normal[0].is_empty();
+    // The per-triangle arrays cut to the triangle count (the normals to theirs, none in
+    // large scenes), so a hit's lookups share their bounds checks.
+    let ntri = tris.len();
+    let (tri_material, tri_source) = (&tris.material[..ntri], &tris.source[..ntri]);
+    let tri_geom = &tris.geom[..ntri];
+    let nn = if edge_normals { 0 } else { ntri };
+    let tri_normal = [
+        &tris.normal[0][..nn],
+        &tris.normal[1][..nn],
+        &tris.normal[2][..nn],
+    ];
     let path_sig = &mut sc.path[..];
     let zero = L::splat(0.0);
     // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3); zero where no surface
     // is shaded. Every lane's values are written (not the rows cleared per packet: LLVM
     // merged the clears into a memset call of the 13 rows, 11 % of this pass).
     let mut g = [[0.0f32; 16]; 13];
-    // Large scenes store no normals (`TriangleSoa::normal`): per lane the triangle's edges
-    // e1, e2 (zero where no surface is shaded), whose normal is computed a packet at a time.
-    let edge_normals = tris.normal[0].is_empty();
     let mut ge = [[0.0f32; 16]; 6];
     for c in 0..padded / L::N {
         let start = c * L::N;
@@ -148,7 +158,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                     && m.kind != MaterialKind::Constant
                     && !crate::scene::normals::is_flat(&corner_normals[source]);
                 if textured || normals {
-                    let geom = &tris.geom[t];
+                    let geom = &tri_geom[t];
                     for k in 0..3 {
                         gs[ATTR_V0 + k][lane] = geom.v0[k];
                         gs[ATTR_V0 + 3 + k][lane] = geom.e1[k];
@@ -180,14 +190,14 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                     material = tri_material[t];
                     reflecting |= (m.kind.reflects() as u32) << lane;
                     if edge_normals {
-                        let geom = &tris.geom[t];
+                        let geom = &tri_geom[t];
                         for k in 0..3 {
                             ge[k][lane] = geom.e1[k];
                             ge[3 + k][lane] = geom.e2[k];
                         }
                     } else {
                         for k in 0..3 {
-                            g[k][lane] = tris.normal[k][t];
+                            g[k][lane] = tri_normal[k][t];
                         }
                     }
                     for k in 0..3 {
