@@ -10,7 +10,7 @@
 
 use glam::Vec3;
 
-use super::lanes::{Lanes, arr3};
+use super::lanes::{Lanes, answer_bits, arr3};
 use super::packet::{
     ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketBlocks, PacketQuery,
     safe_inverse, traverse,
@@ -213,10 +213,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
         let mut active = live & t_max.gt(L::splat(0.0));
         // Rays an earlier set of occluders blocked: answered.
         let before = if MORE {
-            let b = out
-                .iter()
-                .enumerate()
-                .fold(0u32, |m, (lane, &b)| m | (b as u32) << lane);
+            let b = answer_bits(out);
             active = active & !L::from_bitmask(b);
             b
         } else {

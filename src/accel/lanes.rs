@@ -232,6 +232,23 @@ macro_rules! impl_lanes {
     };
 }
 
+/// A packet's shadow answers (one byte per lane, 0 or 1, as the traversals write them) as a
+/// mask, lane i at bit i: eight bytes at a time, each byte's bit moved to bit 56 + i of one
+/// product (byte i times 2^(56 − 7i); every other term lands above bit 63 or below bit 56,
+/// and they add up without carrying into the top byte: checked for all 256 patterns).
+#[inline(always)]
+pub(crate) fn answer_bits(answers: &[u8]) -> u32 {
+    debug_assert!(answers.len() <= 32 && answers.iter().all(|&b| b <= 1));
+    let mut bits = 0u32;
+    for (k, chunk) in answers.chunks(8).enumerate() {
+        let mut bytes = [0u8; 8];
+        bytes[..chunk.len()].copy_from_slice(chunk);
+        let spread = u64::from_le_bytes(bytes);
+        bits |= ((spread.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
+    }
+    bits
+}
+
 /// `powf_simd` under one name for both widths.
 trait PowLanes: Sized {
     fn pow_f32x(self, n: Self) -> Self;
@@ -328,6 +345,23 @@ mod tests {
                 "{x}^{n}: {} vs {want}",
                 r[0]
             );
+        }
+    }
+
+    /// Every pattern of eight answers, and 4 and 16 lanes, against the plain loop.
+    #[test]
+    fn answer_bits_are_the_lanes_answers() {
+        let plain = |a: &[u8]| {
+            a.iter()
+                .enumerate()
+                .fold(0u32, |m, (lane, &b)| m | ((b != 0) as u32) << lane)
+        };
+        for pattern in 0u32..256 {
+            let bytes: Vec<u8> = (0..8).map(|i| (pattern >> i & 1) as u8).collect();
+            assert_eq!(answer_bits(&bytes), plain(&bytes), "{pattern:08b}");
+            assert_eq!(answer_bits(&bytes[..4]), plain(&bytes[..4]));
+            let sixteen: Vec<u8> = bytes.iter().chain(bytes.iter().rev()).copied().collect();
+            assert_eq!(answer_bits(&sixteen), plain(&sixteen));
         }
     }
 

@@ -8,7 +8,7 @@ use glam::Vec3;
 use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
 use super::prepare::Prepared;
 use super::sampled::EMITTER_HIT;
-use crate::accel::lanes::arr3;
+use crate::accel::lanes::{answer_bits, arr3};
 use crate::accel::{Lanes, NO_HIT};
 use crate::render::offset::offset_distance_lanes;
 use crate::render::path;
@@ -721,26 +721,9 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     }
 }
 
-/// A packet's shadow answers (one byte per lane, 0 or 1, as the traversals write them) as a
-/// mask, lane i at bit i: eight bytes at a time, each byte's bit moved to bit 56 + i of one
-/// product (byte i times 2^(56 − 7i); every other term lands above bit 63 or below bit 56,
-/// and they add up without carrying into the top byte: checked for all 256 patterns).
-#[inline(always)]
-fn answer_bits(answers: &[u8]) -> u32 {
-    debug_assert!(answers.len() <= 32 && answers.iter().all(|&b| b <= 1));
-    let mut bits = 0u32;
-    for (k, chunk) in answers.chunks(8).enumerate() {
-        let mut bytes = [0u8; 8];
-        bytes[..chunk.len()].copy_from_slice(chunk);
-        let spread = u64::from_le_bytes(bytes);
-        bits |= ((spread.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
-    }
-    bits
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{answer_bits, edge_normal_lanes};
+    use super::edge_normal_lanes;
     use crate::accel::Lanes;
     use glam::Vec3;
 
@@ -794,22 +777,5 @@ mod tests {
         check::<wide::f32x4>(&edges);
         check::<wide::f32x8>(&edges);
         check::<wide::f32x16>(&edges);
-    }
-
-    /// Every pattern of eight answers, and 4 and 16 lanes, against the plain loop.
-    #[test]
-    fn answer_bits_are_the_lanes_answers() {
-        let plain = |a: &[u8]| {
-            a.iter()
-                .enumerate()
-                .fold(0u32, |m, (lane, &b)| m | ((b != 0) as u32) << lane)
-        };
-        for pattern in 0u32..256 {
-            let bytes: Vec<u8> = (0..8).map(|i| (pattern >> i & 1) as u8).collect();
-            assert_eq!(answer_bits(&bytes), plain(&bytes), "{pattern:08b}");
-            assert_eq!(answer_bits(&bytes[..4]), plain(&bytes[..4]));
-            let sixteen: Vec<u8> = bytes.iter().chain(bytes.iter().rev()).copied().collect();
-            assert_eq!(answer_bits(&sixteen), plain(&sixteen));
-        }
     }
 }
