@@ -28,13 +28,116 @@ struct FromPoint<L: Lanes> {
     positive: u32,
 }
 
+/// What traversals from one point (`origin`) compute per packet from a tree's nodes and
+/// triangles that does not depend on the rays' directions, computed once: per node its planes
+/// minus the origin, per triangle `s = o − v0`, `q = s × e1`, `e2 · q` and the edge tolerance
+/// `edge_tol · max |s|`. The same f32 operations as [`box_hit`] and [`intersect`] do, so the
+/// answers are the same to the bit. Built for the lights' occluder trees, which are traced
+/// from their light only (a 48-triangle seed room's shadow rays spent about a sixth of their
+/// instructions recomputing them).
+#[derive(Clone, Debug)]
+pub struct PointTables {
+    pub origin: Vec3,
+    /// (min − origin, max − origin) of each node's box.
+    planes: Vec<[f32; 6]>,
+    tris: Vec<PointTri>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct PointTri {
+    s: Vec3,
+    q: Vec3,
+    e2_dot_q: f32,
+    tol: f32,
+}
+
+impl PointTables {
+    pub fn new(accel: &Accel, origin: Vec3) -> Self {
+        let planes = accel
+            .nodes
+            .iter()
+            .map(|n| {
+                let o = origin;
+                [
+                    n.min[0] - o[0],
+                    n.min[1] - o[1],
+                    n.min[2] - o[2],
+                    n.max[0] - o[0],
+                    n.max[1] - o[1],
+                    n.max[2] - o[2],
+                ]
+            })
+            .collect();
+        let tris = accel
+            .tris
+            .geom
+            .iter()
+            .map(|g| {
+                let (s, q, e2_dot_q, tol) = point_terms(origin, g);
+                PointTri {
+                    s,
+                    q,
+                    e2_dot_q,
+                    tol,
+                }
+            })
+            .collect();
+        PointTables {
+            origin,
+            planes,
+            tris,
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.planes.len() * std::mem::size_of::<[f32; 6]>()
+            + self.tris.len() * std::mem::size_of::<PointTri>()
+    }
+
+    /// Whether these tables serve traversals from `from` (the same bits: −0 is not 0 here,
+    /// since `o − v0` keeps the sign of a zero).
+    fn serve(&self, from: Vec3) -> bool {
+        (0..3).all(|k| self.origin[k].to_bits() == from[k].to_bits())
+    }
+}
+
+/// The direction-free terms of Möller–Trumbore for rays from `o` against `g`: `s = o − v0`,
+/// `q = s × e1`, `e2 · q` and the edge tolerance `edge_tol · max |s|`.
+#[inline(always)]
+fn point_terms(o: Vec3, g: &TriGeom) -> (Vec3, Vec3, f32, f32) {
+    let (e1, e2, v0) = (g.e1(), g.e2(), g.v0());
+    let s = o - v0;
+    let q = s.cross(e1);
+    (s, q, e2.dot(q), g.edge_tol * s.abs().max_element())
+}
+
 #[inline(always)]
 fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active: L) -> L {
+    let planes = [
+        node.min[0] - p.o[0],
+        node.min[1] - p.o[1],
+        node.min[2] - p.o[2],
+        node.max[0] - p.o[0],
+        node.max[1] - p.o[1],
+        node.max[2] - p.o[2],
+    ];
+    box_hit_planes(p, &planes, t_min0, t_far, active)
+}
+
+/// [`box_hit`] of a box given by its planes minus the origin.
+#[inline(always)]
+fn box_hit_planes<L: Lanes>(
+    p: &FromPoint<L>,
+    planes: &[f32; 6],
+    t_min0: L,
+    t_far: L,
+    active: L,
+) -> L {
     let mut t_min = t_min0;
     let mut t_max = t_far;
     for k in 0..3 {
-        let t0 = L::splat(node.min[k] - p.o[k]) * p.inv_d[k];
-        let t1 = L::splat(node.max[k] - p.o[k]) * p.inv_d[k];
+        let t0 = L::splat(planes[k]) * p.inv_d[k];
+        let t1 = L::splat(planes[3 + k]) * p.inv_d[k];
         t_min = t_min.max(t0.min(t1));
         t_max = t_max.min(t0.max(t1));
     }
@@ -46,11 +149,34 @@ fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active:
 /// computed once instead of in every lane).
 #[inline(always)]
 fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: L) -> L {
-    let (e1, e2, v0) = (g.e1(), g.e2(), g.v0());
-    let s = p.o - v0;
-    let q = s.cross(e1);
-    let e2_dot_q = e2.dot(q);
-    let s_max = s.abs().max_element();
+    let (s, q, e2_dot_q, tol) = point_terms(p.o, g);
+    intersect_terms(
+        p,
+        g,
+        PointTri {
+            s,
+            q,
+            e2_dot_q,
+            tol,
+        },
+        mask,
+        t_min,
+        t_max,
+    )
+}
+
+/// [`intersect`] with the direction-free terms given.
+#[inline(always)]
+fn intersect_terms<L: Lanes>(
+    p: &FromPoint<L>,
+    g: &TriGeom,
+    pt: PointTri,
+    mask: L,
+    t_min: L,
+    t_max: L,
+) -> L {
+    let (e1, e2) = (g.e1(), g.e2());
+    let (s, q, e2_dot_q) = (pt.s, pt.q, pt.e2_dot_q);
     let [dx, dy, dz] = p.d;
     let splat = |x: f32| L::splat(x);
     // pvec = d × e2
@@ -67,7 +193,7 @@ fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: 
         .mul_add(splat(q.x), dy.mul_add(splat(q.y), dz * splat(q.z)))
         .flip_signs(det);
     let t = splat(e2_dot_q).flip_signs(det);
-    let tol = splat(g.edge_tol * s_max);
+    let tol = splat(pt.tol);
     mask & u.ge(-tol) & v.ge(-tol) & (u + v).le(a + tol) & t.gt(t_min * a) & t.lt(t_max * a)
 }
 
@@ -75,30 +201,46 @@ fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: 
 /// at its first hit, the packet when every lane has. Children are visited nearer-the-light
 /// first along the first live lane's direction, as the closest-hit packets order them
 /// (measured against a fixed order: seed room 0.95-0.99, the 1 M case 0.986, PERF.md).
-struct OccludedFrom<'a, L: Lanes, const CUT: bool> {
+struct OccludedFrom<'a, L: Lanes, const CUT: bool, const PRE: bool> {
     p: &'a FromPoint<L>,
     accel: &'a Accel,
+    /// With `PRE`: the accel's tables for this packet's origin.
+    tables: Option<&'a PointTables>,
     t_min: L,
     t_max: L,
     remaining: L,
     blocked: L,
 }
 
-impl<L: Lanes, const CUT: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT> {
+impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT, PRE> {
     #[inline(always)]
     fn live(&self) -> L {
         self.remaining
     }
     #[inline(always)]
-    fn enter(&self, node: &Node, live: L) -> L {
-        box_hit(self.p, node, self.t_min, self.t_max, live)
+    fn enter(&self, ni: u32, node: &Node, live: L) -> L {
+        if PRE && let Some(t) = self.tables {
+            box_hit_planes(self.p, &t.planes[ni as usize], self.t_min, self.t_max, live)
+        } else {
+            box_hit(self.p, node, self.t_min, self.t_max, live)
+        }
     }
     #[inline(always)]
     fn leaf(&mut self, first: usize, count: usize, mask: L) {
         let mut mask = mask;
         // The leaf's records sliced once: one bounds check per leaf, not per triangle.
-        for (i, g) in (first..).zip(&self.accel.tris.geom[first..first + count]) {
-            let mut hit = intersect(self.p, g, mask, self.t_min, self.t_max);
+        let geom = &self.accel.tris.geom[first..first + count];
+        let terms = match self.tables {
+            Some(t) if PRE => &t.tris[first..first + count],
+            _ => &[],
+        };
+        for (i, g) in (first..).zip(geom) {
+            let mut hit = if PRE {
+                let pt = terms[i - first];
+                intersect_terms(self.p, g, pt, mask, self.t_min, self.t_max)
+            } else {
+                intersect(self.p, g, mask, self.t_min, self.t_max)
+            };
             if hit.any() {
                 if CUT && let Some(cut) = &self.accel.cutouts {
                     let o = arr3(|k| L::splat(self.p.o[k]));
@@ -163,42 +305,43 @@ pub fn trace_occluded_from_in<L: Lanes>(
     if blocked.len() < n {
         blocked.resize(n, 0);
     }
-    // `more` and the cut-out test as constants: the plain pass pays for neither.
-    match (accel.cutouts.is_some(), more) {
-        (true, true) => stacked::<L, true, true>(accel, root, from, rays, t_min, blocked),
-        (true, false) => stacked::<L, true, false>(accel, root, from, rays, t_min, blocked),
-        (false, true) => stacked::<L, false, true>(accel, root, from, rays, t_min, blocked),
-        (false, false) => stacked::<L, false, false>(accel, root, from, rays, t_min, blocked),
+    // `more`, the cut-out test and the point tables as constants: the plain pass pays for
+    // none of them. Tables exist only for the lights' occluder trees, traced in one pass.
+    let tables = accel.from_point.as_deref().filter(|t| t.serve(from));
+    let args: BatchArgs = (accel, root, from, rays, t_min, &mut blocked[..]);
+    match (accel.cutouts.is_some(), more, tables.is_some()) {
+        (true, true, _) => stacked::<L, true, true, false>(args, None),
+        (true, false, false) => stacked::<L, true, false, false>(args, None),
+        (true, false, true) => stacked::<L, true, false, true>(args, tables),
+        (false, true, _) => stacked::<L, false, true, false>(args, None),
+        (false, false, false) => stacked::<L, false, false, false>(args, None),
+        (false, false, true) => stacked::<L, false, false, true>(args, tables),
     }
 }
+
+/// What [`stacked`] and [`batch`] trace: the tree, the root, the common origin, the rays, their
+/// entry distances and the answers.
+type BatchArgs<'a> = (&'a Accel, u32, Vec3, &'a RaySoa, &'a [f32], &'a mut [u8]);
 
 /// [`batch`] with the stack the tree's depth needs.
 #[inline(always)]
-fn stacked<L: Lanes, const CUT: bool, const MORE: bool>(
-    accel: &Accel,
-    root: u32,
-    from: Vec3,
-    rays: &RaySoa,
-    t_min: &[f32],
-    blocked: &mut [u8],
+fn stacked<L: Lanes, const CUT: bool, const MORE: bool, const PRE: bool>(
+    args: BatchArgs<'_>,
+    tables: Option<&PointTables>,
 ) {
-    if accel.depth > ARRAY_STACK_DEPTH {
-        let mut stack = Vec::with_capacity(accel.depth + 2);
-        batch::<L, _, CUT, MORE>(accel, root, from, rays, t_min, blocked, &mut stack);
+    if args.0.depth > ARRAY_STACK_DEPTH {
+        let mut stack = Vec::with_capacity(args.0.depth + 2);
+        batch::<L, _, CUT, MORE, PRE>(args, tables, &mut stack);
     } else {
         let stack = &mut ArrayStack::new();
-        batch::<L, _, CUT, MORE>(accel, root, from, rays, t_min, blocked, stack);
+        batch::<L, _, CUT, MORE, PRE>(args, tables, stack);
     }
 }
 
 #[inline(always)]
-fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
-    accel: &Accel,
-    root: u32,
-    from: Vec3,
-    rays: &RaySoa,
-    t_min: &[f32],
-    blocked: &mut [u8],
+fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: bool>(
+    (accel, root, from, rays, t_min, blocked): BatchArgs<'_>,
+    tables: Option<&PointTables>,
     stack: &mut S,
 ) {
     // The rays' directions and ranges (their origins are `from`) as packet blocks.
@@ -232,9 +375,10 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
         let bits = if p.active.none() {
             0
         } else {
-            let mut q = OccludedFrom::<L, CUT> {
+            let mut q = OccludedFrom::<L, CUT, PRE> {
                 p: &p,
                 accel,
+                tables,
                 t_min: L::load_block(&t_min_blocks[c]),
                 t_max,
                 remaining: p.active,
@@ -246,5 +390,89 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool>(
         for (lane, b) in out.iter_mut().enumerate() {
             *b = ((bits >> lane) & 1) as u8;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::AccelOptions;
+    use wide::{f32x4, f32x8, f32x16};
+
+    /// Small random triangles around the origin and rays from `from` in random directions
+    /// with random ranges (xorshift, fixed seed).
+    fn scene_and_rays(from: Vec3) -> (Accel, RaySoa, Vec<f32>) {
+        let mut x = 0x2545_f491u32;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        let triangles: Vec<[Vec3; 3]> = (0..300)
+            .map(|_| {
+                let c = Vec3::new(next(), next(), next()) * 3.0;
+                let v = |c: Vec3, n: &mut dyn FnMut() -> f32| c + Vec3::new(n(), n(), n()) * 0.8;
+                [v(c, &mut next), v(c, &mut next), v(c, &mut next)]
+            })
+            .collect();
+        let accel = Accel::build(
+            &triangles,
+            &vec![0; triangles.len()],
+            AccelOptions::default(),
+        );
+        let n = 1001;
+        let mut rays = RaySoa::default();
+        rays.reset(n, 16);
+        let mut t_min = vec![0.0; n.next_multiple_of(16)];
+        {
+            let mut s = rays.slices();
+            for (i, t0) in t_min.iter_mut().enumerate().take(n) {
+                let d = Vec3::new(next(), next(), next()).normalize_or(Vec3::X);
+                *t0 = (next() + 1.0) * 0.5;
+                s.set(i, from, d, 1.0 + (next() + 1.0) * 4.0);
+            }
+        }
+        rays.finish(n, 16);
+        (accel, rays, t_min)
+    }
+
+    fn answers<L: Lanes>(accel: &Accel, from: Vec3, rays: &RaySoa, t_min: &[f32]) -> Vec<u8> {
+        let mut blocked = Vec::new();
+        trace_occluded_from::<L>(accel, from, rays, t_min, &mut blocked);
+        blocked
+    }
+
+    /// A tree's point tables give the answers its plain traversal gives, at every width; tables
+    /// for another origin are not used; and they are used where they serve (tables with a
+    /// wrong origin's terms, labelled as this origin's, change answers).
+    #[test]
+    fn point_tables_answer_as_the_plain_traversal() {
+        let from = Vec3::new(0.25, 0.5, -0.5);
+        let (mut accel, rays, t_min) = scene_and_rays(from);
+        let plain = [
+            answers::<f32x4>(&accel, from, &rays, &t_min),
+            answers::<f32x8>(&accel, from, &rays, &t_min),
+            answers::<f32x16>(&accel, from, &rays, &t_min),
+        ];
+        let blocked = plain[1].iter().filter(|&&b| b == 1).count();
+        assert!(blocked > 50 && blocked < 950, "{blocked} of 1001 blocked");
+        assert!(plain.iter().all(|a| *a == plain[1]));
+        accel.from_point = Some(Box::new(PointTables::new(&accel, from)));
+        assert_eq!(answers::<f32x4>(&accel, from, &rays, &t_min), plain[0]);
+        assert_eq!(answers::<f32x8>(&accel, from, &rays, &t_min), plain[1]);
+        assert_eq!(answers::<f32x16>(&accel, from, &rays, &t_min), plain[2]);
+        // Tables of another point (here −0 against 0 in x) are left unused.
+        let (zero_x, minus_zero_x) = (Vec3::new(0.0, 0.5, -0.5), Vec3::new(-0.0, 0.5, -0.5));
+        accel.from_point = None;
+        let at_zero = answers::<f32x8>(&accel, zero_x, &rays, &t_min);
+        let tables = PointTables::new(&accel, minus_zero_x);
+        assert!(!tables.serve(zero_x) && tables.serve(minus_zero_x));
+        accel.from_point = Some(Box::new(tables));
+        assert_eq!(answers::<f32x8>(&accel, zero_x, &rays, &t_min), at_zero);
+        let mut wrong = PointTables::new(&accel, from + Vec3::new(0.5, 0.0, 0.0));
+        wrong.origin = from;
+        accel.from_point = Some(Box::new(wrong));
+        assert_ne!(answers::<f32x8>(&accel, from, &rays, &t_min), plain[1]);
     }
 }

@@ -109,6 +109,10 @@ pub struct Accel {
     /// triangle but the small set, where shadow traversals that checked the small set
     /// through their own trees start.
     pub rest_root: Option<u32>,
+    /// For a tree traced only from one point (a light's occluders): what the common-origin
+    /// traversal would compute per packet from that point, computed once
+    /// ([`from_point::PointTables`]).
+    pub from_point: Option<Box<from_point::PointTables>>,
 }
 
 impl Accel {
@@ -126,6 +130,7 @@ impl Accel {
                 depth: 0,
                 cutouts: None,
                 rest_root: None,
+                from_point: None,
             };
         }
         let subset: Vec<[Vec3; 3]>;
@@ -143,6 +148,7 @@ impl Accel {
             depth,
             cutouts: None,
             rest_root: None,
+            from_point: None,
         }
     }
 
@@ -166,6 +172,7 @@ impl Accel {
             depth,
             cutouts: None,
             rest_root: None,
+            from_point: None,
         }
     }
 
@@ -189,6 +196,7 @@ impl Accel {
             depth,
             cutouts: None,
             rest_root: Some(rest_root),
+            from_point: None,
         }
     }
 
@@ -207,6 +215,7 @@ impl Accel {
             depth,
             cutouts: None,
             rest_root: Some(rest_root),
+            from_point: None,
         }
     }
 
@@ -215,6 +224,7 @@ impl Accel {
         self.tris.bytes()
             + self.nodes.len() * std::mem::size_of::<Node>()
             + self.cutouts.as_ref().map_or(0, |c| c.bytes())
+            + self.from_point.as_ref().map_or(0, |t| t.bytes())
     }
 }
 

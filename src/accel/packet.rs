@@ -241,8 +241,9 @@ fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
 pub(crate) trait PacketQuery<L: Lanes> {
     /// Lanes still looking for a hit.
     fn live(&self) -> L;
-    /// The lanes of `live` whose ray enters `node`'s box within their current range.
-    fn enter(&self, node: &Node, live: L) -> L;
+    /// The lanes of `live` whose ray enters `node`'s box (node `ni` of the tree) within their
+    /// current range.
+    fn enter(&self, ni: u32, node: &Node, live: L) -> L;
     /// Tests triangles `first..first + count` against the lanes of `mask`.
     fn leaf(&mut self, first: usize, count: usize, mask: L);
     /// Whether a node's first child is visited first when the children split along `axis`.
@@ -278,7 +279,7 @@ pub(crate) fn traverse<L: Lanes, Q: PacketQuery<L>, S: NodeStack>(
         let mask = if node.same_box_as_parent {
             live
         } else {
-            q.enter(node, live)
+            q.enter(ni, node, live)
         };
         #[cfg(feature = "lane-stats")]
         super::lane_stats::visit(mask.bitmask().count_ones(), L::N);
@@ -324,7 +325,7 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Closest<'_, L, CUT> {
         self.p.active
     }
     #[inline(always)]
-    fn enter(&self, node: &Node, live: L) -> L {
+    fn enter(&self, _ni: u32, node: &Node, live: L) -> L {
         box_hit(self.p, node, self.t_best, live)
     }
     #[inline(always)]
@@ -371,7 +372,7 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
         self.remaining
     }
     #[inline(always)]
-    fn enter(&self, node: &Node, live: L) -> L {
+    fn enter(&self, _ni: u32, node: &Node, live: L) -> L {
         box_hit(self.p, node, self.t_max, live)
     }
     #[inline(always)]
@@ -621,6 +622,7 @@ mod tests {
             depth: depth + 1,
             cutouts: None,
             rest_root: None,
+            from_point: None,
         };
         let flat = Accel {
             tris,
@@ -628,6 +630,7 @@ mod tests {
             depth: 0,
             cutouts: None,
             rest_root: None,
+            from_point: None,
         };
         assert!(deep.depth > ARRAY_STACK_DEPTH);
         let mut rays = RaySoa::default();

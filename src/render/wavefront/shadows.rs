@@ -12,7 +12,7 @@ use glam::{DVec3, Vec3};
 
 use super::PacketOptions;
 use super::prepare::cutouts_of;
-use crate::accel::from_point::{trace_occluded_from, trace_occluded_from_in};
+use crate::accel::from_point::{PointTables, trace_occluded_from, trace_occluded_from_in};
 use crate::accel::occluders::{MAX_CHECKED, possible_occluders_in};
 use crate::accel::solids::{ConvexSolid, convex_solids};
 use crate::accel::split::{ShadowSplit, shadow_split};
@@ -96,6 +96,8 @@ impl ShadowAccel {
             let mut accel = Accel::build(&tris, &materials, options);
             // Its triangles' sources index `kept`.
             accel.cutouts = cutouts_of(scene, &accel, |j| scene_index(kept[j] as usize));
+            // Traced from the light only: what its traversals compute from the light, once.
+            accel.from_point = Some(Box::new(PointTables::new(&accel, light)));
             let accel = Box::new(accel);
             if split {
                 ShadowAccel::Split(Some(accel))
