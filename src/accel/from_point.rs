@@ -7,6 +7,8 @@
 //! scalars: about 40 % fewer vector operations than [`super::packet::intersect`], with the same
 //! inclusive, rounding-tolerant edge tests. Each lane tests t in (`t_min`, `t_max`): the
 //! renderer passes the segment from the light, shortened at the light end by the offset rule.
+//! A tree that is only ever traced from one point (a light's occluder tree) carries those
+//! scalars, and its boxes' planes minus the point, computed once: [`PointTables`].
 
 use glam::Vec3;
 
