@@ -15,7 +15,7 @@ use glam::Vec3;
 use super::lanes::{Lanes, answer_bits, arr3};
 use super::packet::{
     ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketBlocks, PacketQuery,
-    safe_inverse, traverse,
+    direction_signs, safe_inverse, traverse,
 };
 use super::soa::TriGeom;
 use super::{Accel, Node, RaySoa};
@@ -26,7 +26,7 @@ struct FromPoint<L: Lanes> {
     d: [L; 3],
     inv_d: [L; 3],
     active: L,
-    /// Bit k: whether the first active lane's direction is non-negative along axis k.
+    /// The first active lane's [`direction_signs`].
     positive: u32,
 }
 
@@ -55,34 +55,12 @@ struct PointTri {
 
 impl PointTables {
     pub fn new(accel: &Accel, origin: Vec3) -> Self {
-        let planes = accel
-            .nodes
-            .iter()
-            .map(|n| {
-                let o = origin;
-                [
-                    n.min[0] - o[0],
-                    n.min[1] - o[1],
-                    n.min[2] - o[2],
-                    n.max[0] - o[0],
-                    n.max[1] - o[1],
-                    n.max[2] - o[2],
-                ]
-            })
-            .collect();
+        let planes = accel.nodes.iter().map(|n| planes_of(n, origin)).collect();
         let tris = accel
             .tris
             .geom
             .iter()
-            .map(|g| {
-                let (s, q, e2_dot_q, tol) = point_terms(origin, g);
-                PointTri {
-                    s,
-                    q,
-                    e2_dot_q,
-                    tol,
-                }
-            })
+            .map(|g| point_terms(origin, g))
             .collect();
         PointTables {
             origin,
@@ -106,24 +84,35 @@ impl PointTables {
 /// The direction-free terms of Möller–Trumbore for rays from `o` against `g`: `s = o − v0`,
 /// `q = s × e1`, `e2 · q` and the edge tolerance `edge_tol · max |s|`.
 #[inline(always)]
-fn point_terms(o: Vec3, g: &TriGeom) -> (Vec3, Vec3, f32, f32) {
+fn point_terms(o: Vec3, g: &TriGeom) -> PointTri {
     let (e1, e2, v0) = (g.e1(), g.e2(), g.v0());
     let s = o - v0;
     let q = s.cross(e1);
-    (s, q, e2.dot(q), g.edge_tol * s.abs().max_element())
+    PointTri {
+        s,
+        q,
+        e2_dot_q: e2.dot(q),
+        tol: g.edge_tol * s.abs().max_element(),
+    }
+}
+
+/// `node`'s box planes minus `o`: (min − o, max − o).
+#[inline(always)]
+fn planes_of(node: &Node, o: Vec3) -> [f32; 6] {
+    let (lo, hi) = (node.min, node.max);
+    [
+        lo[0] - o[0],
+        lo[1] - o[1],
+        lo[2] - o[2],
+        hi[0] - o[0],
+        hi[1] - o[1],
+        hi[2] - o[2],
+    ]
 }
 
 #[inline(always)]
 fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active: L) -> L {
-    let planes = [
-        node.min[0] - p.o[0],
-        node.min[1] - p.o[1],
-        node.min[2] - p.o[2],
-        node.max[0] - p.o[0],
-        node.max[1] - p.o[1],
-        node.max[2] - p.o[2],
-    ];
-    box_hit_planes(p, &planes, t_min0, t_far, active)
+    box_hit_planes(p, &planes_of(node, p.o), t_min0, t_far, active)
 }
 
 /// [`box_hit`] of a box given by its planes minus the origin.
@@ -151,20 +140,7 @@ fn box_hit_planes<L: Lanes>(
 /// computed once instead of in every lane).
 #[inline(always)]
 fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: L) -> L {
-    let (s, q, e2_dot_q, tol) = point_terms(p.o, g);
-    intersect_terms(
-        p,
-        g,
-        PointTri {
-            s,
-            q,
-            e2_dot_q,
-            tol,
-        },
-        mask,
-        t_min,
-        t_max,
-    )
+    intersect_terms(p, g, point_terms(p.o, g), mask, t_min, t_max)
 }
 
 /// [`intersect`] with the direction-free terms given.
@@ -370,9 +346,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: b
             d,
             inv_d,
             active,
-            positive: (0..3).fold(0, |bits, k| {
-                bits | ((d[k].ge(L::splat(0.0)).bitmask() >> first) & 1) << k
-            }),
+            positive: direction_signs(&d, first),
         };
         let bits = if p.active.none() {
             0

@@ -38,6 +38,16 @@ pub(crate) fn safe_inverse<L: Lanes>(d: [L; 3]) -> [L; 3] {
     })
 }
 
+/// Bit k: whether lane `first`'s direction is non-negative along axis k (the packets' child
+/// order, tested as `(bits >> axis) & 1`: a `[bool; 3]` indexed by the axis made a bounds check
+/// and a load per inner node).
+#[inline(always)]
+pub(crate) fn direction_signs<L: Lanes>(d: &[L; 3], first: u32) -> u32 {
+    (0..3).fold(0, |bits, k| {
+        bits | ((d[k].ge(L::splat(0.0)).bitmask() >> first) & 1) << k
+    })
+}
+
 /// Rays in lanes: origin, direction, inverse direction, which lanes are real rays.
 #[derive(Clone, Copy)]
 pub struct Packet<L: Lanes> {
@@ -45,9 +55,7 @@ pub struct Packet<L: Lanes> {
     pub d: [L; 3],
     pub inv_d: [L; 3],
     pub active: L,
-    /// Bit k: whether the first active lane's direction is non-negative along axis k, which
-    /// orders a node's children (bits: a lookup in a `[bool; 3]` made a bounds check and a
-    /// load per inner node).
+    /// The first active lane's [`direction_signs`], which order a node's children.
     positive: u32,
 }
 
@@ -70,9 +78,7 @@ impl<L: Lanes> Packet<L> {
         let live = L::first_lanes(live);
         let active = live & t_max.gt(L::splat(0.0));
         let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
-        let positive = (0..3).fold(0, |bits, k| {
-            bits | ((d[k].ge(L::splat(0.0)).bitmask() >> first) & 1) << k
-        });
+        let positive = direction_signs(&d, first);
         Packet {
             o,
             d,

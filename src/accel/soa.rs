@@ -204,18 +204,27 @@ impl TriangleSoa {
     /// sphere, computing them costs nothing (stored normals rendered 2 % slower, their reads
     /// missing the cache); on the seed room, reading them is 11 % faster than computing them
     /// in f64, and f32 would change 13 pixels by one level (PERF.md, session 4).
+    /// The scalar definition: the shading passes read the stored normals, and compute the
+    /// others a packet at a time by these operations (`shade::edge_normal_lanes`).
     #[inline(always)]
     pub fn normal(&self, i: usize) -> Vec3 {
-        if !self.normal[0].is_empty() {
+        if self.stores_normals() {
             return Vec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i]);
         }
         let g = &self.geom[i];
         g.e1().cross(g.e2()).normalize_or_zero()
     }
 
+    /// Whether the unit normals are stored (scenes of at most [`super::LARGE_SCENE`]
+    /// triangles) rather than computed at each hit.
+    #[inline(always)]
+    pub fn stores_normals(&self) -> bool {
+        !self.normal[0].is_empty()
+    }
+
     /// Bytes of triangle data (for the bytes-per-triangle figures in PERF.md).
     pub fn bytes(&self) -> usize {
-        let normals = if self.normal[0].is_empty() { 0 } else { 3 * 4 };
+        let normals = if self.stores_normals() { 3 * 4 } else { 0 };
         self.len() * (std::mem::size_of::<TriGeom>() + normals + 2 * 4)
     }
 }

@@ -97,7 +97,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     let in_d = arr3(|k| L::blocks(&batch.rays.d[k][..padded]));
     // Large scenes store no normals (`TriangleSoa::normal`): per lane the triangle's edges
     // e1, e2 (zero where no surface is shaded), whose normal is computed a packet at a time.
-    let edge_normals = tris.normal[0].is_empty();
+    let edge_normals = !tris.stores_normals();
     // The per-triangle arrays cut to the triangle count (the normals to theirs, none in
     // large scenes), so a hit's lookups share their bounds checks.
     let ntri = tris.len();
