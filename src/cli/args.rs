@@ -237,8 +237,8 @@ impl SettingsArgs {
 /// The packet engine's flags.
 #[derive(clap::Args)]
 pub struct PacketArgs {
-    /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX-512,
-    /// else 8.
+    /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX2 or
+    /// AVX-512, else 8.
     #[arg(long, value_enum, default_value_t = PacketWidth::default().into())]
     pub lanes: LanesArg,
     /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.

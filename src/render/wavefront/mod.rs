@@ -48,8 +48,10 @@ use crate::accel::packet::trace_closest;
 use crate::accel::{AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
 
-/// Lanes per packet. The default is the widest the build's CPU features run natively:
-/// 16 with AVX-512 (measured fastest where available, PERF.md), else 8 (AVX2).
+/// Lanes per packet. The default is 16 where the build has AVX-512 (one register) or AVX2
+/// (two): measured fastest on both (PERF.md, sessions 2 and 12: on a Zen 3, 16 lanes in two
+/// AVX2 registers rendered the seed room in 0.92-0.93 of the time of 8 and the 1 M-triangle
+/// case in 0.99), else 8.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PacketWidth {
     Four,
@@ -59,7 +61,7 @@ pub enum PacketWidth {
 
 impl Default for PacketWidth {
     fn default() -> Self {
-        if cfg!(target_feature = "avx512f") {
+        if cfg!(any(target_feature = "avx512f", target_feature = "avx2")) {
             PacketWidth::Sixteen
         } else {
             PacketWidth::Eight
