@@ -182,8 +182,11 @@ fn intersect_terms<L: Lanes>(
 struct OccludedFrom<'a, L: Lanes, const CUT: bool, const PRE: bool> {
     p: &'a FromPoint<L>,
     accel: &'a Accel,
-    /// With `PRE`: the accel's tables for this packet's origin.
-    tables: Option<&'a PointTables>,
+    /// With `PRE`: the tables for this packet's origin, cut to the tree's node and triangle
+    /// counts, so that a node's or leaf's lookup there shares the bounds check of its lookup
+    /// in the tree (empty without `PRE`).
+    planes: &'a [[f32; 6]],
+    terms: &'a [PointTri],
     t_min: L,
     t_max: L,
     remaining: L,
@@ -197,8 +200,14 @@ impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom
     }
     #[inline(always)]
     fn enter(&self, ni: u32, node: &Node, live: L) -> L {
-        if PRE && let Some(t) = self.tables {
-            box_hit_planes(self.p, &t.planes[ni as usize], self.t_min, self.t_max, live)
+        if PRE {
+            box_hit_planes(
+                self.p,
+                &self.planes[ni as usize],
+                self.t_min,
+                self.t_max,
+                live,
+            )
         } else {
             box_hit(self.p, node, self.t_min, self.t_max, live)
         }
@@ -208,14 +217,14 @@ impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom
         let mut mask = mask;
         // The leaf's records sliced once: one bounds check per leaf, not per triangle.
         let geom = &self.accel.tris.geom[first..first + count];
-        let terms = match self.tables {
-            Some(t) if PRE => &t.tris[first..first + count],
-            _ => &[],
+        let terms = if PRE {
+            &self.terms[first..first + count]
+        } else {
+            &[]
         };
-        for (i, g) in (first..).zip(geom) {
+        for (j, (i, g)) in (first..).zip(geom).enumerate() {
             let mut hit = if PRE {
-                let pt = terms[i - first];
-                intersect_terms(self.p, g, pt, mask, self.t_min, self.t_max)
+                intersect_terms(self.p, g, terms[j], mask, self.t_min, self.t_max)
             } else {
                 intersect(self.p, g, mask, self.t_min, self.t_max)
             };
@@ -324,6 +333,13 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: b
 ) {
     // The rays' directions and ranges (their origins are `from`) as packet blocks.
     let packets = PacketBlocks::<L>::new(rays);
+    let (planes, terms) = match tables {
+        Some(t) if PRE => (
+            &t.planes[..accel.nodes.len()],
+            &t.tris[..accel.tris.geom.len()],
+        ),
+        _ => (&[][..], &[][..]),
+    };
     let t_min_blocks = L::blocks(&t_min[..packets.padded]);
     let out = blocked[..packets.padded].chunks_exact_mut(L::N);
     for (c, out) in (0..packets.count()).zip(out) {
@@ -354,7 +370,8 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: b
             let mut q = OccludedFrom::<L, CUT, PRE> {
                 p: &p,
                 accel,
-                tables,
+                planes,
+                terms,
                 t_min: L::load_block(&t_min_blocks[c]),
                 t_max,
                 remaining: p.active,
