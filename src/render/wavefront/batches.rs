@@ -94,6 +94,11 @@ pub(super) struct SurfaceSoa {
     /// Per packet, the lanes whose material reflects (mirror, Fresnel mirror, glass): the
     /// only ones a Whitted spawn visits.
     pub(super) reflecting: Vec<u32>,
+    /// Per packet, the lanes whose ray meets the surface from the side its geometric normal
+    /// points to (entering a glass).
+    pub(super) entering: Vec<u32>,
+    /// log2 of the lanes per packet of `reflecting` and `entering` (a power of two).
+    lanes_log2: u32,
     pub(super) len: usize,
 }
 
@@ -104,7 +109,6 @@ pub(super) const NO_MATERIAL: u32 = u32::MAX;
 pub(super) struct SurfaceInfo {
     pub(super) pixel: u32,
     pub(super) material: u32,
-    pub(super) entering: bool,
     pub(super) weight: Vec3,
 }
 
@@ -144,14 +148,26 @@ impl SurfaceSoa {
             self.info.resize(cap, SurfaceInfo::default());
         }
         let packets = cap / lanes;
-        if self.reflecting.len() < packets {
-            self.reflecting.resize(packets, 0);
+        for bits in [&mut self.reflecting, &mut self.entering] {
+            if bits.len() < packets {
+                bits.resize(packets, 0);
+            }
         }
+        assert!(lanes.is_power_of_two(), "packets of {lanes} lanes");
+        self.lanes_log2 = lanes.trailing_zeros();
+
         self.len = n;
     }
 
     pub(super) fn len(&self) -> usize {
         self.len
+    }
+
+    /// Whether surface `j`'s ray meets it from the side its geometric normal points to.
+    #[inline(always)]
+    pub(super) fn entering(&self, j: usize) -> bool {
+        let lanes_log2 = self.lanes_log2;
+        (self.entering[j >> lanes_log2] >> (j & ((1 << lanes_log2) - 1))) & 1 != 0
     }
 
     pub(super) fn p(&self, j: usize) -> Vec3 {

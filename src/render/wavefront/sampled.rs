@@ -123,7 +123,7 @@ fn scattered_chunk<L: Lanes>(
                 p: p.as_dvec3(),
                 n: n64,
                 d: d.as_dvec3(),
-                kd: (m.kd * kd_texel * m.diffuse_share(d, n, ng, si.entering)).as_dvec3(),
+                kd: (m.kd * kd_texel * m.diffuse_share(d, n, ng, sf.entering(j))).as_dvec3(),
                 ks: (m.ks * ks_texel).as_dvec3(),
                 ns: m.ns as f64,
                 highlight: m.ks_light != Vec3::ZERO,

@@ -91,6 +91,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     // then make one bounds check between them.
     let out_info = &mut sf.info[..count];
     let out_reflecting = &mut sf.reflecting[..];
+    let out_entering = &mut sf.entering[..];
     let (in_info, hit_tri) = (&batch.info[..count], &sc.hits.tri[..count]);
     let hit_t = L::blocks(&sc.hits.t[..padded]);
     let in_o = arr3(|k| L::blocks(&batch.rays.o[k][..padded]));
@@ -222,7 +223,6 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
             out_info[i] = SurfaceInfo {
                 pixel: info.pixel,
                 material,
-                entering: false,
                 weight: w,
             };
         }
@@ -305,14 +305,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         }
         offset.store_block(&mut out_offset[c]);
         L::load(&g[9]).store_block(&mut out_ns[c]);
-        let mut bits = entering.bitmask();
-        while bits != 0 {
-            let lane = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            if lane < lanes {
-                out_info[start + lane].entering = true;
-            }
-        }
+        out_entering[c] = entering.bitmask() & ((1u32 << lanes) - 1);
     }
     if prep.fresnel_diffuse {
         fresnel_diffuse_shares(prep, sf, count, smooth);
@@ -350,7 +343,7 @@ fn fresnel_diffuse_shares(prep: &Prepared, sf: &mut SurfaceSoa, count: usize, sm
         if m.fresnel_diffuse {
             let at = |a: &[Vec<f32>; 3]| Vec3::new(a[0][i], a[1][i], a[2][i]);
             let ng = if smooth { at(&sf.ng) } else { at(&sf.n) };
-            let keep = m.diffuse_share(at(&sf.d), at(&sf.n), ng, info.entering);
+            let keep = m.diffuse_share(at(&sf.d), at(&sf.n), ng, sf.entering(i));
             for k in 0..3 {
                 sf.w_kd[k][i] *= keep;
             }

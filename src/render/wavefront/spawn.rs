@@ -246,7 +246,8 @@ fn spawn_whitted_flat<L: Lanes>(
                     }
                 }
                 MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                    let (n1, n2) = refraction_indices(si.entering, m.ni);
+                    let entering = (sf.entering[c] >> lane) & 1 != 0;
+                    let (n1, n2) = refraction_indices(entering, m.ni);
                     let dj = Vec3::new(sf.d[0][j], sf.d[1][j], sf.d[2][j]);
                     let nj = Vec3::new(sf.n[0][j], sf.n[1][j], sf.n[2][j]);
                     let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
@@ -315,7 +316,7 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
                 }
             }
             MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                let (n1, n2) = refraction_indices(si.entering, m.ni);
+                let (n1, n2) = refraction_indices(sf.entering(j), m.ni);
                 let (mn, reflectance, transmitted) = if smooth {
                     fresnel_normal_f32(d, n, ng, n1, n2)
                 } else {
@@ -402,7 +403,7 @@ fn spawn_sampled_as<const SMOOTH: bool, const TEXTURED: bool>(
         // As in `spawn_whitted`: directions about the shading normal, origins off the
         // geometric surface.
         let ng = if SMOOTH { sf.ng(j, true) } else { n };
-        let (n1, n2) = refraction_indices(si.entering, m.ni);
+        let (n1, n2) = refraction_indices(sf.entering(j), m.ni);
         let (mn, reflectance, transmitted) = match m.kind {
             MaterialKind::FresnelMirror | MaterialKind::Glass if SMOOTH => {
                 fresnel_normal_f32(d, n, ng, n1, n2)
@@ -465,7 +466,7 @@ fn spawn_sampled_as<const SMOOTH: bool, const TEXTURED: bool>(
             _ => {}
         }
         if gi_here {
-            let kd = m.kd * kd_texel * m.diffuse_share(d, n, ng, si.entering);
+            let kd = m.kd * kd_texel * m.diffuse_share(d, n, ng, sf.entering(j));
             let lobe = m.lobe.then(|| SpecularLobe {
                 r: (d - mn * (2.0 * d.dot(mn))).as_dvec3(),
                 ks: (m.ks * ks_texel).as_dvec3(),
