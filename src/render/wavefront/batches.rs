@@ -155,7 +155,6 @@ impl SurfaceSoa {
         }
         assert!(lanes.is_power_of_two(), "packets of {lanes} lanes");
         self.lanes_log2 = lanes.trailing_zeros();
-
         self.len = n;
     }
 
@@ -282,4 +281,32 @@ pub struct Scratch {
     pub(super) path: Vec<u64>,
     pub(super) rays: RayCounts,
     pub(super) background: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SurfaceSoa;
+
+    /// A surface's side is its packet's bit: surface j is lane j mod N of packet j / N, at
+    /// every width.
+    #[test]
+    fn entering_reads_the_packets_bits() {
+        for lanes in [4, 8, 16] {
+            let mut sf = SurfaceSoa::default();
+            sf.reset(3 * lanes, lanes, false, false);
+            // Even packets have their even lanes set, odd packets their odd lanes.
+            for (p, bits) in sf.entering.iter_mut().enumerate().take(3) {
+                let pattern = if p % 2 == 0 {
+                    0x5555_5555u32
+                } else {
+                    0xaaaa_aaaa
+                };
+                *bits = pattern & ((1u32 << lanes) - 1);
+            }
+            for j in 0..3 * lanes {
+                let expected = (j % lanes + j / lanes) % 2 == 0;
+                assert_eq!(sf.entering(j), expected, "{lanes} lanes, surface {j}");
+            }
+        }
+    }
 }

@@ -51,7 +51,7 @@ use crate::film::Image;
 /// Lanes per packet. The default is 16 where the build has AVX-512 (one register) or AVX2
 /// (two): measured fastest on both (PERF.md, sessions 2 and 12: on a Zen 3, 16 lanes in two
 /// AVX2 registers rendered the seed room in 0.92-0.93 of the time of 8 and the 1 M-triangle
-/// case in 0.99), else 8.
+/// case in 0.98-0.99), else 8.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PacketWidth {
     Four,
