@@ -89,7 +89,7 @@ pub(super) struct SurfaceSoa {
     pub(super) w_kd: [Vec<f32>; 3],
     pub(super) w_ks: [Vec<f32>; 3],
     pub(super) ns: Vec<f32>,
-    /// What the scalar passes need: pixel, weight, material, side.
+    /// What the scalar passes need: pixel, weight, material (the side is in `entering`).
     pub(super) info: Vec<SurfaceInfo>,
     /// Per packet, the lanes whose material reflects (mirror, Fresnel mirror, glass): the
     /// only ones a Whitted spawn visits.
@@ -166,7 +166,14 @@ impl SurfaceSoa {
     #[inline(always)]
     pub(super) fn entering(&self, j: usize) -> bool {
         let lanes_log2 = self.lanes_log2;
-        (self.entering[j >> lanes_log2] >> (j & ((1 << lanes_log2) - 1))) & 1 != 0
+        self.entering_lane(j >> lanes_log2, j & ((1 << lanes_log2) - 1))
+    }
+
+    /// [`SurfaceSoa::entering`] of lane `lane` of packet `packet` (for passes that walk
+    /// packets and know both).
+    #[inline(always)]
+    pub(super) fn entering_lane(&self, packet: usize, lane: usize) -> bool {
+        (self.entering[packet] >> lane) & 1 != 0
     }
 
     pub(super) fn p(&self, j: usize) -> Vec3 {

@@ -246,8 +246,7 @@ fn spawn_whitted_flat<L: Lanes>(
                     }
                 }
                 MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                    let entering = (sf.entering[c] >> lane) & 1 != 0;
-                    let (n1, n2) = refraction_indices(entering, m.ni);
+                    let (n1, n2) = refraction_indices(sf.entering_lane(c, lane), m.ni);
                     let dj = Vec3::new(sf.d[0][j], sf.d[1][j], sf.d[2][j]);
                     let nj = Vec3::new(sf.n[0][j], sf.n[1][j], sf.n[2][j]);
                     let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
