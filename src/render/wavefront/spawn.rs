@@ -16,10 +16,10 @@ use crate::render::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32}
 use crate::scene::MaterialKind;
 
 /// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
-/// counting sort through `spare`, which is swapped in), so that a packet holds rays whose
-/// traversals agree on the order of children and on which boxes they can meet. Path keys and
-/// diffuse flags are moved only where the scene samples (`sampled`); elsewhere they are
-/// unused.
+/// counting sort through `spare`, which is swapped in; a batch already in octant order is left
+/// as it is), so that a packet holds rays whose traversals agree on the order of children and
+/// on which boxes they can meet. Path keys and diffuse flags are moved only where the scene
+/// samples (`sampled`); elsewhere they are unused.
 ///
 /// Each ray's destination is computed once (in `dest`), then every array is permuted on its
 /// own: one pass per array over contiguous input, instead of gathering whole rays one at a
@@ -39,6 +39,11 @@ pub(super) fn regroup_by_octant(
     };
     dest.clear();
     dest.extend(dx.iter().zip(dy).zip(dz).map(octant));
+    // Already grouped (one octant, as a planar mirror's rays of a tile mostly are, or
+    // octants in ascending runs): the permutation would be the identity.
+    if dest.windows(2).all(|w| w[0] <= w[1]) {
+        return;
+    }
     let mut start = [0u32; 8];
     for &o in dest.iter() {
         start[o as usize] += 1;
@@ -493,4 +498,59 @@ fn spawn_sampled_as<const SMOOTH: bool, const TEXTURED: bool>(
         }
     }
     k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch of rays with directions `dirs` (sign patterns), each ray's pixel its index.
+    fn batch_of(dirs: &[[f32; 3]]) -> RayBatch {
+        let mut b = RayBatch::default();
+        b.reset(dirs.len(), 4);
+        {
+            let mut s = b.rays.slices();
+            for (i, d) in dirs.iter().enumerate() {
+                s.set(i, Vec3::splat(i as f32), Vec3::from(*d), 1.0 + i as f32);
+            }
+        }
+        for (i, info) in b.info.iter_mut().enumerate().take(dirs.len()) {
+            info.pixel = i as u32;
+        }
+        b
+    }
+
+    /// The pixels (source indices) of the first `n` rays, checking that each ray's origin and
+    /// range moved with it.
+    fn order(b: &RayBatch, n: usize) -> Vec<u32> {
+        (0..n)
+            .map(|i| {
+                let p = b.info[i].pixel;
+                assert_eq!(b.rays.o[1][i], p as f32);
+                assert_eq!(b.rays.t_max[i], 1.0 + p as f32);
+                p
+            })
+            .collect()
+    }
+
+    /// Rays are grouped by octant in ascending octant order, stable within an octant, whether
+    /// the batch needs moving or is already grouped (which the pass leaves as it is).
+    #[test]
+    fn regrouping_is_a_stable_sort_by_octant() {
+        let (pos, neg_x, neg_z) = ([1.0, 1.0, 1.0], [-1.0, 1.0, 1.0], [1.0, 1.0, -1.0]);
+        let mixed = [neg_z, pos, neg_x, pos, neg_z, neg_x, pos];
+        let mut b = batch_of(&mixed);
+        let (mut spare, mut dest) = (RayBatch::default(), Vec::new());
+        regroup_by_octant(&mut b, &mut spare, &mut dest, mixed.len(), 4, false);
+        // Octants: pos 0, neg_x 1, neg_z 4.
+        assert_eq!(order(&b, mixed.len()), vec![1, 3, 6, 2, 5, 0, 4]);
+        let grouped = [pos, pos, neg_x, neg_z, neg_z];
+        let mut b = batch_of(&grouped);
+        regroup_by_octant(&mut b, &mut spare, &mut dest, grouped.len(), 4, false);
+        assert_eq!(order(&b, grouped.len()), vec![0, 1, 2, 3, 4]);
+        // Only the first `len` rays count: a later ray out of order does not move them.
+        let mut b = batch_of(&[pos, neg_x, pos]);
+        regroup_by_octant(&mut b, &mut spare, &mut dest, 2, 4, false);
+        assert_eq!(order(&b, 2), vec![0, 1]);
+    }
 }
