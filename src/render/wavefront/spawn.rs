@@ -1,6 +1,6 @@
 //! The next level's rays: [`spawn_whitted`] (mirror and glass children, for scenes that
 //! sample nothing), [`spawn_sampled`] (the same with path keys, glossy and inter-reflection
-//! children) and [`regroup_by_octant`] for sampled batches.
+//! children) and [`regroup_by_octant`] for sampled batches and large scenes' Whitted ones.
 
 use glam::Vec3;
 
