@@ -143,6 +143,81 @@ fn every_statement_loads_as_with_tobj() {
     assert!(warnings[0].contains("4 triangle(s)"), "{warnings:?}");
 }
 
+/// A grid of `n` x `n` vertices in quads, with material switches and some corners naming a
+/// normal and a texture coordinate: a few MB of text for `n` of some hundreds.
+fn grid_obj(n: usize) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("mtllib m.mtl\nvn 0 0 1\nvt 0.5 0.5\n");
+    for y in 0..n {
+        for x in 0..n {
+            writeln!(
+                s,
+                "v {} {} {}",
+                x as f32 * 0.1,
+                y as f32 * 0.1,
+                (x * y % 7) as f32 * 0.01
+            )
+            .unwrap();
+        }
+    }
+    for y in 0..n - 1 {
+        if y % 50 == 0 {
+            s.push_str(if y % 100 == 0 {
+                "usemtl red\n"
+            } else {
+                "usemtl blue\n"
+            });
+        }
+        for x in 0..n - 1 {
+            let i = y * n + x + 1;
+            if x % 9 == 0 {
+                writeln!(s, "f {i}/1/1 {}/1/1 {}//1 {}", i + 1, i + n + 1, i + n).unwrap();
+            } else {
+                writeln!(s, "f {i} {} {} {}", i + 1, i + n + 1, i + n).unwrap();
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn large_files_parsed_as_read_load_as_with_tobj() {
+    // Files of several MB are parsed a chunk at a time as they are read; the rest, and the
+    // files that need the two-pass parse, whole. Both must agree with tobj, and errors must
+    // name the line.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.mtl"),
+        "newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\n",
+    )
+    .unwrap();
+    let text = grid_obj(360);
+    assert!(text.len() > 5 << 20, "{}", text.len());
+    let path = dir.path().join("grid.obj");
+    std::fs::write(&path, &text).unwrap();
+    both_ways(&path);
+    // A relative index late in the file: the two-pass parse.
+    let relative = format!("{text}f -1 -2 -3\n");
+    std::fs::write(&path, &relative).unwrap();
+    both_ways(&path);
+    // An index out of range on the last line.
+    let bad = format!("{text}f 1 2 {}\n", 360 * 360 + 1);
+    std::fs::write(&path, &bad).unwrap();
+    let err = load_obj(
+        &path,
+        &MeshTransform::default(),
+        &mut MaterialTable::default(),
+        &mut Vec::new(),
+    )
+    .unwrap_err()
+    .to_string();
+    let line = bad.lines().count();
+    assert!(
+        err.contains(&format!("line {line}")) && err.contains("out of range"),
+        "{err}"
+    );
+}
+
 #[test]
 fn parser_errors_name_the_line() {
     let dir = tempfile::tempdir().unwrap();

@@ -39,6 +39,15 @@ pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// `path`, a regular file (or a link to one) of at most `max` bytes, opened, with its size
+/// then: for readers that take it a part at a time.
+pub fn open_checked(path: &Path, what: &str, max: u64) -> Result<(std::fs::File, u64)> {
+    let len = check_regular(path, what, max)?;
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    Ok((file, len))
+}
+
 /// Files at least this large are read by two threads, a half each (the copy from the page
 /// cache and the faults on the fresh buffer then run on both cores: 0.94x the load time of
 /// the million-triangle OBJ, PERF.md).

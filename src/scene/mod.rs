@@ -323,50 +323,55 @@ pub struct Rounded {
 
 /// The triangles moved by `-offset` and rounded to f32, with their materials (on every core);
 /// triangles that rounding makes zero-area are dropped and counted, and so are triangles
-/// beyond [`MAX_COORDINATE`]. One pass over the triangles writes the corners and each
-/// triangle's fate in place and folds the kept ones' bounds.
+/// beyond [`MAX_COORDINATE`]. One pass over the triangles gathers the corners and each
+/// triangle's fate, a second folds the kept ones' bounds.
 pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
     let rounded: Vec<Vec3> = mesh
         .positions
         .par_iter()
         .map(|&v| (v - offset).as_vec3())
         .collect();
-    let n = mesh.triangles.len();
     // Fate: 0 kept, 1 zero area once rounded, 2 beyond the coordinate range; the rare dropped
-    // ones go afterwards.
-    let (mut out, mut fate) = (vec![[Vec3::ZERO; 3]; n], vec![0u8; n]);
-    const CHUNK: usize = 1 << 14;
-    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    let (lo, hi) = mesh
+    // ones go afterwards. The corners are gathered into a fresh array on every core, not
+    // into one zero-filled first: most of this pass' time is the page faults on that array
+    // (36 MB for a million triangles), and this way both cores take them (PERF.md).
+    let fate_of = |r: &[Vec3; 3]| {
+        let [a, b, c] = r.map(|v| v.as_dvec3());
+        if !in_range(r) {
+            2u8
+        } else if (b - a).cross(c - a) == DVec3::ZERO {
+            1
+        } else {
+            0
+        }
+    };
+    let (out, fate): (Vec<[Vec3; 3]>, Vec<u8>) = mesh
         .triangles
-        .par_chunks(CHUNK)
-        .zip(out.par_chunks_mut(CHUNK))
-        .zip(fate.par_chunks_mut(CHUNK))
-        .map(|((src, dst), fates)| {
-            let mut b = empty;
-            for ((t, d), f) in src.iter().zip(dst).zip(fates) {
-                let r = t.map(|i| rounded[i as usize]);
-                let [a, bb, c] = r.map(|v| v.as_dvec3());
-                *f = if !in_range(&r) {
-                    2u8
-                } else if (bb - a).cross(c - a) == DVec3::ZERO {
-                    1
-                } else {
-                    b = (
-                        b.0.min(r[0]).min(r[1]).min(r[2]),
-                        b.1.max(r[0]).max(r[1]).max(r[2]),
-                    );
-                    0
-                };
-                *d = r;
-            }
-            b
+        .par_iter()
+        .map(|t| {
+            let r = t.map(|i| rounded[i as usize]);
+            (r, fate_of(&r))
         })
+        .unzip();
+    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    let (lo, hi) = out
+        .par_iter()
+        .zip(&fate)
+        .filter(|(_, f)| **f == 0)
+        .fold(
+            || empty,
+            |(lo, hi), (r, _)| {
+                (
+                    lo.min(r[0]).min(r[1]).min(r[2]),
+                    hi.max(r[0]).max(r[1]).max(r[2]),
+                )
+            },
+        )
         .reduce(|| empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
     drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
-    let (mut mats, mut normals, mut uvs) = (mesh.materials, mesh.normals, mesh.uvs);
+    let (mut out, mut mats, mut normals, mut uvs) = (out, mesh.materials, mesh.normals, mesh.uvs);
     if dropped + too_far > 0 {
         keep_kept(&mut out, &fate);
         keep_kept(&mut mats, &fate);

@@ -15,7 +15,7 @@ use glam::{DMat3, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::material::{Material, MaterialKind};
-use super::obj_parse::{NO_INDEX, Statement, parse_obj, quote};
+use super::obj_parse::{NO_INDEX, ObjText, Statement, parse_obj, parse_obj_streamed, quote};
 use super::{input, normals};
 use crate::error::{Error, Result};
 
@@ -224,10 +224,7 @@ pub fn load_obj(
     table: &mut MaterialTable,
     warnings: &mut Vec<String>,
 ) -> Result<LoadedMesh> {
-    let bytes = input::read_checked(path, "OBJ file", input::MAX_MESH_BYTES)?;
-    let parsed = parse_obj(&bytes)
-        .map_err(|e| Error::input(path, Some(format!("line {}", e.line)), e.message))?;
-    drop(bytes);
+    let parsed = parse_obj_file(path)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
     // Material statements in file order, as one pass reads them: `usemtl` names a material of
@@ -300,6 +297,31 @@ pub fn load_obj(
         transform,
         warnings,
     ))
+}
+
+/// OBJ files at least this large are parsed as they are read, a chunk at a time
+/// ([`parse_obj_streamed`]); smaller ones are read whole first.
+const STREAM_MIN_BYTES: u64 = 4 << 20;
+
+/// The parsed text of the OBJ file `path`.
+fn parse_obj_file(path: &Path) -> Result<ObjText> {
+    let what = "OBJ file";
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileExt;
+        let (file, len) = input::open_checked(path, what, input::MAX_MESH_BYTES)?;
+        if len >= STREAM_MIN_BYTES {
+            let read_at = |buf: &mut [u8], at: u64| file.read_exact_at(buf, at);
+            let streamed = parse_obj_streamed(len, read_at)
+                .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+            if let Some(text) = streamed {
+                return Ok(text);
+            }
+        }
+    }
+    // Small files, and the text that needs the two-pass parse (which names the first error).
+    let bytes = input::read_checked(path, what, input::MAX_MESH_BYTES)?;
+    parse_obj(&bytes).map_err(|e| Error::input(path, Some(format!("line {}", e.line)), e.message))
 }
 
 /// A mesh file's vertex normals and texture coordinates, each with every triangle's corner

@@ -5,6 +5,9 @@
 //! many of each come before it: line numbers for errors and relative (negative) indices then
 //! resolve exactly as in one pass. A second parallel pass parses the chunks; joining them in
 //! order keeps positions, triangles and the `mtllib` / `usemtl` statements in file order.
+//! A large file is not read whole first ([`parse_obj_streamed`]): the chunks are byte ranges
+//! of the file, each taking the lines that start in it, and a worker reads its chunks into one
+//! buffer it reuses; a text that needs the two passes is then read whole.
 //!
 //! The meaning of every statement follows tobj (the semantic reference, checked against it by
 //! `tests/obj_loader.rs`): `v x y z [w]` (divided by w) or `v x y z r g b` (colour ignored),
@@ -148,31 +151,120 @@ fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, Pars
         .par_iter()
         .map(|c| parse_chunk(utf8(c)?, None))
         .collect();
+    match join_checked(parsed) {
+        Some(text) => Ok(text),
+        None => parse_with_counts(&chunks),
+    }
+}
+
+/// The one-pass chunks joined, or `None` when the two-pass parse is needed: a chunk failed
+/// (the two-pass parse names the first error in the file: one pass may meet a later syntax
+/// error before an earlier index is known to be out of range) or an index is out of range.
+fn join_checked(parsed: Vec<Result<Chunk, ChunkFail>>) -> Option<ObjText> {
     let mut total = Counts::default();
     let mut max_index = [-1i64; 3];
     let mut parts = Vec::with_capacity(parsed.len());
     for p in parsed {
-        match p {
-            Ok(c) => {
-                total += c.counts;
-                for (m, c) in max_index.iter_mut().zip(c.max_index) {
-                    *m = (*m).max(c);
-                }
-                parts.push(c.text);
-            }
-            // An error: the two-pass parse names the first one in the file (one pass may
-            // meet a later syntax error before an earlier index is known to be out of range).
-            Err(_) => return parse_with_counts(&chunks),
+        let c = p.ok()?;
+        total += c.counts;
+        for (m, c) in max_index.iter_mut().zip(c.max_index) {
+            *m = (*m).max(c);
         }
+        parts.push(c.text);
     }
     // tobj checks texture and normal indices only when the file has some.
     let in_range = max_index[0] < total.v as i64
         && (total.vt == 0 || max_index[1] < total.vt as i64)
         && (total.vn == 0 || max_index[2] < total.vn as i64);
-    if !in_range {
-        return parse_with_counts(&chunks);
+    in_range.then(|| join(parts))
+}
+
+/// Parses the OBJ text of `len` bytes that `read_at(buf, offset)` reads (filling `buf`
+/// exactly), as [`parse_obj`] would, but without holding the whole text: each worker reads
+/// its chunks into one buffer that it reuses. A fresh buffer for the whole text costs a page
+/// fault per 4 KiB, and here those faults cost more than the copy (PERF.md). `Ok(None)` when
+/// the text needs the two-pass parse (relative indices, an index out of range, any error):
+/// the caller then reads it whole and calls [`parse_obj`].
+pub fn parse_obj_streamed<R>(len: u64, read_at: R) -> std::io::Result<Option<ObjText>>
+where
+    R: Fn(&mut [u8], u64) -> std::io::Result<()> + Sync,
+{
+    parse_streamed_in_chunks(len, &read_at, CHUNK_BYTES as u64)
+}
+
+fn parse_streamed_in_chunks<R>(
+    len: u64,
+    read_at: &R,
+    chunk_bytes: u64,
+) -> std::io::Result<Option<ObjText>>
+where
+    R: Fn(&mut [u8], u64) -> std::io::Result<()> + Sync,
+{
+    let chunks = len.div_ceil(chunk_bytes);
+    // A few runs of consecutive chunks per thread: one buffer each, and work to balance.
+    let runs = chunks.min(4 * rayon::current_num_threads() as u64).max(1);
+    let parsed: Vec<Vec<Result<Chunk, ChunkFail>>> = (0..runs)
+        .into_par_iter()
+        .map(|r| {
+            let mut buf = Vec::new();
+            (r * chunks / runs..(r + 1) * chunks / runs)
+                .map(|k| {
+                    let lines = read_chunk(len, k, chunk_bytes, read_at, &mut buf)?;
+                    Ok(utf8(&buf[lines]).and_then(|text| parse_chunk(text, None)))
+                })
+                .collect()
+        })
+        .collect::<std::io::Result<_>>()?;
+    Ok(join_checked(parsed.into_iter().flatten().collect()))
+}
+
+/// Reads into `buf` the lines of chunk `k`: those that start at an offset in
+/// `[k * size, (k + 1) * size)` (a line starts at 0 or after a `\n`), each with its `\n`.
+/// Returns where they are in `buf` (empty when no line starts in the chunk).
+fn read_chunk<R>(
+    len: u64,
+    k: u64,
+    size: u64,
+    read_at: &R,
+    buf: &mut Vec<u8>,
+) -> std::io::Result<std::ops::Range<usize>>
+where
+    R: Fn(&mut [u8], u64) -> std::io::Result<()> + Sync,
+{
+    // From the byte before the chunk (whether its first offset starts a line) to its end.
+    let from = (k * size).saturating_sub(1);
+    let to = ((k + 1) * size).min(len);
+    buf.resize((to - from) as usize, 0);
+    read_at(buf, from)?;
+    let start = if k == 0 {
+        0
+    } else {
+        match buf.iter().position(|&b| b == b'\n') {
+            Some(i) => i + 1,
+            None => return Ok(0..0),
+        }
+    };
+    // (When the first line start is the next chunk's, it is `buf.len()`, after a `\n`: the
+    // range is empty.) The last line runs on to its `\n` (or the end of the text), read in
+    // steps.
+    let mut end = buf.len();
+    let mut at = to;
+    while at < len && buf[end - 1] != b'\n' {
+        let step = (len - at).min(1 << 16) as usize;
+        buf.resize(end + step, 0);
+        read_at(&mut buf[end..], at)?;
+        match buf[end..].iter().position(|&b| b == b'\n') {
+            Some(i) => {
+                end += i + 1;
+                break;
+            }
+            None => {
+                end += step;
+                at += step as u64;
+            }
+        }
     }
-    Ok(join(parts))
+    Ok(start..end)
 }
 
 /// The two-pass parse: counts of every chunk, then each chunk with what comes before it.
@@ -220,35 +312,68 @@ fn parse_with_counts(chunks: &[&[u8]]) -> Result<ObjText, ParseError> {
 
 /// The chunks' results in order, triangle numbers in statements moved by what comes before.
 fn join(parts: Vec<ObjText>) -> ObjText {
-    let mut out = ObjText::default();
-    out.positions
-        .reserve_exact(parts.iter().map(|p| p.positions.len()).sum());
-    out.triangles
-        .reserve_exact(parts.iter().map(|p| p.triangles.len()).sum());
     let named = parts.iter().any(|p| !p.triangle_normals.is_empty());
     let textured = parts.iter().any(|p| !p.triangle_texcoords.is_empty());
+    let counts: Vec<usize> = parts.iter().map(|p| p.triangles.len()).collect();
+    let mut out = ObjText {
+        positions: concat(parts.iter().map(|p| &p.positions[..]), None),
+        triangles: concat(parts.iter().map(|p| &p.triangles[..]), None),
+        normals: concat(parts.iter().map(|p| &p.normals[..]), None),
+        texcoords: concat(parts.iter().map(|p| &p.texcoords[..]), None),
+        ..ObjText::default()
+    };
     // A chunk's corner indices are empty or cover all its triangles: an empty one is padded
     // when another chunk has some.
-    let join_corners = |out: &mut Vec<[u32; 3]>, part: &[[u32; 3]], count: usize| {
-        out.resize(out.len() + count - part.len(), [NO_INDEX; 3]);
-        out.extend_from_slice(part);
+    let padded = |corners: fn(&ObjText) -> &[[u32; 3]]| {
+        concat(
+            parts.iter().map(corners),
+            Some((&counts[..], [NO_INDEX; 3])),
+        )
     };
-    for p in parts {
-        let before = out.triangles.len();
-        out.positions.extend_from_slice(&p.positions);
-        out.triangles.extend_from_slice(&p.triangles);
-        out.normals.extend_from_slice(&p.normals);
-        out.texcoords.extend_from_slice(&p.texcoords);
-        let count = p.triangles.len();
-        if named {
-            join_corners(&mut out.triangle_normals, &p.triangle_normals, count);
-        }
-        if textured {
-            join_corners(&mut out.triangle_texcoords, &p.triangle_texcoords, count);
-        }
+    if named {
+        out.triangle_normals = padded(|p| &p.triangle_normals);
+    }
+    if textured {
+        out.triangle_texcoords = padded(|p| &p.triangle_texcoords);
+    }
+    let mut before = 0;
+    for (p, count) in parts.into_iter().zip(counts) {
         out.statements
             .extend(p.statements.into_iter().map(|(t, s)| (before + t, s)));
+        before += count;
     }
+    out
+}
+
+/// The slices `parts` end to end, copied on every core into an array allocated zeroed (its
+/// pages, tens of MB for a large mesh, are then first touched by both cores; the faults cost
+/// more than the copy, PERF.md). With `pad = Some((lens, fill))`, an empty part stands for
+/// `lens[i]` items `fill`.
+fn concat<'a, T: Copy + Default + Send + Sync + 'a>(
+    parts: impl Iterator<Item = &'a [T]>,
+    pad: Option<(&[usize], T)>,
+) -> Vec<T> {
+    let parts: Vec<&[T]> = parts.collect();
+    let len_of = |i: usize, p: &[T]| match pad {
+        Some((lens, _)) if p.is_empty() => lens[i],
+        _ => p.len(),
+    };
+    let total = parts.iter().enumerate().map(|(i, p)| len_of(i, p)).sum();
+    let mut out = vec![T::default(); total];
+    let mut pieces = Vec::with_capacity(parts.len());
+    let mut rest = &mut out[..];
+    for (i, p) in parts.iter().enumerate() {
+        let (piece, tail) = rest.split_at_mut(len_of(i, p));
+        pieces.push(piece);
+        rest = tail;
+    }
+    pieces
+        .into_par_iter()
+        .zip(parts)
+        .for_each(|(piece, part)| match pad {
+            Some((_, fill)) if part.is_empty() => piece.fill(fill),
+            _ => piece.copy_from_slice(part),
+        });
     out
 }
 
@@ -762,6 +887,59 @@ mod tests {
             assert_eq!(chunks.concat(), text.to_vec());
             for c in &chunks[..chunks.len() - 1] {
                 assert_eq!(c.last(), Some(&b'\n'));
+            }
+        }
+    }
+
+    /// `parse_streamed_in_chunks` over `text` in memory, chunks of `size` bytes.
+    fn streamed(text: &[u8], size: u64) -> Option<ObjText> {
+        let read_at = |buf: &mut [u8], at: u64| {
+            let at = at as usize;
+            buf.copy_from_slice(&text[at..at + buf.len()]);
+            Ok(())
+        };
+        parse_streamed_in_chunks(text.len() as u64, &read_at, size).unwrap()
+    }
+
+    #[test]
+    fn streamed_chunks_read_every_line_once_at_every_size() {
+        // Lines longer than a chunk, chunk ends on and just after a `\n`, CRLF, a last line
+        // without its `\n`, comments, materials, normals and texture coordinates.
+        let long = format!("# {}\n", "x".repeat(40));
+        let texts = [
+            format!(
+                "v 0 0 0\nv 1 0 0\r\n{long}v 0 1 0\nvn 0 0 1\nvt 0 0\nusemtl a\n\
+                 f 1/1/1 2/1/1 3/1/1\n\nf 1 2 3 1\ng x\nf 3 2 1"
+            ),
+            format!("{long}{long}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n{long}"),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_string(),
+            String::new(),
+        ];
+        for text in &texts {
+            let whole = parse_obj(text.as_bytes()).unwrap();
+            for size in 1..text.len() as u64 + 3 {
+                assert_eq!(
+                    streamed(text.as_bytes(), size),
+                    Some(whole.clone()),
+                    "{size}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn streamed_parse_leaves_two_pass_texts_to_the_whole_parse() {
+        // Relative and out-of-range indices, a syntax error and text that is not UTF-8: the
+        // whole-text parse then names the first problem (or resolves the indices).
+        let texts: [&[u8]; 4] = [
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 \xff\nf 1 2 3\n",
+        ];
+        for text in texts {
+            for size in 1..text.len() as u64 + 3 {
+                assert_eq!(streamed(text, size), None, "{size}");
             }
         }
     }
