@@ -28,11 +28,14 @@ pub struct Image {
 }
 
 impl Image {
+    /// A black image. Its pixels are allocated zeroed rather than filled: the system's zero
+    /// pages are then first written (faulted in) by the threads that render them, not all by
+    /// this one before they start (14 MB at 1080², PERF.md).
     pub fn new(width: u32, height: u32) -> Self {
         Image {
             width,
             height,
-            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+            pixels: bytemuck::allocation::zeroed_vec(width as usize * height as usize),
         }
     }
 
