@@ -133,11 +133,19 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
     let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
     let mut image = Image::new(w, h);
     let band_len = (w * tile) as usize;
+    // The scratch batches, one per band in flight, taken and given back: at most one per
+    // thread is ever made, and its batches, once grown, are reused by every band it renders.
+    // (`map_init` made one per split of the bands, 19 for 68 bands on 2 threads: the pages of
+    // each newly grown batch are faulted in again, PERF.md.)
+    let scratches = std::sync::Mutex::new(Vec::<Scratch>::new());
     let totals = image
         .pixels
         .par_chunks_mut(band_len)
         .enumerate()
-        .map_init(Scratch::default, |scratch, (band, pixels)| {
+        .map(|(band, pixels)| {
+            let taken = scratches.lock().ok().and_then(|mut s| s.pop());
+            let mut scratch = taken.unwrap_or_default();
+            let scratch = &mut scratch;
             scratch.rays = RayCounts::default();
             scratch.background = 0;
             let y0 = window.y + band as u32 * tile;
@@ -168,12 +176,16 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
                 }
             }
             progress(pixels.len() as u64);
-            BandTotals {
+            let totals = BandTotals {
                 rays: scratch.rays,
                 background_pixels: scratch.background,
                 path_signatures: band_path,
                 peak_level_rays: scratch.peak_held,
+            };
+            if let Ok(mut s) = scratches.lock() {
+                s.push(std::mem::take(scratch));
             }
+            totals
         })
         .collect::<Vec<_>>();
     let mut rays = RayCounts::default();
