@@ -524,8 +524,9 @@ fn place_and_round(
     mesh: obj::LoadedMesh,
     warnings: &mut Vec<String>,
 ) -> Result<(DVec3, super::Rounded)> {
-    let offset = super::place(&mesh);
-    let rounded = super::round_triangles(mesh, offset);
+    let placement = super::place(&mesh);
+    let offset = placement.offset;
+    let rounded = super::round_triangles(mesh, &placement);
     warn_dropped(path, rounded.dropped, rounded.too_far, warnings);
     if let Some(message) = super::extent_problem(rounded.bounds) {
         return Err(Error::input(path, None, message));

@@ -281,9 +281,12 @@ impl Scene {
 /// translated far away (say by 1e4) renders like the original. Positions are translated in f64
 /// (exact for f32 inputs and moderate offsets), so the offset is zero unless the scene's centre
 /// lies farther from the origin than twice its half extent: then it is the bounds' centre.
-pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
+pub fn place(mesh: &obj::LoadedMesh) -> Placement {
     if mesh.triangles.is_empty() {
-        return DVec3::ZERO;
+        return Placement {
+            offset: DVec3::ZERO,
+            corner_bounds: None,
+        };
     }
     // Bounds of the corners (not of every vertex: unused and skipped ones do not count).
     let p = &mesh.positions;
@@ -297,11 +300,24 @@ pub fn place(mesh: &obj::LoadedMesh) -> DVec3 {
     );
     let centre = (lo + hi) * 0.5;
     let half = ((hi - lo) * 0.5).max_element();
-    if centre.abs().max_element() > 2.0 * half {
+    let offset = if centre.abs().max_element() > 2.0 * half {
         centre
     } else {
         DVec3::ZERO
+    };
+    Placement {
+        offset,
+        corner_bounds: Some((lo, hi)),
     }
+}
+
+/// Where [`place`] puts a mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// What [`round_triangles`] subtracts from every position.
+    pub offset: DVec3,
+    /// The bounds of the triangles' corners before that (min, max); `None` without triangles.
+    pub corner_bounds: Option<(DVec3, DVec3)>,
 }
 
 /// What [`round_triangles`] makes of a loaded mesh.
@@ -324,8 +340,12 @@ pub struct Rounded {
 /// The triangles moved by `-offset` and rounded to f32, with their materials (on every core);
 /// triangles that rounding makes zero-area are dropped and counted, and so are triangles
 /// beyond [`MAX_COORDINATE`]. One pass over the triangles gathers the corners and each
-/// triangle's fate, a second folds the kept ones' bounds.
-pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
+/// triangle's fate. When none is dropped, the bounds are those of `placement`, moved and
+/// rounded: `x -> f32(x - offset)` never decreases (both steps round to nearest), so it maps
+/// the least and the greatest corner coordinate to the least and the greatest rounded one.
+/// Otherwise a second pass folds the kept triangles' bounds.
+pub fn round_triangles(mesh: obj::LoadedMesh, placement: &Placement) -> Rounded {
+    let offset = placement.offset;
     let rounded: Vec<Vec3> = mesh
         .positions
         .par_iter()
@@ -353,24 +373,15 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
             (r, fate_of(&r))
         })
         .unzip();
-    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    let (lo, hi) = out
-        .par_iter()
-        .zip(&fate)
-        .filter(|(_, f)| **f == 0)
-        .fold(
-            || empty,
-            |(lo, hi), (r, _)| {
-                (
-                    lo.min(r[0]).min(r[1]).min(r[2]),
-                    hi.max(r[0]).max(r[1]).max(r[2]),
-                )
-            },
-        )
-        .reduce(|| empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
-    drop(rounded);
     let dropped = fate.iter().filter(|&&f| f == 1).count();
     let too_far = fate.iter().filter(|&&f| f == 2).count();
+    let rounded_bounds =
+        |(lo, hi): (DVec3, DVec3)| ((lo - offset).as_vec3(), (hi - offset).as_vec3());
+    let (lo, hi) = match placement.corner_bounds {
+        Some(b) if dropped + too_far == 0 => rounded_bounds(b),
+        _ => kept_bounds(&out, &fate),
+    };
+    drop(rounded);
     let (mut out, mut mats, mut normals, mut uvs) = (out, mesh.materials, mesh.normals, mesh.uvs);
     if dropped + too_far > 0 {
         keep_kept(&mut out, &fate);
@@ -391,6 +402,24 @@ pub fn round_triangles(mesh: obj::LoadedMesh, offset: DVec3) -> Rounded {
         dropped,
         too_far,
     }
+}
+
+/// The bounds of the triangles of `tris` whose `fate` is 0 (kept), on every core.
+fn kept_bounds(tris: &[[Vec3; 3]], fate: &[u8]) -> (Vec3, Vec3) {
+    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    tris.par_iter()
+        .zip(fate)
+        .filter(|(_, f)| **f == 0)
+        .fold(
+            || empty,
+            |(lo, hi), (r, _)| {
+                (
+                    lo.min(r[0]).min(r[1]).min(r[2]),
+                    hi.max(r[0]).max(r[1]).max(r[2]),
+                )
+            },
+        )
+        .reduce(|| empty, |(a, b), (c, d)| (a.min(c), b.max(d)))
 }
 
 /// What [`Scene::check_extent`] refuses in a scene of bounds `bounds` (`None`: no
@@ -495,4 +524,74 @@ pub fn frame_mesh(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3, vfov: f64, aspect
     let look_at = centre + right * a + up * b;
     Camera::new(look_at + dir * distance, look_at, DVec3::Y, vfov)
         .expect("a framed camera is never degenerate")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mesh of `n` triangles with corners spread around `centre` by up to `spread`
+    /// (xorshift, fixed seed), some coordinates exactly `centre` (signed zeros at the origin).
+    fn scattered(n: usize, centre: DVec3, spread: f64, seed: u64) -> obj::LoadedMesh {
+        let mut state = seed;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let positions: Vec<DVec3> = (0..3 * n)
+            .map(|i| {
+                let p = DVec3::new(next(), next(), next()) * spread;
+                centre
+                    + if i % 7 == 0 {
+                        p * DVec3::new(0.0, -0.0, 1.0)
+                    } else {
+                        p
+                    }
+            })
+            .collect();
+        obj::LoadedMesh {
+            triangles: (0..n as u32)
+                .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+                .collect(),
+            materials: vec![0; n],
+            positions,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn rounded_bounds_are_the_kept_triangles_bounds() {
+        // Near the origin (no offset) and far from it (an offset), with and without a
+        // triangle that rounding makes zero-area (the bounds then come from the pass that
+        // skips it), the bounds equal those folded over the kept triangles.
+        for (k, (centre, spread)) in [
+            (DVec3::ZERO, 1.0),
+            (DVec3::new(1e4, -3e3, 7.5), 2.0),
+            (DVec3::new(-2.5e6, 1e6, 0.0), 100.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for flat in [false, true] {
+                let mut mesh = scattered(500, centre, spread, 0x9e37_79b9 + k as u64);
+                if flat {
+                    // Three corners apart by less than f32 resolves at this size.
+                    let c = centre + DVec3::splat(spread * 2.0);
+                    let tiny = spread * 1e-12;
+                    let base = mesh.positions.len() as u32;
+                    mesh.positions
+                        .extend([c, c + DVec3::X * tiny, c + DVec3::Y * tiny]);
+                    mesh.triangles.push([base, base + 1, base + 2]);
+                    mesh.materials.push(0);
+                }
+                let placement = place(&mesh);
+                let r = round_triangles(mesh, &placement);
+                assert_eq!(r.dropped, usize::from(flat));
+                let (lo, hi) = kept_bounds(&r.triangles, &vec![0; r.triangles.len()]);
+                assert_eq!(r.bounds, Some((lo, hi)), "centre {centre}, flat {flat}");
+            }
+        }
+    }
 }

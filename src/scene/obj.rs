@@ -270,8 +270,9 @@ pub fn load_obj(
         warnings,
     );
 
-    // The material of every triangle, from the runs of `usemtl`.
-    let mut material_of = Vec::with_capacity(parsed.triangles.len());
+    // The material of every triangle, from the runs of `usemtl` (filled on every core: the
+    // zeroed array's pages are faulted in as they are written).
+    let mut material_of = vec![0u32; parsed.triangles.len()];
     for (k, &(start, mtl)) in runs.iter().enumerate() {
         let end = runs.get(k + 1).map_or(parsed.triangles.len(), |r| r.0);
         if end > start {
@@ -279,7 +280,7 @@ pub fn load_obj(
                 Some(i) => ids[i],
                 None => table.default_id(),
             };
-            material_of.resize(end, id);
+            material_of[start..end].par_iter_mut().for_each(|m| *m = id);
         }
     }
     let file_normals = FileAttributes {
