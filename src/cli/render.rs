@@ -96,6 +96,8 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     let options = RenderOptions {
         part: args.part,
         samples: args.samples,
+        // A PNG holds the sRGB bytes, which the render then encodes band by band.
+        srgb8: format == film::OutputFormat::Png,
         ..RenderOptions::default()
     };
     // Before the scene is given up: what the part file's header says.
@@ -131,7 +133,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     let write_start = Instant::now();
     match &part_header {
         Some(header) => lancer::render::merge::write_part(&output.image, header, &args.output)?,
-        None => film::write_image(&output.image, &args.output)?,
+        None => film::write_image_encoded(&output.image, output.srgb8.as_deref(), &args.output)?,
     }
     let write_ms = ms(write_start);
     let total_ms = ms(start);

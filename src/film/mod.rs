@@ -1,6 +1,8 @@
 //! Film: the linear RGB pixels a renderer writes, their sRGB encoding, and image files.
 //!
-//! Renderers fill an [`Image`] of linear `f32` colours. [`write_image`] picks the format from the
+//! Renderers fill an [`Image`] of linear `f32` colours, or, asked for a PNG's bytes only,
+//! their 8-bit sRGB encoding ([`encode_srgb8_into`], tile row by tile row, without the float
+//! film: [`write_image_encoded`]). [`write_image`] picks the format from the
 //! extension (`.png`: clamped to [0, 1], sRGB, 8 bits; `.exr`: linear float), writes a
 //! temporary file beside the target and renames it, so a failed run never leaves half an image.
 
@@ -50,14 +52,18 @@ impl Image {
         let mut out = vec![0u8; self.pixels.len() * 3];
         out.par_chunks_mut(3 * 4096)
             .zip(self.pixels.par_chunks(4096))
-            .for_each(|(o, px)| {
-                for (o, p) in o.chunks_exact_mut(3).zip(px) {
-                    o[0] = srgb_table::encode_srgb8_fast(p.x);
-                    o[1] = srgb_table::encode_srgb8_fast(p.y);
-                    o[2] = srgb_table::encode_srgb8_fast(p.z);
-                }
-            });
+            .for_each(|(o, px)| encode_srgb8_into(px, o));
         out
+    }
+}
+
+/// The 8-bit sRGB encoding of `pixels` into `out` (3 bytes a pixel, RGB), as
+/// [`Image::to_srgb8`] gives it.
+pub fn encode_srgb8_into(pixels: &[Vec3], out: &mut [u8]) {
+    for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
+        o[0] = srgb_table::encode_srgb8_fast(p.x);
+        o[1] = srgb_table::encode_srgb8_fast(p.y);
+        o[2] = srgb_table::encode_srgb8_fast(p.z);
     }
 }
 
@@ -190,8 +196,27 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
 
 /// Writes `image` to `path` (format by extension) atomically ([`write_atomically`]).
 pub fn write_image(image: &Image, path: &Path) -> Result<()> {
+    write_image_encoded(image, None, path)
+}
+
+/// [`write_image`] of a render's output ([`crate::render::RenderOutput`]): a PNG takes its
+/// 8-bit sRGB bytes (`srgb8`, 3 a pixel) when it has them, and then `image` may have no
+/// pixels; other formats need the pixels.
+pub fn write_image_encoded(image: &Image, srgb8: Option<&[u8]>, path: &Path) -> Result<()> {
     let format = check_output_path(path)?;
-    write_atomically(path, |tmp| write_format(image, tmp, path, format))
+    let pixels = image.width as usize * image.height as usize;
+    let srgb8 = srgb8.filter(|b| b.len() == 3 * pixels);
+    let usable = match format {
+        OutputFormat::Png => srgb8.is_some() || image.pixels.len() == pixels,
+        OutputFormat::Exr => image.pixels.len() == pixels,
+    };
+    if !usable {
+        return Err(Error::output(
+            path,
+            "the render kept no pixels for this format (an sRGB-only render writes PNG)",
+        ));
+    }
+    write_atomically(path, |tmp| write_format(image, srgb8, tmp, path, format))
 }
 
 fn temporary_path(path: &Path) -> PathBuf {
@@ -202,15 +227,29 @@ fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
-fn write_format(image: &Image, tmp: &Path, path: &Path, format: OutputFormat) -> Result<()> {
+fn write_format(
+    image: &Image,
+    srgb8: Option<&[u8]>,
+    tmp: &Path,
+    path: &Path,
+    format: OutputFormat,
+) -> Result<()> {
     let err = |e: &dyn std::fmt::Display| Error::output(path, format!("cannot write: {e}"));
     let file = File::create(tmp).map_err(|e| err(&e))?;
     let mut out = BufWriter::new(file);
     match format {
         OutputFormat::Png => {
-            let buf = image::RgbImage::from_raw(image.width, image.height, image.to_srgb8())
-                .expect("buffer size matches the image");
-            buf.write_to(&mut out, image::ImageFormat::Png)
+            let bytes = match srgb8 {
+                Some(b) => std::borrow::Cow::Borrowed(b),
+                None => std::borrow::Cow::Owned(image.to_srgb8()),
+            };
+            image::codecs::png::PngEncoder::new(&mut out)
+                .write_image(
+                    &bytes,
+                    image.width,
+                    image.height,
+                    image::ExtendedColorType::Rgb8,
+                )
                 .map_err(|e| err(&e))?;
         }
         OutputFormat::Exr => {

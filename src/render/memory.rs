@@ -3,7 +3,8 @@
 //!
 //! The bound, as README.md ("Memory") states it:
 //! - the film: 12 bytes per pixel of the window (16 more with path signatures), plus 3 per
-//!   pixel for a PNG's 8-bit copy;
+//!   pixel for a PNG's 8-bit copy; 3 only when the packet engine keeps the sRGB bytes alone
+//!   (`RenderOptions::srgb8`, the command line's PNG);
 //! - the scene and its trees: about [`BYTES_PER_TRIANGLE`] per triangle, and the shading
 //!   normals (36 bytes a triangle) of scenes that have them;
 //! - per thread (packet engine): the tile's camera rays, and per level at most one chunk of
@@ -57,7 +58,14 @@ pub fn estimate(
     let s = &scene.settings;
     let window = s.window();
     let pixels = window.width as u64 * window.height as u64;
-    let film = pixels * (12 + 3 + if options.record_paths { 16 } else { 0 });
+    // The reference makes its film and encodes it at the end; the packet engine encodes as it
+    // goes.
+    let colour = if options.srgb8 && engine.packet_options().is_some() {
+        3
+    } else {
+        12 + 3
+    };
+    let film = pixels * (colour + if options.record_paths { 16 } else { 0 });
     let scene_bytes = scene.triangles.len() as u64 * BYTES_PER_TRIANGLE
         + std::mem::size_of_val(&scene.normals[..]) as u64;
     let per_thread = if let Some(packet) = engine.packet_options() {
@@ -132,6 +140,13 @@ mod tests {
         let base = estimate(&scene, &engine, &options, 2);
         // The seed room: film 1080² × 15 bytes, a few MiB per thread.
         assert_eq!(base.film, 1080 * 1080 * 15);
+        let srgb8 = RenderOptions {
+            srgb8: true,
+            ..RenderOptions::default()
+        };
+        assert_eq!(estimate(&scene, &engine, &srgb8, 2).film, 1080 * 1080 * 3);
+        let reference = estimate(&scene, &Engine::Reference, &srgb8, 2);
+        assert_eq!(reference.film, 1080 * 1080 * 15);
         assert!(base.per_thread < 32 << 20, "{base:?}");
         scene.settings.gi_samples = 4096;
         let gi = estimate(&scene, &engine, &options, 2);

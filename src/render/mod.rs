@@ -66,12 +66,19 @@ pub struct RenderOptions {
     pub part: Option<parts::Part>,
     /// Render only these samples of each pixel, averaged over their count ([`parts`]).
     pub samples: Option<parts::SampleRange>,
+    /// Return the image as its 8-bit sRGB encoding only ([`RenderOutput::srgb8`], what a PNG
+    /// holds), without a linear film: [`RenderOutput::image`] then has the image's size but
+    /// no pixels. The packet engine encodes each tile's rows as it copies them out, so the
+    /// float film (12 bytes a pixel) is never made.
+    pub srgb8: bool,
 }
 
 /// [`RenderOptions`] resolved for a scene: what an engine's trace reads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Selection {
     pub record_paths: bool,
+    /// Return the 8-bit sRGB encoding instead of the linear film ([`RenderOptions::srgb8`]).
+    pub srgb8: bool,
     /// The pixels to render; `None` is the whole window.
     pub pixels: Option<parts::PixelSet>,
     /// The samples of each pixel to render (`0..spp` unless a range is asked for).
@@ -83,6 +90,7 @@ impl Selection {
     pub fn all(scene: &Scene) -> Self {
         Selection {
             record_paths: false,
+            srgb8: false,
             pixels: None,
             samples: parts::SampleRange {
                 start: 0,
@@ -112,6 +120,7 @@ impl Selection {
         };
         Ok(Selection {
             record_paths: options.record_paths,
+            srgb8: options.srgb8,
             pixels,
             samples,
         })
@@ -166,7 +175,12 @@ impl AddAssign for RayCounts {
 /// What a render produced.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
+    /// The linear image; without pixels (its size only) when [`RenderOptions::srgb8`] asked
+    /// for the sRGB encoding instead.
     pub image: Image,
+    /// The image's 8-bit sRGB encoding, RGB interleaved, exactly what [`Image::to_srgb8`]
+    /// gives of the linear image, when [`RenderOptions::srgb8`] asks for it.
+    pub srgb8: Option<Vec<u8>>,
     pub rays: RayCounts,
     /// Pixels whose primary ray (every sample's) hit nothing.
     pub background_pixels: u64,
@@ -189,6 +203,8 @@ pub struct RenderOutput {
 #[derive(Clone, Debug)]
 pub struct Traced {
     pub image: Image,
+    /// [`RenderOutput::srgb8`].
+    pub srgb8: Option<Vec<u8>>,
     pub rays: RayCounts,
     pub background_pixels: u64,
     pub peak_level_rays: usize,
@@ -310,6 +326,7 @@ fn timed<B: Built>(
     let traced = trace(built);
     RenderOutput {
         image: traced.image,
+        srgb8: traced.srgb8,
         rays: traced.rays,
         background_pixels: traced.background_pixels,
         peak_level_rays: traced.peak_level_rays,

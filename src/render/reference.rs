@@ -636,7 +636,14 @@ pub fn trace(reference: &Reference, selection: &Selection, progress: Progress) -
         rays += r;
         background_pixels += b;
     }
+    // The same output as the packet engine's: the encoding instead of the film.
+    let srgb8 = selection.srgb8.then(|| {
+        let bytes = image.to_srgb8();
+        image.pixels = Vec::new();
+        bytes
+    });
     Traced {
+        srgb8,
         image,
         rays,
         background_pixels,

@@ -131,29 +131,51 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
     let s = &prep.scene.settings;
     let window = s.window();
     let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
-    let mut image = Image::new(w, h);
     let band_len = (w * tile) as usize;
+    let pixel_count = w as usize * h as usize;
+    // With `srgb8`, no linear film: each tile's rows are encoded into the sRGB bytes as they
+    // are copied out of the scratch (the film's 14 MB at 1080² are never faulted in, PERF.md).
+    let srgb_only = prep.selection.srgb8;
+    let mut image = if srgb_only {
+        Image {
+            width: w,
+            height: h,
+            pixels: Vec::new(),
+        }
+    } else {
+        Image::new(w, h)
+    };
+    let mut srgb = vec![0u8; if srgb_only { pixel_count * 3 } else { 0 }];
+    let outs: Vec<BandOut> = if srgb_only {
+        srgb.chunks_mut(band_len * 3).map(BandOut::Srgb8).collect()
+    } else {
+        image
+            .pixels
+            .chunks_mut(band_len)
+            .map(BandOut::Linear)
+            .collect()
+    };
     // The scratch batches, one per band in flight, taken and given back: at most one per
     // thread is ever made, and its batches, once grown, are reused by every band it renders.
     // (`map_init` made one per split of the bands, 19 for 68 bands on 2 threads: the pages of
     // each newly grown batch are faulted in again, PERF.md.)
     let scratches = std::sync::Mutex::new(Vec::<Scratch>::new());
-    let totals = image
-        .pixels
-        .par_chunks_mut(band_len)
+    let totals = outs
+        .into_par_iter()
         .enumerate()
-        .map(|(band, pixels)| {
+        .map(|(band, mut out)| {
             let taken = scratches.lock().ok().and_then(|mut s| s.pop());
             let mut scratch = taken.unwrap_or_default();
             let scratch = &mut scratch;
             scratch.rays = RayCounts::default();
             scratch.background = 0;
             let y0 = window.y + band as u32 * tile;
-            let th = (pixels.len() / w as usize) as u32;
+            let band_pixels = out.pixels();
+            let th = (band_pixels / w as usize) as u32;
             let mut band_path = vec![
                 0u64;
                 if prep.selection.record_paths {
-                    pixels.len()
+                    band_pixels
                 } else {
                     0
                 }
@@ -167,15 +189,21 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
                 render_tile::<L>(prep, scratch, x0, y0, tw, th);
                 for yy in 0..th {
                     let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
-                    pixels[dst..dst + tw as usize]
-                        .copy_from_slice(&scratch.accum[src..src + tw as usize]);
+                    let row = &scratch.accum[src..src + tw as usize];
+                    match &mut out {
+                        BandOut::Linear(p) => p[dst..dst + tw as usize].copy_from_slice(row),
+                        BandOut::Srgb8(b) => crate::film::encode_srgb8_into(
+                            row,
+                            &mut b[3 * dst..3 * (dst + tw as usize)],
+                        ),
+                    }
                     if prep.selection.record_paths {
                         band_path[dst..dst + tw as usize]
                             .copy_from_slice(&scratch.path[src..src + tw as usize]);
                     }
                 }
             }
-            progress(pixels.len() as u64);
+            progress(band_pixels as u64);
             let totals = BandTotals {
                 rays: scratch.rays,
                 background_pixels: scratch.background,
@@ -198,11 +226,27 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
         peak = peak.max(band.peak_level_rays);
     }
     Traced {
+        srgb8: prep.selection.srgb8.then_some(srgb),
         image,
         rays,
         background_pixels: background,
         path_signatures: prep.selection.record_paths.then_some(path),
         peak_level_rays: peak,
+    }
+}
+
+/// Where a band's finished pixels go: the linear film, or (without one) their sRGB bytes.
+enum BandOut<'a> {
+    Linear(&'a mut [Vec3]),
+    Srgb8(&'a mut [u8]),
+}
+
+impl BandOut<'_> {
+    fn pixels(&self) -> usize {
+        match self {
+            BandOut::Linear(p) => p.len(),
+            BandOut::Srgb8(b) => b.len() / 3,
+        }
     }
 }
 
