@@ -155,8 +155,9 @@ impl TriangleSoa {
     /// in its own order, block by block from its end, each block's memory returned once
     /// converted (`shrink_to_fit` of a large allocation unmaps its tail); then each field is
     /// put in `order` (a permutation of the indices) on its own, a gather on every core into
-    /// a new array, so at most one extra field exists at a time; then the fields become the
-    /// records (`Fields::into_records`, which also gives their memory back as it goes).
+    /// a spare array, so at most one extra field exists at a time; then the fields become the
+    /// records (`Fields::into_records`, which also gives their memory back as it goes). The
+    /// gathers share one spare array, each taking the memory of the field before.
     pub fn from_owned(mut triangles: Vec<[Vec3; 3]>, materials: Vec<u32>, order: Vec<u32>) -> Self {
         let n = order.len();
         assert!(triangles.len() == n && materials.len() == n);
@@ -172,9 +173,19 @@ impl TriangleSoa {
         }
         drop(triangles);
         // The geometry fields in reversed leaf order (see `Fields`), the normals in leaf order.
+        // Each field is gathered into a spare array, which then takes the field's old memory
+        // for the next one: one array's pages are faulted in, not ten (4 MB each for a million
+        // triangles; a fresh page costs far more than the gather's writes, PERF.md).
+        let mut spare = vec![0.0f32; n];
         for a in fields.floats.iter_mut() {
-            *a = order.par_iter().rev().map(|&j| a[j as usize]).collect();
+            let src: &[f32] = a;
+            spare
+                .par_iter_mut()
+                .zip(order.par_iter().rev())
+                .for_each(|(d, &j)| *d = src[j as usize]);
+            std::mem::swap(a, &mut spare);
         }
+        drop(spare);
         for a in fields.normal.iter_mut().filter(|a| !a.is_empty()) {
             *a = in_order(a, &order);
         }
