@@ -58,6 +58,18 @@ fn both_ways(path: &Path) {
     assert_eq!(w1, w2, "{}", path.display());
 }
 
+/// The error loading `path` gives (`case` names the file if it loads instead).
+fn load_error(path: &Path, case: &str) -> String {
+    load_obj(
+        path,
+        &MeshTransform::default(),
+        &mut MaterialTable::default(),
+        &mut Vec::new(),
+    )
+    .expect_err(case)
+    .to_string()
+}
+
 fn obj_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
@@ -203,14 +215,10 @@ fn large_files_parsed_as_read_load_as_with_tobj() {
     // An index out of range on the last line.
     let bad = format!("{text}f 1 2 {}\n", 360 * 360 + 1);
     std::fs::write(&path, &bad).unwrap();
-    let err = load_obj(
+    let err = load_error(
         &path,
-        &MeshTransform::default(),
-        &mut MaterialTable::default(),
-        &mut Vec::new(),
-    )
-    .unwrap_err()
-    .to_string();
+        "the grid with an index out of range on its last line",
+    );
     let line = bad.lines().count();
     assert!(
         err.contains(&format!("line {line}")) && err.contains("out of range"),
@@ -246,14 +254,7 @@ fn parser_errors_name_the_line() {
     for (text, line, what) in cases {
         let path = dir.path().join("bad.obj");
         std::fs::write(&path, text).unwrap();
-        let err = load_obj(
-            &path,
-            &MeshTransform::default(),
-            &mut MaterialTable::default(),
-            &mut Vec::new(),
-        )
-        .expect_err(text)
-        .to_string();
+        let err = load_error(&path, text);
         assert!(err.contains(line) && err.contains(what), "{text:?}: {err}");
     }
 }

@@ -16,25 +16,31 @@ pub const MAX_TEXT_BYTES: u64 = 64 << 20;
 /// The bytes of `path`, a regular file (or a link to one) of at most `max` bytes; `what` names
 /// the kind of file in errors ("OBJ file", "scene file", ...).
 pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
-    let len = check_regular(path, what, max)?;
-    let file = std::fs::File::open(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    let (file, len) = open_checked(path, what, max)?;
+    read_opened(path, &file, len, what, max)
+}
+
+/// The bytes of `file`, opened by [`open_checked`] (`len` is the size it gave), read from its
+/// start: whole, at most `max` bytes.
+pub fn read_opened(
+    path: &Path,
+    file: &std::fs::File,
+    len: u64,
+    what: &str,
+    max: u64,
+) -> Result<Vec<u8>> {
     #[cfg(unix)]
     if len >= PARALLEL_READ_MIN {
-        return read_halves(&file, len)
-            .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")));
+        return read_halves(file, len).map_err(|e| read_error(path, what, e));
     }
     // The cap holds even if the file grows while it is read.
     let mut bytes = Vec::with_capacity(len as usize);
     file.take(max + 1)
         .read_to_end(&mut bytes)
-        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+        .map_err(|e| read_error(path, what, e))?;
     if bytes.len() as u64 > max {
-        return Err(Error::input(
-            path,
-            None,
-            format!("cannot read {what}: it grew past {max} bytes while being read"),
-        ));
+        let why = format!("it grew past {max} bytes while being read");
+        return Err(read_error(path, what, why));
     }
     Ok(bytes)
 }
@@ -43,9 +49,13 @@ pub fn read_checked(path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
 /// then: for readers that take it a part at a time.
 pub fn open_checked(path: &Path, what: &str, max: u64) -> Result<(std::fs::File, u64)> {
     let len = check_regular(path, what, max)?;
-    let file = std::fs::File::open(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
+    let file = std::fs::File::open(path).map_err(|e| read_error(path, what, e))?;
     Ok((file, len))
+}
+
+/// The error for `path` (a `what`) that could not be read.
+pub fn read_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
+    Error::input(path, None, format!("cannot read {what}: {e}"))
 }
 
 /// Files at least this large are read by two threads, a half each (the copy from the page
@@ -79,7 +89,7 @@ pub fn check_regular(path: &Path, what: &str, max: u64) -> Result<u64> {
             std::io::ErrorKind::NotFound => "does not exist".to_string(),
             _ => e.to_string(),
         };
-        Error::input(path, None, format!("cannot read {what}: {why}"))
+        read_error(path, what, why)
     })?;
     if !meta.is_file() {
         let kind = if meta.is_dir() {
@@ -87,22 +97,14 @@ pub fn check_regular(path: &Path, what: &str, max: u64) -> Result<u64> {
         } else {
             "not a regular file (a device, FIFO or socket)"
         };
-        return Err(Error::input(
-            path,
-            None,
-            format!("cannot read {what}: it is {kind}"),
-        ));
+        return Err(read_error(path, what, format!("it is {kind}")));
     }
     if meta.len() > max {
-        return Err(Error::input(
-            path,
-            None,
-            format!(
-                "cannot read {what}: {} bytes is more than the {} bytes lancer reads",
-                meta.len(),
-                max
-            ),
-        ));
+        let why = format!(
+            "{} bytes is more than the {max} bytes lancer reads",
+            meta.len()
+        );
+        return Err(read_error(path, what, why));
     }
     Ok(meta.len())
 }

@@ -306,22 +306,21 @@ const STREAM_MIN_BYTES: u64 = 4 << 20;
 
 /// The parsed text of the OBJ file `path`.
 fn parse_obj_file(path: &Path) -> Result<ObjText> {
-    let what = "OBJ file";
+    let (what, max) = ("OBJ file", input::MAX_MESH_BYTES);
+    let (file, len) = input::open_checked(path, what, max)?;
     #[cfg(unix)]
-    {
+    if len >= STREAM_MIN_BYTES {
         use std::os::unix::fs::FileExt;
-        let (file, len) = input::open_checked(path, what, input::MAX_MESH_BYTES)?;
-        if len >= STREAM_MIN_BYTES {
-            let read_at = |buf: &mut [u8], at: u64| file.read_exact_at(buf, at);
-            let streamed = parse_obj_streamed(len, read_at)
-                .map_err(|e| Error::input(path, None, format!("cannot read {what}: {e}")))?;
-            if let Some(text) = streamed {
-                return Ok(text);
-            }
+        // Positioned reads: the file's own position stays at its start for the read below.
+        let read_at = |buf: &mut [u8], at: u64| file.read_exact_at(buf, at);
+        let streamed =
+            parse_obj_streamed(len, read_at).map_err(|e| input::read_error(path, what, e))?;
+        if let Some(text) = streamed {
+            return Ok(text);
         }
     }
     // Small files, and the text that needs the two-pass parse (which names the first error).
-    let bytes = input::read_checked(path, what, input::MAX_MESH_BYTES)?;
+    let bytes = input::read_opened(path, &file, len, what, max)?;
     parse_obj(&bytes).map_err(|e| Error::input(path, Some(format!("line {}", e.line)), e.message))
 }
 
