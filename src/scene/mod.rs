@@ -13,6 +13,7 @@ pub mod light_tables;
 pub mod material;
 pub mod normals;
 pub mod obj;
+mod obj_fast;
 pub mod obj_parse;
 pub mod ply;
 pub mod procedural;

@@ -147,10 +147,8 @@ enum ChunkFail {
 /// knowing what comes before it: that names the first error in the file, with its line.
 fn parse_obj_in_chunks(bytes: &[u8], chunk_bytes: usize) -> Result<ObjText, ParseError> {
     let chunks = split_at_lines(bytes, chunk_bytes);
-    let parsed: Vec<Result<Chunk, ChunkFail>> = chunks
-        .par_iter()
-        .map(|c| parse_chunk(utf8(c)?, None))
-        .collect();
+    let parsed: Vec<Result<Chunk, ChunkFail>> =
+        chunks.par_iter().map(|c| parse_chunk_bytes(c)).collect();
     match join_checked(parsed) {
         Some(text) => Ok(text),
         None => parse_with_counts(&chunks),
@@ -210,7 +208,7 @@ where
             (r * chunks / runs..(r + 1) * chunks / runs)
                 .map(|k| {
                     let lines = read_chunk(len, k, chunk_bytes, read_at, &mut buf)?;
-                    Ok(utf8(&buf[lines]).and_then(|text| parse_chunk(text, None)))
+                    Ok(parse_chunk_bytes(&buf[lines]))
                 })
                 .collect()
         })
@@ -519,115 +517,6 @@ pub fn parse_f32(s: &str) -> Option<f32> {
     Some(if neg { -x } else { x })
 }
 
-/// `x y z` of a vertex line (after `v `) in the plainest form: three numbers separated by
-/// ASCII blanks, nothing after; `None` sends the line to the general path (which gives the
-/// same result for every line this accepts).
-#[inline]
-fn fast_vertex(rest: &str) -> Option<[f32; 3]> {
-    let mut words = rest.split_ascii_whitespace();
-    let p = [
-        parse_f32(words.next()?)?,
-        parse_f32(words.next()?)?,
-        parse_f32(words.next()?)?,
-    ];
-    if words.next().is_some() || !rest.is_ascii() {
-        return None;
-    }
-    Some(p)
-}
-
-/// The corners of a face line (after `f `) in the plainest form: at least three corners
-/// `v`, `v/vt`, `v//vn` or `v/vt/vn` of 1-based indices below 2³², separated by ASCII
-/// blanks, into `corners` (positions) and `normals` (0-based, [`NO_INDEX`] where a corner
-/// has none); updates the largest index of each kind. `false` (with `max_index` untouched)
-/// sends the line to the general path, which accepts the same lines with the same result.
-#[inline]
-fn fast_face(
-    rest: &str,
-    corners: &mut Vec<u32>,
-    [normals, uvs]: [&mut Vec<u32>; 2],
-    max_index: &mut [i64; 3],
-) -> bool {
-    let b = rest.as_bytes();
-    let blank = |c: u8| c == b' ' || c == b'\t';
-    corners.clear();
-    normals.clear();
-    uvs.clear();
-    let mut seen = [-1i64; 3];
-    let mut i = 0;
-    loop {
-        while i < b.len() && blank(b[i]) {
-            i += 1;
-        }
-        if i == b.len() {
-            break;
-        }
-        // One corner: digits, then optionally `/` digits-or-nothing, `/` digits.
-        let mut slot = 0;
-        loop {
-            let start = i;
-            let mut x: u64 = 0;
-            while i < b.len() && b[i].is_ascii_digit() {
-                x = x * 10 + (b[i] - b'0') as u64;
-                i += 1;
-                if i - start > 10 {
-                    return false;
-                }
-            }
-            if i == start {
-                if slot == 0 {
-                    return false;
-                }
-            } else {
-                if x == 0 || x > u32::MAX as u64 {
-                    return false;
-                }
-                seen[slot] = seen[slot].max(x as i64 - 1);
-                // Texture and normal indices are listed from the first corner that names one
-                // (the corners before it padded with NO_INDEX): a face naming neither leaves
-                // both lists empty.
-                match slot {
-                    0 => corners.push((x - 1) as u32),
-                    1 => {
-                        uvs.resize(corners.len() - 1, NO_INDEX);
-                        uvs.push((x - 1) as u32);
-                    }
-                    _ => {
-                        normals.resize(corners.len() - 1, NO_INDEX);
-                        normals.push((x - 1) as u32);
-                    }
-                }
-            }
-            if i < b.len() && b[i] == b'/' {
-                slot += 1;
-                if slot > 2 {
-                    return false;
-                }
-                i += 1;
-                continue;
-            }
-            break;
-        }
-        // A corner ends at a blank or the line's end; anything else takes the general path.
-        if i < b.len() && !blank(b[i]) {
-            return false;
-        }
-    }
-    if corners.len() < 3 {
-        return false;
-    }
-    if !normals.is_empty() {
-        normals.resize(corners.len(), NO_INDEX);
-    }
-    if !uvs.is_empty() {
-        uvs.resize(corners.len(), NO_INDEX);
-    }
-    for (m, s) in max_index.iter_mut().zip(seen) {
-        *m = (*m).max(s);
-    }
-    true
-}
-
 /// A chunk as text; the error names the chunk-relative line where it stops being UTF-8.
 fn utf8(bytes: &[u8]) -> Result<&str, ChunkFail> {
     std::str::from_utf8(bytes).map_err(|e| {
@@ -666,47 +555,121 @@ pub fn quote(line: &str) -> String {
 /// One chunk's statements. With `known` (what comes before the chunk, and the file's totals)
 /// every index is resolved and checked here; without, the chunk is parsed on its own and
 /// gives up on the first relative or invalid index ([`ChunkFail::NeedsCounts`]), leaving the
-/// range check of the others to the caller. Error lines count from the chunk's start.
+/// range check of the others to the caller. Error lines count from the chunk's start. Every
+/// line takes the general path: this is the two-pass parse ([`parse_chunk_bytes`] is the
+/// one-pass parse's).
 fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, ChunkFail> {
-    let mut out = ObjText::default();
-    let base = known.map_or(Counts::default(), |k| k.0);
-    let (mut v, mut vt, mut vn) = (base.v, base.vt, base.vn);
-    let mut max_index = [-1i64; 3];
-    let (mut corners, mut normals, mut uvs) = (Vec::new(), Vec::new(), Vec::new());
+    let mut p = ChunkParser::new(known);
     for (k, line) in lines(text).enumerate() {
-        // The common lines (`v x y z`, `f a b c` with 1-based indices) in a few byte steps;
-        // anything else, or anything unusual in them, takes the general path below.
-        if known.is_none() {
-            let b = line.as_bytes();
-            if b.len() > 2 && b[1] == b' ' {
-                if b[0] == b'v'
-                    && let Some(p) = fast_vertex(&line[2..])
-                {
-                    out.positions.push(p);
-                    v += 1;
-                    continue;
+        p.line(k, line)?;
+    }
+    Ok(p.finish())
+}
+
+/// A chunk parsed on its own (the one-pass parse), from its bytes: the common lines (`v x y
+/// z`, `vn x y z`, `f a b c` with 1-based indices) are read where they stand by
+/// [`super::obj_fast`]; any other line, or anything unusual in one, is found to its end,
+/// checked to be UTF-8 and read by the general path. A chunk that is not UTF-8 fails at its
+/// first line that is not (the fast lines are ASCII).
+fn parse_chunk_bytes(bytes: &[u8]) -> Result<Chunk, ChunkFail> {
+    let mut p = ChunkParser::new(None);
+    let (mut at, mut k) = (0, 0);
+    while at < bytes.len() {
+        let b = &bytes[at..];
+        let fast = match b {
+            [b'v', b' ', rest @ ..] => super::obj_fast::vector(rest).map(|(v, n)| {
+                p.out.positions.push(v);
+                p.v += 1;
+                n + 2
+            }),
+            [b'f', b' ', rest @ ..] => match super::obj_fast::triangle(rest) {
+                Some((t, n)) => {
+                    p.out.push_face(&t, &[], &[]);
+                    p.max_index[0] = p.max_index[0].max(t.into_iter().max().unwrap_or(0) as i64);
+                    Some(n + 2)
                 }
-                if b[0] == b'f'
-                    && fast_face(
-                        &line[2..],
-                        &mut corners,
-                        [&mut normals, &mut uvs],
-                        &mut max_index,
-                    )
-                {
-                    out.push_face(&corners, &normals, &uvs);
-                    continue;
+                None => {
+                    let ChunkParser {
+                        out,
+                        corners,
+                        normals,
+                        uvs,
+                        max_index,
+                        ..
+                    } = &mut p;
+                    super::obj_fast::face(rest, corners, [normals, uvs], max_index).map(|n| {
+                        out.push_face(corners, normals, uvs);
+                        n + 2
+                    })
                 }
+            },
+            [b'v', b'n', b' ', rest @ ..] => super::obj_fast::vector(rest).map(|(n, taken)| {
+                p.out.normals.push(n);
+                p.vn += 1;
+                taken + 3
+            }),
+            _ => None,
+        };
+        let taken = match fast {
+            Some(taken) => taken,
+            None => {
+                let end = b.iter().position(|&c| c == b'\n');
+                let line = &b[..end.unwrap_or(b.len())];
+                let line = line.strip_suffix(b"\r").unwrap_or(line);
+                let line = std::str::from_utf8(line).map_err(|_| {
+                    ChunkFail::At(ParseError {
+                        line: k + 1,
+                        message: "the text is not valid UTF-8".to_string(),
+                    })
+                })?;
+                p.line(k, line)?;
+                end.map_or(b.len(), |e| e + 1)
             }
-            if b.len() > 3
-                && b[..3] == *b"vn "
-                && let Some(n) = fast_vertex(&line[3..])
-            {
-                out.normals.push(n);
-                vn += 1;
-                continue;
-            }
+        };
+        at += taken;
+        k += 1;
+    }
+    Ok(p.finish())
+}
+
+/// A chunk's parse in progress: what it has read, and the scratch lists of a face's corners.
+struct ChunkParser {
+    out: ObjText,
+    known: Option<(Counts, Counts)>,
+    base: Counts,
+    /// The `v`, `vt`, `vn` statements read so far, those before the chunk included.
+    v: usize,
+    vt: usize,
+    vn: usize,
+    max_index: [i64; 3],
+    corners: Vec<u32>,
+    normals: Vec<u32>,
+    uvs: Vec<u32>,
+}
+
+impl ChunkParser {
+    fn new(known: Option<(Counts, Counts)>) -> Self {
+        let base = known.map_or(Counts::default(), |k| k.0);
+        ChunkParser {
+            out: ObjText::default(),
+            known,
+            base,
+            v: base.v,
+            vt: base.vt,
+            vn: base.vn,
+            max_index: [-1; 3],
+            corners: Vec::new(),
+            normals: Vec::new(),
+            uvs: Vec::new(),
         }
+    }
+
+    /// The general path: line `k` (0-based, from the chunk's start) of any kind.
+    fn line(&mut self, k: usize, line: &str) -> Result<(), ChunkFail> {
+        let known = self.known;
+        let (v, vt, vn) = (&mut self.v, &mut self.vt, &mut self.vn);
+        let max_index = &mut self.max_index;
+        let (corners, normals, uvs) = (&mut self.corners, &mut self.normals, &mut self.uvs);
         let fail = |message: String| {
             ChunkFail::At(ParseError {
                 line: k + 1,
@@ -747,8 +710,8 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         )));
                     }
                 }
-                out.positions.push(p);
-                v += 1;
+                self.out.positions.push(p);
+                *v += 1;
             }
             Some(key @ ("vt" | "vn")) => {
                 let need = if key == "vt" { 2 } else { 3 };
@@ -772,11 +735,11 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                     )));
                 }
                 if key == "vt" {
-                    out.texcoords.push([values[0], values[1]]);
-                    vt += 1;
+                    self.out.texcoords.push([values[0], values[1]]);
+                    *vt += 1;
                 } else {
-                    out.normals.push(values);
-                    vn += 1;
+                    self.out.normals.push(values);
+                    *vn += 1;
                 }
             }
             Some("f") => {
@@ -822,11 +785,11 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         }
                         Ok(Some(i as u32))
                     };
-                    let Some(p) = index(0, v)? else {
+                    let Some(p) = index(0, *v)? else {
                         unreachable!("split yields at least one part")
                     };
-                    let uv = index(1, vt)?;
-                    let normal = index(2, vn)?;
+                    let uv = index(1, *vt)?;
+                    let normal = index(2, *vn)?;
                     if parts.next().is_some() {
                         return Err(fail(format!(
                             "bad face corner `{}` in `{}`: at most v/vt/vn",
@@ -844,35 +807,44 @@ fn parse_chunk(text: &str, known: Option<(Counts, Counts)>) -> Result<Chunk, Chu
                         quote(line)
                     )));
                 }
-                out.push_face(&corners, &normals, &uvs);
+                self.out.push_face(corners, normals, uvs);
             }
             Some("mtllib") => {
                 let rest = line.split_once(' ').unwrap_or_default().1.trim();
-                out.statements
-                    .push((out.triangles.len(), Statement::MtlLib(rest.to_string())));
+                self.out.statements.push((
+                    self.out.triangles.len(),
+                    Statement::MtlLib(rest.to_string()),
+                ));
             }
             Some("usemtl") => {
                 let name = line.split_once(' ').unwrap_or_default().1.trim();
                 if name.is_empty() {
                     return Err(fail("`usemtl` needs a material name".to_string()));
                 }
-                out.statements
-                    .push((out.triangles.len(), Statement::UseMtl(name.to_string())));
+                self.out.statements.push((
+                    self.out.triangles.len(),
+                    Statement::UseMtl(name.to_string()),
+                ));
             }
             _ => {}
         }
+        Ok(())
     }
-    Ok(Chunk {
-        text: out,
-        // Lines are counted by the first of the two passes (`count`), never from here.
-        counts: Counts {
-            lines: 0,
-            v: v - base.v,
-            vt: vt - base.vt,
-            vn: vn - base.vn,
-        },
-        max_index,
-    })
+
+    fn finish(self) -> Chunk {
+        let base = self.base;
+        Chunk {
+            text: self.out,
+            // Lines are counted by the first of the two passes (`count`), never from here.
+            counts: Counts {
+                lines: 0,
+                v: self.v - base.v,
+                vt: self.vt - base.vt,
+                vn: self.vn - base.vn,
+            },
+            max_index: self.max_index,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -1118,17 +1090,20 @@ mod tests {
             x ^= x << 17;
             (x % n as u64) as usize
         };
+        // Line ends as the fast paths meet them: a `\r` before the `\n` is dropped, but not
+        // a lone one or a second one; blanks may trail.
+        let ends = ["\n", "\r\n", " \n", "\t\r\n", "\r", "\r\r\n", " \r \n"];
         for _ in 0..5000 {
             let mut text = String::new();
             for _ in 0..1 + next(5) {
-                text.push_str("v ");
+                text.push_str(["v ", "vn ", "v  ", "v\t"][next(4)]);
                 for k in 0..3 + next(2) {
                     if k > 0 {
                         text.push_str(gaps[next(gaps.len())]);
                     }
                     text.push_str(numbers[next(numbers.len())]);
                 }
-                text.push('\n');
+                text.push_str(ends[next(ends.len())]);
             }
             for _ in 0..1 + next(4) {
                 text.push_str(if next(8) == 0 { "f\t" } else { "f " });
@@ -1138,11 +1113,17 @@ mod tests {
                     }
                     text.push_str(corners[next(corners.len())]);
                 }
-                text.push_str(["\n", "\r\n", " \n"][next(3)]);
+                text.push_str(ends[next(ends.len())]);
             }
             text.push_str("vt 0 0\nvn 0 0 1\n");
             if next(2) == 0 {
                 text.push_str("vn 0 1 0\nvn 1 0 0\n");
+            }
+            // The text's last line without its `\n` (or with a lone `\r`).
+            match next(3) {
+                0 => text.push_str("f 1 2 3"),
+                1 => text.push_str("f 1 2 3\r"),
+                _ => {}
             }
             let chunks = split_at_lines(text.as_bytes(), CHUNK_BYTES);
             // Bits, so that NaN coordinates compare equal.

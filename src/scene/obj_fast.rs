@@ -1,0 +1,363 @@
+//! The one-pass OBJ parse's fast lines: `v x y z`, `vn x y z` and `f a b c ...` read straight
+//! from a chunk's bytes, a cursor at the start of the line's first number or corner.
+//!
+//! Each function reads one line to its end (a `\n`, a `\r\n` or the end of the chunk) and
+//! returns how many bytes it took, the `\n` included, or `None`: then the caller finds the
+//! line's end and gives it to the general path (`obj_parse`), which reads every line these
+//! accept to the same result. So a line is scanned once, not split into lines, then into words,
+//! then checked to be ASCII (PERF.md, session 16). These accept only ASCII digits, signs, dots,
+//! slashes and blanks, so a line they take is valid UTF-8 without a check.
+
+use super::obj_parse::NO_INDEX;
+
+/// A blank between the words of a fast line (the general path splits at any Unicode white
+/// space: the others send the line there).
+#[inline(always)]
+fn blank(c: u8) -> bool {
+    c == b' ' || c == b'\t'
+}
+
+/// Skips blanks from `i`; then whether the line ends there (`\n`, `\r\n`, or the end of
+/// `b`), with the bytes taken to its end, the `\n` included.
+#[inline(always)]
+fn line_end(b: &[u8], mut i: usize) -> (usize, Option<usize>) {
+    while i < b.len() && blank(b[i]) {
+        i += 1;
+    }
+    let end = match b.get(i) {
+        None => Some(i),
+        Some(b'\n') => Some(i + 1),
+        Some(b'\r') => match b.get(i + 1) {
+            None => Some(i + 1),
+            Some(b'\n') => Some(i + 2),
+            Some(_) => None,
+        },
+        Some(_) => None,
+    };
+    (i, end)
+}
+
+/// Whether a word ends at `i` (a blank, the line's end, or the end of `b`).
+#[inline(always)]
+fn word_ends(b: &[u8], i: usize) -> bool {
+    match b.get(i) {
+        None => true,
+        Some(&c) => blank(c) || c == b'\n' || c == b'\r',
+    }
+}
+
+/// The number that starts at `b[*i]`, moving `*i` past it, when it is a plain decimal that
+/// [`super::obj_parse::parse_f32`] reads on its fast path (an optional sign, digits with at
+/// most one dot, below 2²⁴ as an integer, at most 10 after the dot), computed as it computes
+/// it: `m / 10^frac`, both exact in f32, one correctly rounded division.
+#[inline(always)]
+fn number(b: &[u8], i: &mut usize) -> Option<f32> {
+    const POW10: [f32; 11] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10];
+    let mut j = *i;
+    let neg = match b.get(j) {
+        Some(b'-') => {
+            j += 1;
+            true
+        }
+        Some(b'+') => {
+            j += 1;
+            false
+        }
+        _ => false,
+    };
+    let (mut m, mut any) = (0u32, false);
+    while let Some(&c) = b.get(j) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        m = m * 10 + d as u32;
+        any = true;
+        j += 1;
+        if m >= 1 << 24 {
+            return None;
+        }
+    }
+    let mut frac = 0;
+    if b.get(j) == Some(&b'.') {
+        j += 1;
+        while let Some(&c) = b.get(j) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            m = m * 10 + d as u32;
+            any = true;
+            frac += 1;
+            j += 1;
+            if m >= 1 << 24 || frac > 10 {
+                return None;
+            }
+        }
+    }
+    if !any || !word_ends(b, j) {
+        return None;
+    }
+    *i = j;
+    let x = m as f32 / POW10[frac];
+    Some(if neg { -x } else { x })
+}
+
+/// `x y z` of a `v` or `vn` line, `b` starting after its keyword and blank: three plain
+/// numbers separated by blanks, then the line's end.
+#[inline]
+pub(super) fn vector(b: &[u8]) -> Option<([f32; 3], usize)> {
+    let mut i = 0;
+    let mut p = [0.0; 3];
+    for (k, c) in p.iter_mut().enumerate() {
+        let at = i;
+        while i < b.len() && blank(b[i]) {
+            i += 1;
+        }
+        if k > 0 && i == at {
+            return None;
+        }
+        *c = number(b, &mut i)?;
+    }
+    match line_end(b, i) {
+        (_, Some(taken)) => Some((p, taken)),
+        _ => None,
+    }
+}
+
+/// A 1-based index that starts at `b[*i]` (digits only, below 2³²), moving `*i` past it; as
+/// 0-based.
+#[inline(always)]
+fn index(b: &[u8], i: &mut usize) -> Option<u32> {
+    let start = *i;
+    let mut x: u64 = 0;
+    while let Some(&c) = b.get(*i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        x = x * 10 + d as u64;
+        *i += 1;
+        if *i - start > 10 {
+            return None;
+        }
+    }
+    if x == 0 || x > u32::MAX as u64 {
+        return None; // no digits, a 0, or too large
+    }
+    Some((x - 1) as u32)
+}
+
+/// The commonest face, `f a b c` with three plain 1-based indices (no `/`) separated by
+/// blanks, `b` starting after its keyword and blank: the 0-based indices and the bytes
+/// taken. [`face`] reads these lines too, to the same result, in more steps.
+#[inline]
+pub(super) fn triangle(b: &[u8]) -> Option<([u32; 3], usize)> {
+    let mut i = 0;
+    let mut t = [0; 3];
+    for (k, c) in t.iter_mut().enumerate() {
+        let at = i;
+        while i < b.len() && blank(b[i]) {
+            i += 1;
+        }
+        if k > 0 && i == at {
+            return None;
+        }
+        *c = index(b, &mut i)?;
+        if !word_ends(b, i) {
+            return None;
+        }
+    }
+    match line_end(b, i) {
+        (_, Some(taken)) => Some((t, taken)),
+        _ => None,
+    }
+}
+
+/// The corners of an `f` line, `b` starting after its keyword and blank: at least three
+/// corners `v`, `v/vt`, `v//vn` or `v/vt/vn` of 1-based indices below 2³², separated by
+/// blanks, into `corners` (positions) and `normals`, `uvs` (0-based, [`NO_INDEX`] where a
+/// corner has none, and left empty when no corner names one); updates the largest index of
+/// each kind. `None` leaves `max_index` untouched.
+#[inline]
+pub(super) fn face(
+    b: &[u8],
+    corners: &mut Vec<u32>,
+    [normals, uvs]: [&mut Vec<u32>; 2],
+    max_index: &mut [i64; 3],
+) -> Option<usize> {
+    corners.clear();
+    normals.clear();
+    uvs.clear();
+    let mut seen = [-1i64; 3];
+    let mut i = 0;
+    let taken = loop {
+        let (at, end) = line_end(b, i);
+        if let Some(taken) = end {
+            break taken;
+        }
+        if at == i && i > 0 {
+            return None; // two corners with no blank between them
+        }
+        i = at;
+        // One corner: digits, then optionally `/` digits-or-nothing, `/` digits.
+        let mut slot = 0;
+        loop {
+            let start = i;
+            let mut x: u64 = 0;
+            while i < b.len() && b[i].is_ascii_digit() {
+                x = x * 10 + (b[i] - b'0') as u64;
+                i += 1;
+                if i - start > 10 {
+                    return None;
+                }
+            }
+            if i == start {
+                if slot == 0 {
+                    return None;
+                }
+            } else {
+                if x == 0 || x > u32::MAX as u64 {
+                    return None;
+                }
+                seen[slot] = seen[slot].max(x as i64 - 1);
+                // Texture and normal indices are listed from the first corner that names one
+                // (the corners before it padded with NO_INDEX).
+                match slot {
+                    0 => corners.push((x - 1) as u32),
+                    1 => {
+                        uvs.resize(corners.len() - 1, NO_INDEX);
+                        uvs.push((x - 1) as u32);
+                    }
+                    _ => {
+                        normals.resize(corners.len() - 1, NO_INDEX);
+                        normals.push((x - 1) as u32);
+                    }
+                }
+            }
+            if b.get(i) == Some(&b'/') {
+                slot += 1;
+                if slot > 2 {
+                    return None;
+                }
+                i += 1;
+                continue;
+            }
+            break;
+        }
+        if !word_ends(b, i) {
+            return None;
+        }
+    };
+    if corners.len() < 3 {
+        return None;
+    }
+    if !normals.is_empty() {
+        normals.resize(corners.len(), NO_INDEX);
+    }
+    if !uvs.is_empty() {
+        uvs.resize(corners.len(), NO_INDEX);
+    }
+    for (m, s) in max_index.iter_mut().zip(seen) {
+        *m = (*m).max(s);
+    }
+    Some(taken)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `number` over a whole word: `None` (the general path reads it) or the standard
+    /// parser's value to the bit.
+    #[test]
+    fn numbers_are_the_standard_parsers_or_left_alone() {
+        let mut words: Vec<String> = [
+            "0",
+            "-0",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            "0.0062831",
+            "16777215",
+            "16777216",
+            "1e3",
+            "inf",
+            "",
+            "-",
+            ".",
+            "1..2",
+            "1.2.3",
+            "12a",
+            "0.1234567891",
+            "0.12345678901",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let digits = (x % 12) as usize + 1;
+            let dot = (x >> 8) as usize % (digits + 1);
+            let mut t = String::new();
+            if x >> 20 & 1 == 1 {
+                t.push('-');
+            }
+            for k in 0..digits {
+                if k == dot {
+                    t.push('.');
+                }
+                t.push((b'0' + (x >> (24 + 3 * k) & 7) as u8 + (x >> 60 & 1) as u8 * 2) as char);
+            }
+            words.push(t);
+        }
+        let mut taken = 0;
+        for w in &words {
+            for end in ["", " ", "\n", "\r"] {
+                let b = format!("{w}{end}");
+                let mut i = 0;
+                if let Some(v) = number(b.as_bytes(), &mut i) {
+                    let want: f32 = w.parse().expect("a number the fast path took");
+                    assert_eq!(v.to_bits(), want.to_bits(), "{w:?}");
+                    assert_eq!(i, w.len(), "{w:?}");
+                    taken += 1;
+                }
+            }
+        }
+        // The plain decimals of up to 7 digits are most of the random words.
+        assert!(taken > words.len() * 2, "{taken} of {}", words.len() * 4);
+    }
+
+    #[test]
+    fn common_lines_take_the_fast_path_to_their_end() {
+        assert_eq!(vector(b"1 2.5\t-3\n"), Some(([1.0, 2.5, -3.0], 9)));
+        assert_eq!(vector(b"1 2 3 \r\nv"), Some(([1.0, 2.0, 3.0], 8)));
+        assert_eq!(vector(b"1 2 3"), Some(([1.0, 2.0, 3.0], 5)));
+        assert_eq!(triangle(b"1 2 3\r\nf"), Some(([0, 1, 2], 7)));
+        assert_eq!(triangle(b"10 20 4294967296\n"), None);
+        let (mut c, mut n, mut uv, mut max) = (vec![], vec![], vec![], [-1i64; 3]);
+        let taken = face(b"1/2 3/4 5/6 7/8\nf", &mut c, [&mut n, &mut uv], &mut max);
+        assert_eq!(
+            (taken, &c[..], &uv[..]),
+            (Some(16), &[0, 2, 4, 6][..], &[1, 3, 5, 7][..])
+        );
+        assert_eq!((n.len(), max), (0, [6, 7, -1]));
+        // Left to the general path: a fourth number, other white space, a lone `\r`.
+        for line in [&b"1 2 3 4\n"[..], b"1 2\x0c3\n", b"1 2 3\rx\n", b"1 2 3x\n"] {
+            assert_eq!(vector(line), None, "{line:?}");
+        }
+        for line in [
+            &b"1 2\n"[..],
+            b"1 2 3/\n",
+            b"1 2 0\n",
+            b"1 2 3\r\r\n",
+            b"1  2 -3\n",
+        ] {
+            assert_eq!(triangle(line), None, "{line:?}");
+        }
+    }
+}
