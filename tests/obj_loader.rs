@@ -56,6 +56,12 @@ fn both_ways(path: &Path) {
     );
     assert_eq!(t1.list, t2.list, "{}", path.display());
     assert_eq!(w1, w2, "{}", path.display());
+    // The corner bounds the loaders fold while checking every triangle are those of the
+    // triangles they keep (the skipped-triangles case has a zero-area one beyond them).
+    for mesh in [&fast, &slow] {
+        let folded = lancer::scene::corner_bounds(mesh);
+        assert_eq!(mesh.corner_bounds, Some(folded), "{}", path.display());
+    }
 }
 
 /// The error loading `path` gives (`case` names the file if it loads instead).

@@ -289,16 +289,9 @@ pub fn place(mesh: &obj::LoadedMesh) -> Placement {
             corner_bounds: None,
         };
     }
-    // Bounds of the corners (not of every vertex: unused and skipped ones do not count).
-    let p = &mesh.positions;
-    let bounds = |t: &[u32; 3]| {
-        let [a, b, c] = t.map(|i| p[i as usize]);
-        (a.min(b).min(c), a.max(b).max(c))
-    };
-    let (lo, hi) = mesh.triangles.par_iter().map(bounds).reduce(
-        || (DVec3::INFINITY, DVec3::NEG_INFINITY),
-        |(a, b), (c, d)| (a.min(c), b.max(d)),
-    );
+    // Bounds of the corners (not of every vertex: unused and skipped ones do not count), as
+    // the loader folded them, or folded here.
+    let (lo, hi) = mesh.corner_bounds.unwrap_or_else(|| corner_bounds(mesh));
     let centre = (lo + hi) * 0.5;
     let half = ((hi - lo) * 0.5).max_element();
     let offset = if centre.abs().max_element() > 2.0 * half {
@@ -310,6 +303,19 @@ pub fn place(mesh: &obj::LoadedMesh) -> Placement {
         offset,
         corner_bounds: Some((lo, hi)),
     }
+}
+
+/// The bounds of `mesh`'s triangles' corners (min, max), on every core.
+pub fn corner_bounds(mesh: &obj::LoadedMesh) -> (DVec3, DVec3) {
+    let p = &mesh.positions;
+    let bounds = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| p[i as usize]);
+        (a.min(b).min(c), a.max(b).max(c))
+    };
+    mesh.triangles.par_iter().map(bounds).reduce(
+        || (DVec3::INFINITY, DVec3::NEG_INFINITY),
+        |(a, b), (c, d)| (a.min(c), b.max(d)),
+    )
 }
 
 /// Where [`place`] puts a mesh.

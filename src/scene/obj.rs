@@ -107,6 +107,11 @@ pub struct LoadedMesh {
     /// Texture coordinates per triangle ([`NO_UV`] for one without), or empty when the mesh
     /// has none.
     pub uvs: Vec<[Vec2; 3]>,
+    /// The bounds (min, max) of the triangles' corners, when known: the loaders fold them in
+    /// the pass that checks every triangle, so that `scene::place` need not gather every
+    /// corner again (about 5 ms for a million triangles). `None`: not known, `place` folds
+    /// them. Whoever changes `positions` or `triangles` sets it to `None` or keeps it exact.
+    pub corner_bounds: Option<(DVec3, DVec3)>,
 }
 
 impl LoadedMesh {
@@ -153,6 +158,7 @@ impl LoadedMesh {
                 mut positions,
                 mut triangles,
                 mut materials,
+                corner_bounds,
                 ..
             } = other;
             positions.extend(small.positions);
@@ -164,6 +170,7 @@ impl LoadedMesh {
                 materials,
                 normals,
                 uvs,
+                corner_bounds: union_bounds(small.corner_bounds, corner_bounds),
             };
         } else {
             let base = self.positions.len() as u32;
@@ -173,8 +180,15 @@ impl LoadedMesh {
             self.materials.extend(other.materials);
             self.normals = normals;
             self.uvs = uvs;
+            self.corner_bounds = union_bounds(self.corner_bounds, other.corner_bounds);
         }
     }
+}
+
+/// The bounds of two meshes' corners, when both are known.
+fn union_bounds(a: Option<(DVec3, DVec3)>, b: Option<(DVec3, DVec3)>) -> Option<(DVec3, DVec3)> {
+    let ((a0, a1), (b0, b1)) = (a?, b?);
+    Some((a0.min(b0), a1.max(b1)))
 }
 
 /// Texture coordinates of a triangle that has none (its material's textures are not used
@@ -533,21 +547,30 @@ pub(super) fn transform_mesh(
         .collect();
     // Beyond f32's range a coordinate cannot be rendered either.
     let usable = |v: &DVec3| v.is_finite() && v.abs().max_element() <= f32::MAX as f64;
-    // 0: kept, 1: a corner not finite, 2: zero area. Indexed collects write in place; the
-    // rare skipped triangles are removed afterwards.
-    let fate: Vec<u8> = triangles
-        .par_iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            if !(usable(&a) && usable(&b) && usable(&c)) {
-                1
-            } else if (b - a).cross(c - a) == DVec3::ZERO {
-                2
-            } else {
-                0
+    // 0: kept, 1: a corner not finite, 2: zero area, written in place (the rare skipped
+    // triangles are removed afterwards); the same pass folds the kept triangles' corner
+    // bounds, which `scene::place` needs.
+    let mut fate = vec![0u8; triangles.len()];
+    let empty = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    let corner_bounds = fate
+        .par_chunks_mut(1 << 14)
+        .zip(triangles.par_chunks(1 << 14))
+        .map(|(fates, tris)| {
+            let (mut lo, mut hi) = empty;
+            for (f, t) in fates.iter_mut().zip(tris) {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                if !(usable(&a) && usable(&b) && usable(&c)) {
+                    *f = 1;
+                } else if (b - a).cross(c - a) == DVec3::ZERO {
+                    *f = 2;
+                } else {
+                    lo = lo.min(a).min(b).min(c);
+                    hi = hi.max(a).max(b).max(c);
+                }
             }
+            (lo, hi)
         })
-        .collect();
+        .reduce(|| empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
     let non_finite = fate.iter().filter(|&&f| f == 1).count();
     let zero_area = fate.iter().filter(|&&f| f == 2).count();
     if non_finite + zero_area > 0 {
@@ -578,6 +601,7 @@ pub(super) fn transform_mesh(
         materials,
         normals,
         uvs,
+        corner_bounds: Some(corner_bounds),
     }
 }
 
@@ -1178,6 +1202,7 @@ mod tests {
             } else {
                 (0..n).map(|i| [Vec2::splat(i as f32); 3]).collect()
             },
+            corner_bounds: None,
         };
         for (a, b) in [(2, 9), (9, 2), (5, 5)] {
             let (first, second) = (mesh(a, 100.0), mesh(b, 200.0));
@@ -1200,6 +1225,22 @@ mod tests {
                 .chain(&second.materials)
                 .copied()
                 .collect();
+            // Known bounds are joined; unknown ones (either mesh) stay unknown.
+            let known = |mut m: LoadedMesh| {
+                m.corner_bounds = Some(crate::scene::corner_bounds(&m));
+                m
+            };
+            for both_known in [false, true] {
+                let mut all = LoadedMesh::default();
+                all.append(known(mesh(a, 100.0)));
+                all.append(if both_known {
+                    known(mesh(b, 200.0))
+                } else {
+                    mesh(b, 200.0)
+                });
+                let folded = crate::scene::corner_bounds(&all);
+                assert_eq!(all.corner_bounds, both_known.then_some(folded));
+            }
             let mut all = LoadedMesh::default();
             all.append(first);
             all.append(second);
