@@ -46,10 +46,39 @@ fn word_ends(b: &[u8], i: usize) -> bool {
     }
 }
 
+/// The length and value of the run of ASCII digits at `b[j..]`, read as one 8-byte word, when
+/// the word is there and the run is shorter than it (`None`: the caller reads byte by byte).
+/// Branch-free within the word: the exits of byte loops, one per number of a length that
+/// varies, were much of the parse's time.
+#[inline(always)]
+fn digits8(b: &[u8], j: usize) -> Option<(usize, u64)> {
+    const LO: u64 = 0x0F0F_0F0F_0F0F_0F0F;
+    let word = b.get(j..j + 8)?;
+    let w = u64::from_le_bytes(word.try_into().expect("8 bytes"));
+    // A byte is a digit iff its high nibble is 3 and its low nibble plus 6 does not carry
+    // into the high one (no carry crosses a byte: 15 + 6 < 256).
+    let not_digit = ((w & !LO) ^ 0x3030_3030_3030_3030) | ((w & LO) + 0x0606_0606_0606_0606) & !LO;
+    if not_digit == 0 {
+        return None;
+    }
+    let n = (not_digit.trailing_zeros() / 8) as usize;
+    if n == 0 {
+        return Some((0, 0));
+    }
+    // The n digits moved to the word's top (the first, most significant, in its lowest byte
+    // of them), zero bytes below them reading as leading zeros; then pairs, quads, the eight.
+    let v = (w << (8 * (8 - n))) & LO;
+    let v = (v.wrapping_mul(10 * 256 + 1) >> 8) & 0x00FF_00FF_00FF_00FF;
+    let v = (v.wrapping_mul(100 * 65536 + 1) >> 16) & 0x0000_FFFF_0000_FFFF;
+    Some((n, v.wrapping_mul(10000 * (1 << 32) + 1) >> 32))
+}
+
 /// The number that starts at `b[*i]`, moving `*i` past it, when it is a plain decimal that
 /// [`super::obj_parse::parse_f32`] reads on its fast path (an optional sign, digits with at
 /// most one dot, below 2²⁴ as an integer, at most 10 after the dot), computed as it computes
-/// it: `m / 10^frac`, both exact in f32, one correctly rounded division.
+/// it: `m / 10^frac`, both exact in f32, one correctly rounded division. (`parse_f32` gives
+/// up as soon as its running `m` reaches 2²⁴; `m` never decreases as digits are appended, so
+/// checking the final one is the same.)
 #[inline(always)]
 fn number(b: &[u8], i: &mut usize) -> Option<f32> {
     const POW10: [f32; 11] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10];
@@ -65,42 +94,56 @@ fn number(b: &[u8], i: &mut usize) -> Option<f32> {
         }
         _ => false,
     };
-    let (mut m, mut any) = (0u32, false);
+    let (m, frac, digits, end) = match decimal_words(b, j) {
+        Some(d) => d,
+        None => decimal_bytes(b, j)?,
+    };
+    if digits == 0 || m >= 1 << 24 || frac > 10 || !word_ends(b, end) {
+        return None;
+    }
+    *i = end;
+    let x = m as f32 / POW10[frac];
+    Some(if neg { -x } else { x })
+}
+
+/// A decimal's digits at `b[j..]` as (m, digits after the dot, digits, end), its integer and
+/// fraction runs each read by [`digits8`]; `None` when either is not.
+#[inline(always)]
+fn decimal_words(b: &[u8], j: usize) -> Option<(u64, usize, usize, usize)> {
+    const POW10: [u64; 8] = [1, 10, 100, 1000, 10_000, 100_000, 1_000_000, 10_000_000];
+    let (n, int) = digits8(b, j)?;
+    let mut end = j + n;
+    if b.get(end) != Some(&b'.') {
+        return Some((int, 0, n, end));
+    }
+    let (f, fraction) = digits8(b, end + 1)?;
+    end += 1 + f;
+    Some((int * POW10[f] + fraction, f, n + f, end))
+}
+
+/// [`decimal_words`] a byte at a time (near the end of a chunk, or for runs of 8 digits or
+/// more); `None` once `m` is too large to matter.
+#[inline(never)]
+fn decimal_bytes(b: &[u8], mut j: usize) -> Option<(u64, usize, usize, usize)> {
+    let (mut m, mut frac, mut digits) = (0u64, 0, 0);
+    let mut dot = false;
     while let Some(&c) = b.get(j) {
         let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        m = m * 10 + d as u32;
-        any = true;
-        j += 1;
-        if m >= 1 << 24 {
-            return None;
-        }
-    }
-    let mut frac = 0;
-    if b.get(j) == Some(&b'.') {
-        j += 1;
-        while let Some(&c) = b.get(j) {
-            let d = c.wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            m = m * 10 + d as u32;
-            any = true;
-            frac += 1;
-            j += 1;
+        if d <= 9 {
+            m = m * 10 + d as u64;
+            digits += 1;
+            frac += usize::from(dot);
             if m >= 1 << 24 || frac > 10 {
                 return None;
             }
+        } else if c == b'.' && !dot {
+            dot = true;
+        } else {
+            break;
         }
+        j += 1;
     }
-    if !any || !word_ends(b, j) {
-        return None;
-    }
-    *i = j;
-    let x = m as f32 / POW10[frac];
-    Some(if neg { -x } else { x })
+    Some((m, frac, digits, j))
 }
 
 /// `x y z` of a `v` or `vn` line, `b` starting after its keyword and blank: three plain
@@ -129,6 +172,10 @@ pub(super) fn vector(b: &[u8]) -> Option<([f32; 3], usize)> {
 /// 0-based.
 #[inline(always)]
 fn index(b: &[u8], i: &mut usize) -> Option<u32> {
+    if let Some((n, x)) = digits8(b, *i) {
+        *i += n;
+        return (x != 0).then(|| (x - 1) as u32); // no digits, or a 0
+    }
     let start = *i;
     let mut x: u64 = 0;
     while let Some(&c) = b.get(*i) {
@@ -292,6 +339,17 @@ mod tests {
             "12a",
             "0.1234567891",
             "0.12345678901",
+            // The bytes next to the digits' ('/' before '0'; ':' to '?' after '9'), in the
+            // integer and in the fraction.
+            "1/2",
+            "1:5",
+            "12;",
+            "3<4",
+            "0.5=",
+            "0.12>3",
+            "7?",
+            "0.0000000001",
+            "12345678.5",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -317,10 +375,20 @@ mod tests {
         }
         let mut taken = 0;
         for w in &words {
-            for end in ["", " ", "\n", "\r"] {
+            // Short tails leave the byte loop to read the word, long ones the 8-byte words.
+            for end in [
+                "",
+                " ",
+                "\n",
+                "\r",
+                " 0 0 0 0\n",
+                "\r\nv 1 2 3\n",
+                "1e5 6 7 8 9",
+            ] {
                 let b = format!("{w}{end}");
                 let mut i = 0;
                 if let Some(v) = number(b.as_bytes(), &mut i) {
+                    assert!(!end.starts_with('1'), "{b:?}: the word does not end");
                     let want: f32 = w.parse().expect("a number the fast path took");
                     assert_eq!(v.to_bits(), want.to_bits(), "{w:?}");
                     assert_eq!(i, w.len(), "{w:?}");
@@ -329,7 +397,7 @@ mod tests {
             }
         }
         // The plain decimals of up to 7 digits are most of the random words.
-        assert!(taken > words.len() * 2, "{taken} of {}", words.len() * 4);
+        assert!(taken > words.len() * 3, "{taken} of {}", words.len() * 7);
     }
 
     #[test]
@@ -358,6 +426,34 @@ mod tests {
             b"1  2 -3\n",
         ] {
             assert_eq!(triangle(line), None, "{line:?}");
+        }
+        // Indices of every length, read as 8-byte words or byte by byte, against `parse`.
+        for digits in 1..=11 {
+            for lead in [0, 1] {
+                let x: String = (0..digits)
+                    .map(|k| {
+                        if k < lead {
+                            '0'
+                        } else {
+                            char::from(b'1' + (k % 9) as u8)
+                        }
+                    })
+                    .collect();
+                let want = x.parse::<u64>().unwrap();
+                let fits = want > 0 && want <= u32::MAX as u64 && digits <= 10;
+                let want = fits.then(|| (want - 1) as u32);
+                for tail in ["\n", " 5 6\n", " 1 2 3 4 5 6 7 8\n"] {
+                    let line = format!("1 2 {x}{tail}");
+                    let got = triangle(line.as_bytes()).map(|(t, _)| t[2]);
+                    if tail.len() > 6 {
+                        assert_eq!(got, None, "{line:?}: four or more indices");
+                    } else if tail == "\n" {
+                        assert_eq!(got, want, "{line:?}");
+                    }
+                    let mut i = 4;
+                    assert_eq!(index(line.as_bytes(), &mut i), want, "{line:?}");
+                }
+            }
         }
     }
 }
