@@ -37,6 +37,17 @@ fn line_end(b: &[u8], mut i: usize) -> (usize, Option<usize>) {
     (i, end)
 }
 
+/// Skips the blanks before word `k` of a fast line from `*i`: at least one unless it is the
+/// first word.
+#[inline(always)]
+fn gap(b: &[u8], i: &mut usize, k: usize) -> Option<()> {
+    let at = *i;
+    while *i < b.len() && blank(b[*i]) {
+        *i += 1;
+    }
+    (k == 0 || *i > at).then_some(())
+}
+
 /// Whether a word ends at `i` (a blank, the line's end, or the end of `b`).
 #[inline(always)]
 fn word_ends(b: &[u8], i: usize) -> bool {
@@ -153,13 +164,7 @@ pub(super) fn vector(b: &[u8]) -> Option<([f32; 3], usize)> {
     let mut i = 0;
     let mut p = [0.0; 3];
     for (k, c) in p.iter_mut().enumerate() {
-        let at = i;
-        while i < b.len() && blank(b[i]) {
-            i += 1;
-        }
-        if k > 0 && i == at {
-            return None;
-        }
+        gap(b, &mut i, k)?;
         *c = number(b, &mut i)?;
     }
     match line_end(b, i) {
@@ -203,13 +208,7 @@ pub(super) fn triangle(b: &[u8]) -> Option<([u32; 3], usize)> {
     let mut i = 0;
     let mut t = [0; 3];
     for (k, c) in t.iter_mut().enumerate() {
-        let at = i;
-        while i < b.len() && blank(b[i]) {
-            i += 1;
-        }
-        if k > 0 && i == at {
-            return None;
-        }
+        gap(b, &mut i, k)?;
         *c = index(b, &mut i)?;
         if !word_ends(b, i) {
             return None;
@@ -319,60 +318,23 @@ mod tests {
     /// parser's value to the bit.
     #[test]
     fn numbers_are_the_standard_parsers_or_left_alone() {
-        let mut words: Vec<String> = [
-            "0",
-            "-0",
-            "+1",
-            "1.",
-            ".5",
-            "-.5",
-            "0.0062831",
-            "16777215",
-            "16777216",
-            "1e3",
-            "inf",
-            "",
-            "-",
-            ".",
-            "1..2",
-            "1.2.3",
-            "12a",
-            "0.1234567891",
-            "0.12345678901",
-            // The bytes next to the digits' ('/' before '0'; ':' to '?' after '9'), in the
-            // integer and in the fraction.
-            "1/2",
-            "1:5",
-            "12;",
-            "3<4",
-            "0.5=",
-            "0.12>3",
-            "7?",
-            "0.0000000001",
-            "12345678.5",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        for _ in 0..200_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let digits = (x % 12) as usize + 1;
-            let dot = (x >> 8) as usize % (digits + 1);
-            let mut t = String::new();
-            if x >> 20 & 1 == 1 {
-                t.push('-');
-            }
-            for k in 0..digits {
-                if k == dot {
-                    t.push('.');
-                }
-                t.push((b'0' + (x >> (24 + 3 * k) & 7) as u8 + (x >> 60 & 1) as u8 * 2) as char);
-            }
-            words.push(t);
-        }
+        let mut words = super::super::obj_parse::decimal_cases();
+        // The bytes next to the digits' ('/' before '0'; ':' to '?' after '9'), in the
+        // integer and in the fraction; long runs of zeros.
+        words.extend(
+            [
+                "1/2",
+                "1:5",
+                "12;",
+                "3<4",
+                "0.5=",
+                "0.12>3",
+                "7?",
+                "0.0000000001",
+                "12345678.5",
+            ]
+            .map(String::from),
+        );
         let mut taken = 0;
         for w in &words {
             // Short tails leave the byte loop to read the word, long ones the 8-byte words.

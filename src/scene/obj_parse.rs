@@ -847,6 +847,60 @@ impl ChunkParser {
     }
 }
 
+/// Words for the fast number paths' tests: edge cases, then 200,000 random decimals
+/// (xorshift, fixed seed) of 1 to 12 digits, a dot anywhere or none, some negative: the shapes
+/// the fast paths take, and just past them.
+#[cfg(test)]
+pub(super) fn decimal_cases() -> Vec<String> {
+    let edges = [
+        "0",
+        "-0",
+        "+1",
+        "1.",
+        ".5",
+        "-.5",
+        "0.0062831",
+        "-0.0000395",
+        "16777215",
+        "16777216",
+        "1234567.8",
+        "0.1234567891",
+        "0.12345678901",
+        "1e3",
+        "1.5E-3",
+        "inf",
+        "-nan",
+        "",
+        "-",
+        ".",
+        "1..2",
+        "1.2.3",
+        "0x10",
+        "12a",
+        "00000000000000000001.5",
+    ];
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let random = (0..200_000).map(|_| {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let digits = (x % 12) as usize + 1;
+        let dot = (x >> 8) as usize % (digits + 1);
+        let mut t = String::new();
+        if x >> 20 & 1 == 1 {
+            t.push('-');
+        }
+        for k in 0..digits {
+            if k == dot {
+                t.push('.');
+            }
+            t.push((b'0' + (x >> (24 + 3 * k) & 7) as u8 + (x >> 60 & 1) as u8 * 2) as char);
+        }
+        t
+    });
+    edges.iter().map(|s| s.to_string()).chain(random).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -983,56 +1037,7 @@ mod tests {
 
     #[test]
     fn fast_floats_equal_the_standard_parser() {
-        let mut cases: Vec<String> = [
-            "0",
-            "-0",
-            "+1",
-            "1.",
-            ".5",
-            "-.5",
-            "0.0062831",
-            "-0.0000395",
-            "16777215",
-            "16777216",
-            "1234567.8",
-            "0.1234567891",
-            "0.12345678901",
-            "1e3",
-            "1.5E-3",
-            "inf",
-            "-nan",
-            "",
-            "-",
-            ".",
-            "1..2",
-            "1.2.3",
-            "0x10",
-            "12a",
-            "00000000000000000001.5",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        // Random decimals of every shape the fast path takes, and just past it.
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        for _ in 0..200_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let digits = (x % 12) as usize + 1;
-            let dot = (x >> 8) as usize % (digits + 1);
-            let mut t = String::new();
-            if x >> 20 & 1 == 1 {
-                t.push('-');
-            }
-            for k in 0..digits {
-                if k == dot {
-                    t.push('.');
-                }
-                t.push((b'0' + (x >> (24 + 3 * k) & 7) as u8 + (x >> 60 & 1) as u8 * 2) as char);
-            }
-            cases.push(t);
-        }
+        let cases = decimal_cases();
         for c in &cases {
             let want: Option<f32> = c.parse().ok();
             assert_eq!(
