@@ -16,6 +16,7 @@ pub mod obj;
 mod obj_fast;
 pub mod obj_parse;
 pub mod ply;
+mod ply_binary;
 pub mod procedural;
 pub mod settings;
 pub mod texture;

@@ -24,14 +24,14 @@ pub struct PlyMesh {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Format {
+pub(super) enum Format {
     Ascii,
     Little,
     Big,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Scalar {
+pub(super) enum Scalar {
     I8,
     U8,
     I16,
@@ -57,7 +57,7 @@ impl Scalar {
         })
     }
 
-    fn size(self) -> usize {
+    pub(super) fn size(self) -> usize {
         match self {
             Scalar::I8 | Scalar::U8 => 1,
             Scalar::I16 | Scalar::U16 => 2,
@@ -66,23 +66,23 @@ impl Scalar {
         }
     }
 
-    fn is_integer(self) -> bool {
+    pub(super) fn is_integer(self) -> bool {
         !matches!(self, Scalar::F32 | Scalar::F64)
     }
 }
 
 #[derive(Clone, Debug)]
-enum Property {
+pub(super) enum Property {
     Scalar(String, Scalar),
     /// A list: its name, the type of its count, the type of its items.
     List(String, Scalar, Scalar),
 }
 
 #[derive(Clone, Debug)]
-struct Element {
-    name: String,
-    count: u64,
-    properties: Vec<Property>,
+pub(super) struct Element {
+    pub(super) name: String,
+    pub(super) count: u64,
+    pub(super) properties: Vec<Property>,
 }
 
 /// Reads `bytes`, the contents of the PLY file `path` (named in errors).
@@ -90,6 +90,21 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
     let err = |location: String, message: String| Error::input(path, Some(location), message);
     let (format, elements, body) =
         header(bytes).map_err(|(line, m)| err(format!("line {line}"), m))?;
+    // Binary rows of the usual layouts in bulk; anything else (and every error) here.
+    if let Some(mesh) = super::ply_binary::parse(format, &elements, body) {
+        return Ok(mesh);
+    }
+    parse_rows(path, format, &elements, body)
+}
+
+/// The general reader: every element of `body`, row by row, value by value.
+pub(super) fn parse_rows(
+    path: &Path,
+    format: Format,
+    elements: &[Element],
+    body: &[u8],
+) -> Result<PlyMesh> {
+    let err = |location: String, message: String| Error::input(path, Some(location), message);
     let mut reader = Reader {
         bytes: body,
         at: 0,
@@ -100,7 +115,7 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
     let mut vertex_count: Option<u64> = None;
     // Faces may come before vertices in a file: indices are checked at the end.
     let mut max_index: Option<(u64, u64, u64)> = None; // (index, element row, ascii line)
-    for e in &elements {
+    for e in elements {
         let is_vertex = e.name == "vertex";
         let is_face = e.name == "face";
         let scalar = |n: &str| {
@@ -217,10 +232,11 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
     Ok(mesh)
 }
 
-type HeaderResult<'a> = std::result::Result<(Format, Vec<Element>, &'a [u8]), (usize, String)>;
+pub(super) type HeaderResult<'a> =
+    std::result::Result<(Format, Vec<Element>, &'a [u8]), (usize, String)>;
 
 /// The format, the elements and the body after `end_header`.
-fn header(bytes: &[u8]) -> HeaderResult<'_> {
+pub(super) fn header(bytes: &[u8]) -> HeaderResult<'_> {
     let mut at = 0;
     let mut line_no = 0;
     let mut next_line = |at: &mut usize| -> Option<(usize, String)> {
@@ -394,26 +410,12 @@ impl Reader<'_> {
                 Ok(v)
             }
             f => {
-                let n = t.size();
-                let Some(raw) = self.bytes.get(self.at..self.at + n) else {
+                let raw = &self.bytes[self.at..];
+                let Some(v) = super::ply_binary::value(raw, t, f == Format::Big) else {
                     return Err("the file ends inside this row (truncated)".into());
                 };
-                self.at += n;
-                let mut b = [0u8; 8];
-                b[..n].copy_from_slice(raw);
-                if f == Format::Big {
-                    b[..n].reverse();
-                }
-                Ok(match t {
-                    Scalar::I8 => b[0] as i8 as f64,
-                    Scalar::U8 => b[0] as f64,
-                    Scalar::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
-                    Scalar::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
-                    Scalar::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::F64 => f64::from_le_bytes(b),
-                })
+                self.at += t.size();
+                Ok(v)
             }
         }
     }
