@@ -400,7 +400,11 @@ impl Reader<'_> {
                 if start == self.at {
                     return Err("the row ends before the values the header declares".into());
                 }
-                let word = std::str::from_utf8(&self.bytes[start..self.at]).unwrap_or("");
+                let raw = &self.bytes[start..self.at];
+                if let Some(v) = plain_number(raw, t.is_integer()) {
+                    return Ok(v);
+                }
+                let word = std::str::from_utf8(raw).unwrap_or("");
                 let v: f64 = if t.is_integer() {
                     word.parse::<i64>().map(|v| v as f64).map_err(|_| ())
                 } else {
@@ -419,6 +423,50 @@ impl Reader<'_> {
             }
         }
     }
+}
+
+/// An ASCII value in its plainest form, as the standard parsers read it (`i64` for an
+/// integer type, then to f64; `f64` for the others), or `None` for them to read: an optional
+/// sign and at most 18 digits for an integer; for a float, digits with at most one dot, at
+/// most 15 in all and 22 after the dot, so that the digits as an integer and the power of ten
+/// are both exact in f64 and one correctly rounded division gives the correctly rounded value
+/// (Clinger's fast path, which `str::parse::<f64>` also takes).
+#[inline]
+fn plain_number(raw: &[u8], integer: bool) -> Option<f64> {
+    let (neg, digits) = match raw.first()? {
+        b'-' => (true, &raw[1..]),
+        b'+' => (false, &raw[1..]),
+        _ => (false, raw),
+    };
+    let (mut m, mut n, mut frac, mut dot) = (0u64, 0, 0, false);
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                m = m * 10 + (c - b'0') as u64;
+                n += 1;
+                frac += usize::from(dot);
+            }
+            b'.' if !dot && !integer => dot = true,
+            _ => return None,
+        }
+        if n > if integer { 18 } else { 15 } {
+            return None;
+        }
+    }
+    if n == 0 || frac > 22 {
+        return None;
+    }
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    Some(if integer {
+        // The sign on the integer: `-0` is 0 as an i64.
+        (if neg { -(m as i64) } else { m as i64 }) as f64
+    } else {
+        let x = m as f64 / POW10[frac];
+        if neg { -x } else { x }
+    })
 }
 
 /// A PLY text for `mesh` in `format` ("ascii", "binary_little_endian", "binary_big_endian"),
@@ -503,6 +551,47 @@ mod tests {
         ];
         let faces = vec![vec![0, 1, 2], vec![0, 2, 3, 4], vec![4, 3, 1]];
         (positions, faces)
+    }
+
+    #[test]
+    fn plain_numbers_read_as_the_standard_parsers_read_them() {
+        let mut words = crate::scene::obj_parse::decimal_cases();
+        words.extend(
+            [
+                "-0",
+                "+0",
+                "007",
+                "123456789012345678",
+                "1234567890123456789",
+                "999999999999999",
+                "0.0000000000000000000001",
+                "0.00000000000000000000001",
+                "-3",
+                "+",
+                "1.2",
+                "1e5",
+            ]
+            .map(String::from),
+        );
+        let mut taken = [0, 0];
+        for w in &words {
+            for integer in [false, true] {
+                let want = if integer {
+                    w.parse::<i64>().ok().map(|v| v as f64)
+                } else {
+                    w.parse::<f64>().ok()
+                };
+                if let Some(v) = plain_number(w.as_bytes(), integer) {
+                    assert_eq!(Some(v.to_bits()), want.map(f64::to_bits), "{w:?} {integer}");
+                    taken[usize::from(integer)] += 1;
+                }
+            }
+        }
+        // Most random decimals are plain floats; their integers are the words without a dot.
+        assert!(
+            taken[0] > words.len() * 9 / 10 && taken[1] > words.len() / 20,
+            "{taken:?}"
+        );
     }
 
     #[test]
