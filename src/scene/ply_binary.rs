@@ -173,9 +173,12 @@ fn faces(
     // Every row as long as the first: decoded on every core, each row's length checked.
     let first = count(body.get(*at + before..)?, count_type, big)?;
     let n = usize::try_from(first).ok()?;
-    let size = before + count_type.size() + n * item.size() + after;
+    let size = n
+        .checked_mul(item.size())?
+        .checked_add(before + count_type.size() + after)?;
+    let mut probe = *at;
     if n >= 3
-        && let Some(region) = take_rows(body, &mut at.clone(), e.count, size)
+        && let Some(region) = take_rows(body, &mut probe, e.count, size)
     {
         let uniform = region
             .par_chunks_exact(size)
