@@ -84,14 +84,13 @@ fn digits8(b: &[u8], j: usize) -> Option<(usize, u64)> {
     Some((n, v.wrapping_mul(10000 * (1 << 32) + 1) >> 32))
 }
 
-/// The number that starts at `b[*i]`, moving `*i` past it, when it is a plain decimal that
-/// [`super::obj_parse::parse_f32`] reads on its fast path (an optional sign, digits with at
-/// most one dot, below 2²⁴ as an integer, at most 10 after the dot), computed as it computes
-/// it: `m / 10^frac`, both exact in f32, one correctly rounded division. (`parse_f32` gives
-/// up as soon as its running `m` reaches 2²⁴; `m` never decreases as digits are appended, so
-/// checking the final one is the same.)
+/// The number that starts at `b[*i]`, moving `*i` past it, when it is a plain decimal (an
+/// optional sign, digits with at most one dot, below 2²⁴ as an integer, at most 10 after the
+/// dot) that ends a word: `m / 10^frac`, both exact in f32, one correctly rounded division,
+/// so `str::parse::<f32>`'s value. The fast path of [`super::obj_parse::parse_f32`] too, which
+/// the general path reads every number with.
 #[inline(always)]
-fn number(b: &[u8], i: &mut usize) -> Option<f32> {
+pub(super) fn number(b: &[u8], i: &mut usize) -> Option<f32> {
     const POW10: [f32; 11] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10];
     let mut j = *i;
     let neg = match b.get(j) {
@@ -249,37 +248,25 @@ pub(super) fn face(
         // One corner: digits, then optionally `/` digits-or-nothing, `/` digits.
         let mut slot = 0;
         loop {
-            let start = i;
-            let mut x: u64 = 0;
-            while i < b.len() && b[i].is_ascii_digit() {
-                x = x * 10 + (b[i] - b'0') as u64;
-                i += 1;
-                if i - start > 10 {
-                    return None;
-                }
-            }
-            if i == start {
-                if slot == 0 {
-                    return None;
-                }
-            } else {
-                if x == 0 || x > u32::MAX as u64 {
-                    return None;
-                }
-                seen[slot] = seen[slot].max(x as i64 - 1);
+            // An index, or nothing (allowed for a texture coordinate or normal only).
+            if b.get(i).is_some_and(u8::is_ascii_digit) {
+                let x = index(b, &mut i)?;
+                seen[slot] = seen[slot].max(x as i64);
                 // Texture and normal indices are listed from the first corner that names one
                 // (the corners before it padded with NO_INDEX).
                 match slot {
-                    0 => corners.push((x - 1) as u32),
+                    0 => corners.push(x),
                     1 => {
                         uvs.resize(corners.len() - 1, NO_INDEX);
-                        uvs.push((x - 1) as u32);
+                        uvs.push(x);
                     }
                     _ => {
                         normals.resize(corners.len() - 1, NO_INDEX);
-                        normals.push((x - 1) as u32);
+                        normals.push(x);
                     }
                 }
+            } else if slot == 0 {
+                return None;
             }
             if b.get(i) == Some(&b'/') {
                 slot += 1;

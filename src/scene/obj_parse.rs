@@ -480,41 +480,18 @@ impl<'a> Iterator for Words<'a> {
 }
 
 /// A decimal number as `str::parse::<f32>` reads it, bit for bit. Plain decimals of at most
-/// 7 significant digits and 10 fractional digits (what OBJ exporters write) take Clinger's
-/// fast path: the digits as an integer below 2²⁴ and the power of ten are both exact in f32,
-/// so one correctly rounded division gives the correctly rounded value. Anything else
-/// (exponents, long mantissas, `inf`, bad text) goes to the standard parser.
+/// 7 significant digits and 10 fractional digits (what OBJ exporters write) take the fast
+/// lines' reader ([`super::obj_fast::number`], Clinger's fast path: the digits as an integer
+/// below 2²⁴ and the power of ten are both exact in f32, so one correctly rounded division
+/// gives the correctly rounded value). Anything else (exponents, long mantissas, `inf`, bad
+/// text) goes to the standard parser.
 #[inline]
 pub fn parse_f32(s: &str) -> Option<f32> {
-    const POW10: [f32; 11] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10];
-    let b = s.as_bytes();
-    let (neg, digits) = match b.first() {
-        Some(b'-') => (true, &b[1..]),
-        Some(b'+') => (false, &b[1..]),
-        _ => (false, b),
-    };
-    let (mut m, mut frac, mut dot, mut any) = (0u32, 0usize, false, false);
-    for &c in digits {
-        match c {
-            b'0'..=b'9' => {
-                m = m * 10 + (c - b'0') as u32;
-                any = true;
-                if dot {
-                    frac += 1;
-                }
-                if m >= 1 << 24 || frac > 10 {
-                    return s.parse().ok();
-                }
-            }
-            b'.' if !dot => dot = true,
-            _ => return s.parse().ok(),
-        }
+    let mut end = 0;
+    match super::obj_fast::number(s.as_bytes(), &mut end) {
+        Some(x) if end == s.len() => Some(x),
+        _ => s.parse().ok(),
     }
-    if !any {
-        return s.parse().ok();
-    }
-    let x = m as f32 / POW10[frac];
-    Some(if neg { -x } else { x })
 }
 
 /// A chunk as text; the error names the chunk-relative line where it stops being UTF-8.
@@ -525,10 +502,13 @@ fn utf8(bytes: &[u8]) -> Result<&str, ChunkFail> {
                 .iter()
                 .filter(|&&b| b == b'\n')
                 .count(),
-            message: "the text is not valid UTF-8".to_string(),
+            message: NOT_UTF8.to_string(),
         })
     })
 }
+
+/// The message for a chunk, or a line, that is not UTF-8.
+const NOT_UTF8: &str = "the text is not valid UTF-8";
 
 /// At most this many characters of a line are quoted in an error.
 const QUOTE_MAX: usize = 120;
@@ -619,7 +599,7 @@ fn parse_chunk_bytes(bytes: &[u8]) -> Result<Chunk, ChunkFail> {
                 let line = std::str::from_utf8(line).map_err(|_| {
                     ChunkFail::At(ParseError {
                         line: k + 1,
-                        message: "the text is not valid UTF-8".to_string(),
+                        message: NOT_UTF8.to_string(),
                     })
                 })?;
                 p.line(k, line)?;
