@@ -100,9 +100,10 @@ pub(super) fn parse(format: Format, elements: &[Element], body: &[u8]) -> Option
                             Property::List(..) => unreachable!("a fixed layout"),
                         })
                 };
+                // With x, y and z the row is at least 3 bytes.
                 let xyz = [scalar("x")?, scalar("y")?, scalar("z")?];
                 let triple = |fields: [(usize, Scalar); 3]| {
-                    rows.par_chunks_exact(size.max(1))
+                    rows.par_chunks_exact(size)
                         .map(|row| {
                             fields.map(|(o, t)| {
                                 let v = value(&row[o..], t, big);
@@ -111,9 +112,6 @@ pub(super) fn parse(format: Format, elements: &[Element], body: &[u8]) -> Option
                         })
                         .collect::<Vec<[f32; 3]>>()
                 };
-                if size == 0 {
-                    return None;
-                }
                 mesh.positions = triple(xyz);
                 if let (Some(x), Some(y), Some(z)) = (scalar("nx"), scalar("ny"), scalar("nz")) {
                     mesh.normals = triple([x, y, z]);
