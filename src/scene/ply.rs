@@ -206,10 +206,7 @@ pub(super) fn parse_rows(
                         max_index = Some((c, row, line));
                     }
                 }
-                for i in 1..corners.len() - 1 {
-                    mesh.triangles
-                        .push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
-                }
+                fan(&corners, &mut mesh.triangles);
             }
         }
     }
@@ -230,6 +227,14 @@ pub(super) fn parse_rows(
         ));
     }
     Ok(mesh)
+}
+
+/// The triangles of a face's corners (at least 3) as a fan from the first, into `out`: both
+/// readers' triangulation.
+pub(super) fn fan(corners: &[u64], out: &mut Vec<[u32; 3]>) {
+    for i in 1..corners.len() - 1 {
+        out.push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
+    }
 }
 
 pub(super) type HeaderResult<'a> =

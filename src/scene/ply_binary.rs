@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use super::ply::{Element, Format, PlyMesh, Property, Scalar};
+use super::ply::{Element, Format, PlyMesh, Property, Scalar, fan};
 
 /// A scalar of type `t` at the start of `raw`, converted to f64 (by both readers); `None`
 /// when `raw` is shorter than the type.
@@ -238,9 +238,7 @@ fn faces(
             corners.push(count(&row[items + c * item.size()..], item, big)?);
         }
         max = corners.iter().copied().chain(max).max();
-        for i in 1..n - 1 {
-            triangles.push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
-        }
+        fan(&corners, &mut triangles);
         *at += len;
     }
     Some((triangles, max))
