@@ -91,13 +91,15 @@ pub(super) fn parse(format: Format, elements: &[Element], body: &[u8]) -> Option
                 let (offsets, size) = fixed_layout(e)?;
                 let rows = take_rows(body, &mut at, e.count, size)?;
                 vertices = e.count;
+                // The offset and type of the first scalar named `n`, as the general reader
+                // takes the first.
                 let scalar = |n: &str| {
                     e.properties
                         .iter()
-                        .position(|p| matches!(p, Property::Scalar(name, _) if name == n))
-                        .map(|k| match &e.properties[k] {
-                            Property::Scalar(_, t) => (offsets[k], *t),
-                            Property::List(..) => unreachable!("a fixed layout"),
+                        .zip(&offsets)
+                        .find_map(|(p, &o)| match p {
+                            Property::Scalar(name, t) if name == n => Some((o, *t)),
+                            _ => None,
                         })
                 };
                 // With x, y and z the row is at least 3 bytes.
