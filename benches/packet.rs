@@ -229,7 +229,11 @@ fn bench_render(c: &mut Criterion) {
     let mut g = c.benchmark_group("render");
     g.sample_size(10);
     let scene = seed_room();
-    for width in [PacketWidth::Eight, PacketWidth::Sixteen] {
+    for width in [
+        PacketWidth::Eight,
+        PacketWidth::Sixteen,
+        PacketWidth::ThirtyTwo,
+    ] {
         let options = PacketOptions {
             lanes: width,
             ..PacketOptions::default()

@@ -36,10 +36,14 @@ fn bench_level<L: Lanes>(c: &mut Criterion, prep: &Prepared, level: u32) {
 
 fn bench_passes(c: &mut Criterion) {
     let scene = seed_room();
-    let options = PacketOptions::default();
+    let options = PacketOptions {
+        lanes: PacketWidth::for_triangles(scene.triangles.len()),
+        ..PacketOptions::default()
+    };
     let prep = Prepared::new(&scene, options);
     for level in [0, 1] {
         match options.lanes {
+            PacketWidth::ThirtyTwo => bench_level::<lancer::accel::lanes::F32x32>(c, &prep, level),
             PacketWidth::Sixteen => bench_level::<wide::f32x16>(c, &prep, level),
             PacketWidth::Eight => bench_level::<wide::f32x8>(c, &prep, level),
             PacketWidth::Four => bench_level::<wide::f32x4>(c, &prep, level),

@@ -159,7 +159,12 @@ fn every_packet_width_agrees() {
     let mut scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
     scene.settings.width = 400;
     scene.settings.height = 300;
-    for width in [PacketWidth::Four, PacketWidth::Eight, PacketWidth::Sixteen] {
+    for width in [
+        PacketWidth::Four,
+        PacketWidth::Eight,
+        PacketWidth::Sixteen,
+        PacketWidth::ThirtyTwo,
+    ] {
         let options = PacketOptions {
             lanes: width,
             ..PacketOptions::default()

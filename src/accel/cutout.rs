@@ -10,7 +10,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::lanes::Lanes;
+use super::lanes::{Lanes, MAX_LANES};
 use super::{Accel, TriangleSoa};
 use crate::scene::texture::{Texture, TextureMap};
 
@@ -85,7 +85,7 @@ impl Cutouts {
         let test = &self.tests[slot as usize];
         let texture = &self.textures[test.map.texture as usize];
         let lanes = |a: [L; 3]| {
-            let mut out = [[0.0f32; 16]; 3];
+            let mut out = [[0.0f32; MAX_LANES]; 3];
             for k in 0..3 {
                 a[k].store(&mut out[k]);
             }
@@ -94,7 +94,7 @@ impl Cutouts {
         let (o, d) = (lanes(o), lanes(d));
         let g = &tris.geom[i];
         let (v0, e1, e2) = (g.v0(), g.e1(), g.e2());
-        let mut keep = [0.0f32; 16];
+        let mut keep = [0.0f32; MAX_LANES];
         let mut bits = hit.bitmask();
         while bits != 0 {
             let lane = bits.trailing_zeros() as usize;

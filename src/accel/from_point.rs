@@ -390,6 +390,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: b
 mod tests {
     use super::*;
     use crate::accel::AccelOptions;
+    use crate::accel::lanes::F32x32;
     use wide::{f32x4, f32x8, f32x16};
 
     /// Small random triangles around the origin and rays from `from` in random directions
@@ -416,8 +417,8 @@ mod tests {
         );
         let n = 1001;
         let mut rays = RaySoa::default();
-        rays.reset(n, 16);
-        let mut t_min = vec![0.0; n.next_multiple_of(16)];
+        rays.reset(n, 32);
+        let mut t_min = vec![0.0; n.next_multiple_of(32)];
         {
             let mut s = rays.slices();
             for (i, t0) in t_min.iter_mut().enumerate().take(n) {
@@ -426,7 +427,7 @@ mod tests {
                 s.set(i, from, d, 1.0 + (next() + 1.0) * 4.0);
             }
         }
-        rays.finish(n, 16);
+        rays.finish(n, 32);
         (accel, rays, t_min)
     }
 
@@ -447,6 +448,7 @@ mod tests {
             answers::<f32x4>(&accel, from, &rays, &t_min),
             answers::<f32x8>(&accel, from, &rays, &t_min),
             answers::<f32x16>(&accel, from, &rays, &t_min),
+            answers::<F32x32>(&accel, from, &rays, &t_min),
         ];
         let blocked = plain[1].iter().filter(|&&b| b == 1).count();
         assert!(blocked > 50 && blocked < 950, "{blocked} of 1001 blocked");
@@ -455,6 +457,7 @@ mod tests {
         assert_eq!(answers::<f32x4>(&accel, from, &rays, &t_min), plain[0]);
         assert_eq!(answers::<f32x8>(&accel, from, &rays, &t_min), plain[1]);
         assert_eq!(answers::<f32x16>(&accel, from, &rays, &t_min), plain[2]);
+        assert_eq!(answers::<F32x32>(&accel, from, &rays, &t_min), plain[3]);
         // Tables of another point (here −0 against 0 in x) are left unused.
         let (zero_x, minus_zero_x) = (Vec3::new(0.0, 0.5, -0.5), Vec3::new(-0.0, 0.5, -0.5));
         accel.from_point = None;

@@ -1,6 +1,6 @@
-//! `Lanes`: the few SIMD operations the packet kernels need, over `wide`'s 4- and 8-lane f32
-//! vectors, so the packet width is a type parameter (`Packet4` vs `Packet8` are measured in
-//! PERF.md) rather than code written twice.
+//! `Lanes`: the few SIMD operations the packet kernels need, over `wide`'s 4-, 8- and 16-lane
+//! f32 vectors and [`F32x32`] (two 16-lane ones), so the packet width is a type parameter
+//! (the widths are measured against each other in PERF.md) rather than code written twice.
 //!
 //! Masks are lane vectors with all bits set (true) or clear (false), as `wide` produces them.
 //! Triangle ids travel in lanes as raw bits (`splat_bits`), so `select` moves them with the
@@ -15,6 +15,9 @@ use wide::{f32x4, f32x8, f32x16, u32x4, u32x8, u32x16};
 pub fn arr3<T>(mut f: impl FnMut(usize) -> T) -> [T; 3] {
     [f(0), f(1), f(2)]
 }
+
+/// The most lanes a packet has ([`F32x32`]): the size of the kernels' per-lane scratch rows.
+pub const MAX_LANES: usize = 32;
 
 /// A vector of `N` f32 lanes.
 pub trait Lanes:
@@ -276,6 +279,189 @@ impl_lanes!(f32x4, u32x4, 4);
 impl_lanes!(f32x8, u32x8, 8);
 impl_lanes!(f32x16, u32x16, 16);
 
+/// 32 lanes as two 16-lane vectors: with AVX-512 two registers, as 16 lanes are two AVX2
+/// registers (the width that measured fastest on AVX2, PERF.md session 12). Every operation
+/// is the 16-lane one on each half, so the lanes' values are theirs bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct F32x32(f32x16, f32x16);
+
+macro_rules! pairwise_op {
+    ($tr:ident, $f:ident) => {
+        impl $tr for F32x32 {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                F32x32(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+pairwise_op!(Add, add);
+pairwise_op!(Sub, sub);
+pairwise_op!(Mul, mul);
+pairwise_op!(Div, div);
+pairwise_op!(BitAnd, bitand);
+pairwise_op!(BitOr, bitor);
+
+impl Neg for F32x32 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        F32x32(-self.0, -self.1)
+    }
+}
+
+impl Not for F32x32 {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        F32x32(!self.0, !self.1)
+    }
+}
+
+/// `F32x32(a.f(b), ...)` for the 16-lane [`Lanes`] method `f` of one or two more arguments.
+macro_rules! halves {
+    ($f:ident, $s:ident) => {
+        F32x32(Lanes::$f($s.0), Lanes::$f($s.1))
+    };
+    ($f:ident, $s:ident, $a:ident) => {
+        F32x32(Lanes::$f($s.0, $a.0), Lanes::$f($s.1, $a.1))
+    };
+    ($f:ident, $s:ident, $a:ident, $b:ident) => {
+        F32x32(Lanes::$f($s.0, $a.0, $b.0), Lanes::$f($s.1, $a.1, $b.1))
+    };
+}
+
+impl Lanes for F32x32 {
+    const N: usize = 32;
+    type Block = [f32; 32];
+    #[inline(always)]
+    fn blocks(s: &[f32]) -> &[[f32; 32]] {
+        s.as_chunks::<32>().0
+    }
+    #[inline(always)]
+    fn blocks_mut(s: &mut [f32]) -> &mut [[f32; 32]] {
+        s.as_chunks_mut::<32>().0
+    }
+    #[inline(always)]
+    fn load_block(b: &[f32; 32]) -> Self {
+        let (lo, hi) = b.as_chunks::<16>().0.split_at(1);
+        F32x32(f32x16::from(lo[0]), f32x16::from(hi[0]))
+    }
+    #[inline(always)]
+    fn store_block(self, b: &mut [f32; 32]) {
+        let halves = b.as_chunks_mut::<16>().0;
+        halves[0] = self.0.to_array();
+        halves[1] = self.1.to_array();
+    }
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        F32x32(f32x16::splat(x), f32x16::splat(x))
+    }
+    #[inline(always)]
+    fn splat_bits(bits: u32) -> Self {
+        Self::splat(f32::from_bits(bits))
+    }
+    #[inline(always)]
+    fn load(s: &[f32]) -> Self {
+        F32x32(Lanes::load(&s[..16]), Lanes::load(&s[16..32]))
+    }
+    #[inline(always)]
+    fn store(self, out: &mut [f32]) {
+        let (lo, hi) = out[..32].split_at_mut(16);
+        self.0.store(lo);
+        self.1.store(hi);
+    }
+    #[inline(always)]
+    fn store_bits(self, out: &mut [u32]) {
+        let (lo, hi) = out[..32].split_at_mut(16);
+        self.0.store_bits(lo);
+        self.1.store_bits(hi);
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self {
+        halves!(lt, self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self {
+        halves!(le, self, o)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self {
+        halves!(gt, self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self {
+        halves!(ge, self, o)
+    }
+    #[inline(always)]
+    fn select(self, a: Self, b: Self) -> Self {
+        halves!(select, self, a, b)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        halves!(min, self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        halves!(max, self, o)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        halves!(mul_add, self, a, b)
+    }
+    #[inline(always)]
+    fn mul_sub(self, a: Self, b: Self) -> Self {
+        halves!(mul_sub, self, a, b)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        halves!(sqrt, self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        halves!(abs, self)
+    }
+    #[inline(always)]
+    fn flip_signs(self, sign: Self) -> Self {
+        halves!(flip_signs, self, sign)
+    }
+    #[inline(always)]
+    fn powf(self, n: Self) -> Self {
+        halves!(powf, self, n)
+    }
+    #[inline(always)]
+    fn bitmask(self) -> u32 {
+        self.0.bitmask() | self.1.bitmask() << 16
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        (self.0 | self.1).any()
+    }
+    #[inline(always)]
+    fn none(self) -> bool {
+        (self.0 | self.1).none()
+    }
+    #[inline(always)]
+    fn first_lanes(n: usize) -> Self {
+        F32x32(
+            f32x16::first_lanes(n),
+            f32x16::first_lanes(n.saturating_sub(16)),
+        )
+    }
+    #[inline(always)]
+    fn from_bitmask(bits: u32) -> Self {
+        F32x32(
+            f32x16::from_bitmask(bits & 0xffff),
+            f32x16::from_bitmask(bits >> 16),
+        )
+    }
+    #[inline(always)]
+    fn exponent_power(self) -> Self {
+        halves!(exponent_power, self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -370,5 +556,6 @@ mod tests {
         check::<f32x4>();
         check::<f32x8>();
         check::<f32x16>();
+        check::<F32x32>();
     }
 }

@@ -237,10 +237,11 @@ impl SettingsArgs {
 /// The packet engine's flags.
 #[derive(clap::Args)]
 pub struct PacketArgs {
-    /// Packet engine: rays per packet (SIMD lanes); the default is 16 on CPUs with AVX2 or
+    /// Packet engine: rays per packet (SIMD lanes). The default depends on the build and the
+    /// scene: 32 with AVX-512 for scenes of at most 131,072 triangles, else 16 with AVX2 or
     /// AVX-512, else 8.
-    #[arg(long, value_enum, default_value_t = PacketWidth::default().into())]
-    pub lanes: LanesArg,
+    #[arg(long, value_enum)]
+    pub lanes: Option<LanesArg>,
     /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.
     #[arg(long, value_enum, default_value_t = BuildQuality::default().into())]
     pub bvh_quality: BvhArg,
@@ -260,12 +261,15 @@ pub struct PacketArgs {
 }
 
 impl PacketArgs {
-    /// The engine `choice` names, with these options when it is the packet engine.
-    pub fn engine(&self, choice: EngineArg) -> Engine {
+    /// The engine `choice` names, with these options when it is the packet engine, for a
+    /// scene of `triangles` triangles (the default packet width depends on it).
+    pub fn engine(&self, choice: EngineArg, triangles: usize) -> Engine {
         match choice {
             EngineArg::Packet => Engine::Packet(PacketOptions {
                 tile: self.tile,
-                lanes: self.lanes.into(),
+                lanes: self
+                    .lanes
+                    .map_or_else(|| PacketWidth::for_triangles(triangles), Into::into),
                 min_weight: self.min_weight,
                 regroup: !self.no_regroup,
                 accel: AccelOptions {
@@ -336,6 +340,8 @@ pub enum LanesArg {
     Eight,
     #[value(name = "16")]
     Sixteen,
+    #[value(name = "32")]
+    ThirtyTwo,
 }
 
 impl From<LanesArg> for PacketWidth {
@@ -344,16 +350,7 @@ impl From<LanesArg> for PacketWidth {
             LanesArg::Four => PacketWidth::Four,
             LanesArg::Eight => PacketWidth::Eight,
             LanesArg::Sixteen => PacketWidth::Sixteen,
-        }
-    }
-}
-
-impl From<PacketWidth> for LanesArg {
-    fn from(w: PacketWidth) -> LanesArg {
-        match w {
-            PacketWidth::Four => LanesArg::Four,
-            PacketWidth::Eight => LanesArg::Eight,
-            PacketWidth::Sixteen => LanesArg::Sixteen,
+            LanesArg::ThirtyTwo => PacketWidth::ThirtyTwo,
         }
     }
 }

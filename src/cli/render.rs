@@ -61,7 +61,6 @@ pub(super) struct LevelUtilisation {
 }
 
 pub fn run(args: RenderArgs) -> Result<(), Error> {
-    let engine = args.packet.engine(args.engine);
     let start = Instant::now();
     let format = film::check_output_path(&args.output)?;
     let is_part = args.part.is_some() || args.samples.is_some();
@@ -90,6 +89,7 @@ pub fn run(args: RenderArgs) -> Result<(), Error> {
     }
     scene.apply(&args.settings.to_override())?;
     let settings = scene.settings;
+    let engine = args.packet.engine(args.engine, scene.triangles.len());
     let load_ms = ms(start);
     let peak_rss_load_bytes = lancer::peak_rss_bytes();
 

@@ -298,7 +298,7 @@ mod tests {
     /// every width.
     #[test]
     fn entering_reads_the_packets_bits() {
-        for lanes in [4, 8, 16] {
+        for lanes in [4, 8, 16, 32] {
             let mut sf = SurfaceSoa::default();
             sf.reset(3 * lanes, lanes, false, false);
             // Even packets have their even lanes set, odd packets their odd lanes.
@@ -308,7 +308,7 @@ mod tests {
                 } else {
                     0xaaaa_aaaa
                 };
-                *bits = pattern & ((1u32 << lanes) - 1);
+                *bits = pattern & (u32::MAX >> (32 - lanes));
             }
             for j in 0..3 * lanes {
                 let expected = (j % lanes + j / lanes) % 2 == 0;

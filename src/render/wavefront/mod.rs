@@ -43,7 +43,7 @@ use rayon::prelude::*;
 use super::sampling::pixel_sample;
 use super::sampling::root_key;
 use super::{Progress, RayCounts, Traced};
-use crate::accel::lanes::arr3;
+use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::packet::trace_closest;
 use crate::accel::{AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
 use crate::film::Image;
@@ -52,11 +52,13 @@ use crate::film::Image;
 /// (two): measured fastest on both (PERF.md, sessions 2 and 12: on a Zen 3, 16 lanes in two
 /// AVX2 registers rendered the seed room in 0.92-0.93 of the time of 8 and the 1 M-triangle
 /// case in 0.98-0.99), else 8.
+/// [`PacketWidth::for_triangles`] picks 32 for small scenes on AVX-512.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PacketWidth {
     Four,
     Eight,
     Sixteen,
+    ThirtyTwo,
 }
 
 impl Default for PacketWidth {
@@ -69,12 +71,32 @@ impl Default for PacketWidth {
     }
 }
 
+/// Scenes of at most this many triangles get 32 lanes by default where the build has
+/// AVX-512 ([`PacketWidth::for_triangles`]).
+pub const WIDE_PACKET_SCENE: usize = 1 << 17;
+
 impl PacketWidth {
+    /// The default width for a scene of `triangles` triangles: 32 lanes (two AVX-512
+    /// registers) for scenes of at most [`WIDE_PACKET_SCENE`] triangles where the build has
+    /// AVX-512, else [`PacketWidth::default`]. On a Zen 5, 32 lanes rendered the seed room in
+    /// 0.96 of the time of 16, the Cornell box, glossy room and small meshes in 0.91-0.98,
+    /// a 100 k-triangle sphere in the room level (0.99), and 300 k and 1 M triangles level
+    /// and 1.04 (PERF.md, session 18): a larger packet shares each node and triangle test
+    /// between more rays, until the mesh no longer fits in the caches.
+    pub fn for_triangles(triangles: usize) -> Self {
+        if cfg!(target_feature = "avx512f") && triangles <= WIDE_PACKET_SCENE {
+            PacketWidth::ThirtyTwo
+        } else {
+            PacketWidth::default()
+        }
+    }
+
     pub fn lanes(self) -> usize {
         match self {
             PacketWidth::Four => 4,
             PacketWidth::Eight => 8,
             PacketWidth::Sixteen => 16,
+            PacketWidth::ThirtyTwo => 32,
         }
     }
 }
@@ -115,6 +137,7 @@ pub fn trace(prep: &Prepared, progress: Progress) -> Traced {
         PacketWidth::Four => render_prepared::<wide::f32x4>(prep, progress),
         PacketWidth::Eight => render_prepared::<wide::f32x8>(prep, progress),
         PacketWidth::Sixteen => render_prepared::<wide::f32x16>(prep, progress),
+        PacketWidth::ThirtyTwo => render_prepared::<crate::accel::lanes::F32x32>(prep, progress),
     }
 }
 
@@ -311,8 +334,8 @@ pub(super) fn camera_batch<L: Lanes>(
         // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
         let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
         let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
-        let mut fxs = [0.0f32; 16];
-        let mut fys = [0.0f32; 16];
+        let mut fxs = [0.0f32; MAX_LANES];
+        let mut fys = [0.0f32; MAX_LANES];
         for by in (0..th).step_by(bh) {
             for bx in (0..tw).step_by(bw) {
                 let start = k;
@@ -343,7 +366,7 @@ pub(super) fn camera_batch<L: Lanes>(
                 });
                 let inv =
                     L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
-                let mut lanes = [[0.0f32; 16]; 3];
+                let mut lanes = [[0.0f32; MAX_LANES]; 3];
                 for a in 0..3 {
                     (d[a] * inv).store(&mut lanes[a]);
                 }

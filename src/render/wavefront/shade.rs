@@ -8,7 +8,7 @@ use glam::Vec3;
 use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
 use super::prepare::Prepared;
 use super::sampled::EMITTER_HIT;
-use crate::accel::lanes::{answer_bits, arr3};
+use crate::accel::lanes::{MAX_LANES, answer_bits, arr3};
 use crate::accel::{Lanes, NO_HIT};
 use crate::render::offset::offset_distance_lanes;
 use crate::render::path;
@@ -74,11 +74,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     let (corner_normals, corner_uvs) = (&prep.scene.normals[..], &prep.scene.uvs[..]);
     let mut out_tint = blocks_each_mut::<L, _>(&mut sf.tint, extra(TEXTURED));
     // Smooth and textured scenes, per lane: the `ATTR_` rows.
-    let mut gs = [[0.0f32; 16]; ATTR_ROWS];
+    let mut gs = [[0.0f32; MAX_LANES]; ATTR_ROWS];
     // Textured scenes, per lane: the Kd, Ks and Ka texels (1 where untextured), and the
     // material of the textured lanes (constant ones included, which have no surface).
-    let mut gt = [[1.0f32; 16]; 9];
-    let mut lane_material = [NO_MATERIAL; 16];
+    let mut gt = [[1.0f32; MAX_LANES]; 9];
+    let mut lane_material = [NO_MATERIAL; MAX_LANES];
     let (out_kd, out_ks) = (
         blocks_each_mut::<L, _>(&mut sf.w_kd, padded),
         blocks_each_mut::<L, _>(&mut sf.w_ks, padded),
@@ -115,8 +115,8 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     // Per lane: normal (3), Kd (3), Ks highlight (3), Ns, weight (3); zero where no surface
     // is shaded. Every lane's values are written (not the rows cleared per packet: LLVM
     // merged the clears into a memset call of the 13 rows, 11 % of this pass).
-    let mut g = [[0.0f32; 16]; 13];
-    let mut ge = [[0.0f32; 16]; 6];
+    let mut g = [[0.0f32; MAX_LANES]; 13];
+    let mut ge = [[0.0f32; MAX_LANES]; 6];
     for c in 0..padded / L::N {
         let start = c * L::N;
         let lanes = (count - start).min(L::N);
@@ -305,7 +305,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         }
         offset.store_block(&mut out_offset[c]);
         L::load(&g[9]).store_block(&mut out_ns[c]);
-        out_entering[c] = entering.bitmask() & ((1u32 << lanes) - 1);
+        out_entering[c] = entering.bitmask() & (u32::MAX >> (32 - lanes));
     }
     if prep.fresnel_diffuse {
         fresnel_diffuse_shares(prep, sf, count, smooth);
@@ -317,7 +317,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
 /// same order (products and sums, no fused multiply-add), so every lane's bits are the
 /// scalar ones; zero edges (lanes without a surface) give a zero normal, as there.
 #[inline(always)]
-fn edge_normal_lanes<L: Lanes>(ge: &[[f32; 16]; 6]) -> [L; 3] {
+fn edge_normal_lanes<L: Lanes>(ge: &[[f32; MAX_LANES]; 6]) -> [L; 3] {
     let a = arr3(|k| L::load(&ge[k]));
     let b = arr3(|k| L::load(&ge[3 + k]));
     let c = [
@@ -356,7 +356,7 @@ fn fresnel_diffuse_shares(prep: &Prepared, sf: &mut SurfaceSoa, count: usize, sm
 /// lanes outside `mask`.
 #[inline(always)]
 fn barycentric_lanes<L: Lanes>(
-    gs: &[[f32; 16]; ATTR_ROWS],
+    gs: &[[f32; MAX_LANES]; ATTR_ROWS],
     o: [L; 3],
     d: [L; 3],
     mask: L,
@@ -396,12 +396,12 @@ fn cross<L: Lanes>(a: [L; 3], b: [L; 3]) -> [L; 3] {
 #[inline(never)]
 fn texture_lanes<L: Lanes>(
     prep: &Prepared,
-    gs: &[[f32; 16]; ATTR_ROWS],
+    gs: &[[f32; MAX_LANES]; ATTR_ROWS],
     b: [L; 3],
     textured: L,
     lanes: usize,
-    lane_material: &[u32; 16],
-    gt: &mut [[f32; 16]; 9],
+    lane_material: &[u32; MAX_LANES],
+    gt: &mut [[f32; MAX_LANES]; 9],
 ) {
     let row = |r: usize| L::load(&gs[r]);
     let u = b[0].mul_add(
@@ -412,7 +412,7 @@ fn texture_lanes<L: Lanes>(
         row(ATTR_UV + 1),
         b[1].mul_add(row(ATTR_UV + 3), b[2] * row(ATTR_UV + 5)),
     );
-    let (mut us, mut vs) = ([0.0f32; 16], [0.0f32; 16]);
+    let (mut us, mut vs) = ([0.0f32; MAX_LANES], [0.0f32; MAX_LANES]);
     u.store(&mut us);
     v.store(&mut vs);
     let textures = &prep.scene.textures;
@@ -455,7 +455,7 @@ fn texture_lanes<L: Lanes>(
 /// terminator fix). Lanes without normals keep `ng` and `p`.
 #[inline(always)]
 fn smooth_lanes<L: Lanes>(
-    gs: &[[f32; 16]; ATTR_ROWS],
+    gs: &[[f32; MAX_LANES]; ATTR_ROWS],
     b: [L; 3],
     p: [L; 3],
     ng: [L; 3],
@@ -718,6 +718,7 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
 mod tests {
     use super::edge_normal_lanes;
     use crate::accel::Lanes;
+    use crate::accel::lanes::MAX_LANES;
     use glam::Vec3;
 
     /// The packet's normals are glam's scalar ones to the bit, at every width: ordinary,
@@ -726,14 +727,14 @@ mod tests {
     fn edge_normals_are_the_scalar_ones() {
         fn check<L: Lanes>(edges: &[(Vec3, Vec3)]) {
             for chunk in edges.chunks(L::N) {
-                let mut ge = [[0.0f32; 16]; 6];
+                let mut ge = [[0.0f32; MAX_LANES]; 6];
                 for (lane, (a, b)) in chunk.iter().enumerate() {
                     for k in 0..3 {
                         (ge[k][lane], ge[3 + k][lane]) = (a[k], b[k]);
                     }
                 }
                 let n = edge_normal_lanes::<L>(&ge);
-                let mut rows = [[0.0f32; 16]; 3];
+                let mut rows = [[0.0f32; MAX_LANES]; 3];
                 for k in 0..3 {
                     n[k].store(&mut rows[k]);
                 }
@@ -770,5 +771,6 @@ mod tests {
         check::<wide::f32x4>(&edges);
         check::<wide::f32x8>(&edges);
         check::<wide::f32x16>(&edges);
+        check::<crate::accel::lanes::F32x32>(&edges);
     }
 }

@@ -7,7 +7,7 @@ use glam::Vec3;
 use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
 use super::prepare::{Prepared, refraction_indices};
 use super::sampled::pixel_key;
-use crate::accel::lanes::arr3;
+use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::{Lanes, RaySlices};
 use crate::render::RayCounts;
 use crate::render::effects::{SpecularLobe, diffuse_child, glossy_direction};
@@ -213,7 +213,7 @@ fn spawn_whitted_flat<L: Lanes>(
         &prep.materials[..],
     );
     // Per lane of the packet: mirror direction, origin in front of the surface, behind it.
-    let mut out = [[0.0f32; 16]; 9];
+    let mut out = [[0.0f32; MAX_LANES]; 9];
     for c in 0..packets {
         let mut bits = reflecting[c];
         if bits == 0 {
