@@ -147,7 +147,7 @@ macro_rules! impl_lanes {
             }
             #[inline(always)]
             fn select(self, a: Self, b: Self) -> Self {
-                self.bitselect(a, b)
+                SelectLanes::select_lanes(self, a, b)
             }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
@@ -250,6 +250,43 @@ pub(crate) fn answer_bits(answers: &[u8]) -> u32 {
         bits |= ((spread.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
     }
     bits
+}
+
+/// `Lanes::select` per width: a bit select (and, and-not, or), except with AVX-512, where a
+/// blend under the mask's sign bits lets LLVM keep a comparison's result in a mask register
+/// (a bit select needs it as a vector: a conversion each way). The two agree on masks, whose
+/// lanes are all ones or all zeros.
+trait SelectLanes: Sized {
+    fn select_lanes(self, a: Self, b: Self) -> Self;
+}
+impl SelectLanes for f32x4 {
+    #[inline(always)]
+    fn select_lanes(self, a: Self, b: Self) -> Self {
+        self.bitselect(a, b)
+    }
+}
+impl SelectLanes for f32x8 {
+    #[inline(always)]
+    fn select_lanes(self, a: Self, b: Self) -> Self {
+        self.bitselect(a, b)
+    }
+}
+impl SelectLanes for f32x16 {
+    #[inline(always)]
+    fn select_lanes(self, a: Self, b: Self) -> Self {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+        {
+            let k = self.to_bitmask() as u16;
+            let blend = safe_arch::blend_varying_m512(
+                safe_arch::m512(b.into()),
+                safe_arch::m512(a.into()),
+                k,
+            );
+            f32x16::from(blend.0)
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+        self.bitselect(a, b)
+    }
 }
 
 /// `powf_simd` under one name for both widths.
