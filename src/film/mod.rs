@@ -60,11 +60,7 @@ impl Image {
 /// The 8-bit sRGB encoding of `pixels` into `out` (3 bytes a pixel, RGB), as
 /// [`Image::to_srgb8`] gives it.
 pub fn encode_srgb8_into(pixels: &[Vec3], out: &mut [u8]) {
-    for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
-        o[0] = srgb_table::encode_srgb8_fast(p.x);
-        o[1] = srgb_table::encode_srgb8_fast(p.y);
-        o[2] = srgb_table::encode_srgb8_fast(p.z);
-    }
+    srgb_table::encode_srgb8_pixels(pixels, out);
 }
 
 /// Linear value to 8-bit sRGB: clamp to [0, 1] (NaN becomes 0), the sRGB transfer curve,
