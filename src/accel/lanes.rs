@@ -473,11 +473,13 @@ impl Lanes for F32x32 {
     }
     #[inline(always)]
     fn any(self) -> bool {
-        (self.0 | self.1).any()
+        // The halves' sign bits joined as integers: with AVX-512, two mask registers (an OR
+        // of the vectors would first turn both comparisons' masks into vectors).
+        self.bitmask() != 0
     }
     #[inline(always)]
     fn none(self) -> bool {
-        (self.0 | self.1).none()
+        self.bitmask() == 0
     }
     #[inline(always)]
     fn first_lanes(n: usize) -> Self {
