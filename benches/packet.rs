@@ -10,7 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DVec3, Vec3};
 use lancer::accel::from_point::trace_occluded_from;
 use lancer::accel::packet::{Packet, intersect, trace_closest};
-use lancer::accel::{Accel, AccelOptions, HitSoa, Lanes, NO_HIT, RaySoa};
+use lancer::accel::{Accel, AccelOptions, HitSoa, LaneMask, NO_HIT, RaySoa};
 use lancer::render::wavefront::{PacketOptions, PacketWidth};
 use lancer::scene::procedural::uv_sphere;
 use lancer::scene::{Camera, Scene};

@@ -10,7 +10,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::lanes::{Lanes, MAX_LANES};
+use super::lanes::{LaneMask, Lanes, MAX_LANES};
 use super::{Accel, TriangleSoa};
 use crate::scene::texture::{Texture, TextureMap};
 
@@ -77,7 +77,14 @@ impl Cutouts {
     /// the hit point: rays within rounding of an alpha-0.5 contour may go either way in the
     /// two engines, as at a triangle's edge).
     #[inline(never)]
-    pub fn keep<L: Lanes>(&self, tris: &TriangleSoa, i: usize, hit: L, o: [L; 3], d: [L; 3]) -> L {
+    pub fn keep<L: Lanes>(
+        &self,
+        tris: &TriangleSoa,
+        i: usize,
+        hit: L::Mask,
+        o: [L; 3],
+        d: [L; 3],
+    ) -> L::Mask {
         let slot = self.slot[i];
         if slot == OPAQUE {
             return hit;

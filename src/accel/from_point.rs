@@ -12,7 +12,7 @@
 
 use glam::Vec3;
 
-use super::lanes::{Lanes, answer_bits, arr3};
+use super::lanes::{LaneMask, Lanes, answer_bits, arr3};
 use super::packet::{
     ARRAY_STACK_DEPTH, ArrayStack, BOX_EXIT_SCALE, NodeStack, PacketBlocks, PacketQuery,
     direction_signs, safe_inverse, traverse,
@@ -25,7 +25,7 @@ struct FromPoint<L: Lanes> {
     o: Vec3,
     d: [L; 3],
     inv_d: [L; 3],
-    active: L,
+    active: L::Mask,
     /// The first active lane's [`direction_signs`].
     positive: u32,
 }
@@ -111,7 +111,13 @@ fn planes_of(node: &Node, o: Vec3) -> [f32; 6] {
 }
 
 #[inline(always)]
-fn box_hit<L: Lanes>(p: &FromPoint<L>, node: &Node, t_min0: L, t_far: L, active: L) -> L {
+fn box_hit<L: Lanes>(
+    p: &FromPoint<L>,
+    node: &Node,
+    t_min0: L,
+    t_far: L,
+    active: L::Mask,
+) -> L::Mask {
     box_hit_planes(p, &planes_of(node, p.o), t_min0, t_far, active)
 }
 
@@ -122,8 +128,8 @@ fn box_hit_planes<L: Lanes>(
     planes: &[f32; 6],
     t_min0: L,
     t_far: L,
-    active: L,
-) -> L {
+    active: L::Mask,
+) -> L::Mask {
     let mut t_min = t_min0;
     let mut t_max = t_far;
     for k in 0..3 {
@@ -139,7 +145,13 @@ fn box_hit_planes<L: Lanes>(
 /// it at `t_min` < t < `t_max`. The same formulas as `packet::intersect` (the scalar parts are
 /// computed once instead of in every lane).
 #[inline(always)]
-fn intersect<L: Lanes>(p: &FromPoint<L>, g: &TriGeom, mask: L, t_min: L, t_max: L) -> L {
+fn intersect<L: Lanes>(
+    p: &FromPoint<L>,
+    g: &TriGeom,
+    mask: L::Mask,
+    t_min: L,
+    t_max: L,
+) -> L::Mask {
     intersect_terms(p, g, point_terms(p.o, g), mask, t_min, t_max)
 }
 
@@ -149,10 +161,10 @@ fn intersect_terms<L: Lanes>(
     p: &FromPoint<L>,
     g: &TriGeom,
     pt: PointTri,
-    mask: L,
+    mask: L::Mask,
     t_min: L,
     t_max: L,
-) -> L {
+) -> L::Mask {
     let (e1, e2) = (g.e1(), g.e2());
     let (s, q, e2_dot_q) = (pt.s, pt.q, pt.e2_dot_q);
     let [dx, dy, dz] = p.d;
@@ -189,17 +201,17 @@ struct OccludedFrom<'a, L: Lanes, const CUT: bool, const PRE: bool> {
     terms: &'a [PointTri],
     t_min: L,
     t_max: L,
-    remaining: L,
-    blocked: L,
+    remaining: L::Mask,
+    blocked: L::Mask,
 }
 
 impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom<'_, L, CUT, PRE> {
     #[inline(always)]
-    fn live(&self) -> L {
+    fn live(&self) -> L::Mask {
         self.remaining
     }
     #[inline(always)]
-    fn enter(&self, ni: u32, node: &Node, live: L) -> L {
+    fn enter(&self, ni: u32, node: &Node, live: L::Mask) -> L::Mask {
         if PRE {
             box_hit_planes(
                 self.p,
@@ -213,7 +225,7 @@ impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom
         }
     }
     #[inline(always)]
-    fn leaf(&mut self, first: usize, count: usize, mask: L) {
+    fn leaf(&mut self, first: usize, count: usize, mask: L::Mask) {
         let mut mask = mask;
         // The leaf's records sliced once: one bounds check per leaf, not per triangle.
         let geom = &self.accel.tris.geom[first..first + count];
@@ -375,7 +387,7 @@ fn batch<L: Lanes, S: NodeStack, const CUT: bool, const MORE: bool, const PRE: b
                 t_min: L::load_block(&t_min_blocks[c]),
                 t_max,
                 remaining: p.active,
-                blocked: L::splat(0.0).gt(L::splat(1.0)), // all false
+                blocked: L::from_bitmask(0),
             };
             traverse(accel, root, &mut q, stack);
             q.blocked.bitmask()

@@ -2,9 +2,14 @@
 //! f32 vectors and [`F32x32`] (two 16-lane ones), so the packet width is a type parameter
 //! (the widths are measured against each other in PERF.md) rather than code written twice.
 //!
-//! Masks are lane vectors with all bits set (true) or clear (false), as `wide` produces them.
-//! Triangle ids travel in lanes as raw bits (`splat_bits`), so `select` moves them with the
-//! distances they belong to.
+//! Comparisons give a [`Lanes::Mask`], which [`LaneMask::select`] takes: lane vectors with all
+//! bits set (true) or clear (false), as `wide` makes them, except at 16 lanes with AVX-512,
+//! where a mask is the 16 bits of a mask register (`Mask16`; 32 lanes hold two masks of
+//! 16). A vector mask had to be converted to a mask register for every blend and test and
+//! back for every AND: the closest-hit kernel's 44 conversions and the shadow kernel's 380
+//! went to 0 and 8, and the seed room and the 1 M-triangle case render 3 % faster (PERF.md,
+//! session 18). Triangle ids travel in lanes as raw bits (`splat_bits`), so `select` moves
+//! them with the distances they belong to.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -53,12 +58,12 @@ pub trait Lanes:
     fn store(self, out: &mut [f32]);
     /// Writes the lanes' raw bits to `out[..N]`.
     fn store_bits(self, out: &mut [u32]);
-    fn lt(self, o: Self) -> Self;
-    fn le(self, o: Self) -> Self;
-    fn gt(self, o: Self) -> Self;
-    fn ge(self, o: Self) -> Self;
-    /// `if mask { a } else { b }` lane by lane (`self` is the mask).
-    fn select(self, a: Self, b: Self) -> Self;
+    /// One bool per lane: what the comparisons give and [`LaneMask::select`] takes.
+    type Mask: LaneMask<Self>;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn ge(self, o: Self) -> Self::Mask;
     /// Minimum and maximum without NaN handling (inputs are never NaN where used).
     fn min(self, o: Self) -> Self;
     fn max(self, o: Self) -> Self;
@@ -72,17 +77,27 @@ pub trait Lanes:
     fn flip_signs(self, sign: Self) -> Self;
     /// `self^n` lane by lane (self >= 0).
     fn powf(self, n: Self) -> Self;
+    /// Bit i set when lane i is negative (its sign bit).
+    fn sign_bits(self) -> u32;
+    /// The mask of the first `n` lanes.
+    fn first_lanes(n: usize) -> Self::Mask;
+    /// A mask with the lanes of bit `i` of `bits` set.
+    fn from_bitmask(bits: u32) -> Self::Mask;
+    /// The power of two of each lane's binary exponent (its sign, mantissa cleared):
+    /// 2^⌊log2 |x|⌋ for normal numbers, 0 for zero and subnormals.
+    fn exponent_power(self) -> Self;
+}
+
+/// A mask of the lanes of `L`.
+pub trait LaneMask<L>:
+    Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> + Send + Sync
+{
+    /// `if mask { a } else { b }` lane by lane (`self` is the mask).
+    fn select(self, a: L, b: L) -> L;
     /// Bit i set when lane i of the mask is true.
     fn bitmask(self) -> u32;
     fn any(self) -> bool;
     fn none(self) -> bool;
-    /// The mask of the first `n` lanes.
-    fn first_lanes(n: usize) -> Self;
-    /// A mask with the lanes of bit `i` of `bits` set.
-    fn from_bitmask(bits: u32) -> Self;
-    /// The power of two of each lane's binary exponent (its sign, mantissa cleared):
-    /// 2^⌊log2 |x|⌋ for normal numbers, 0 for zero and subnormals.
-    fn exponent_power(self) -> Self;
 }
 
 macro_rules! impl_lanes {
@@ -129,25 +144,22 @@ macro_rules! impl_lanes {
                     *o = v.to_bits();
                 }
             }
+            type Mask = <$t as MaskOps>::M;
             #[inline(always)]
-            fn lt(self, o: Self) -> Self {
-                self.simd_lt(o)
+            fn lt(self, o: Self) -> Self::Mask {
+                MaskOps::lt(self, o)
             }
             #[inline(always)]
-            fn le(self, o: Self) -> Self {
-                self.simd_le(o)
+            fn le(self, o: Self) -> Self::Mask {
+                MaskOps::le(self, o)
             }
             #[inline(always)]
-            fn gt(self, o: Self) -> Self {
-                self.simd_gt(o)
+            fn gt(self, o: Self) -> Self::Mask {
+                MaskOps::gt(self, o)
             }
             #[inline(always)]
-            fn ge(self, o: Self) -> Self {
-                self.simd_ge(o)
-            }
-            #[inline(always)]
-            fn select(self, a: Self, b: Self) -> Self {
-                SelectLanes::select_lanes(self, a, b)
+            fn ge(self, o: Self) -> Self::Mask {
+                MaskOps::ge(self, o)
             }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
@@ -182,6 +194,46 @@ macro_rules! impl_lanes {
                 self.pow_f32x(n)
             }
             #[inline(always)]
+            fn sign_bits(self) -> u32 {
+                self.to_bitmask()
+            }
+            #[inline(always)]
+            fn exponent_power(self) -> Self {
+                let bits: $u = wide::bytemuck::cast(self);
+                wide::bytemuck::cast(bits & <$u>::splat(0x7f80_0000))
+            }
+            #[inline(always)]
+            fn first_lanes(n: usize) -> Self::Mask {
+                <$t as MaskOps>::first_lanes(n)
+            }
+            #[inline(always)]
+            fn from_bitmask(bits: u32) -> Self::Mask {
+                <$t as MaskOps>::from_bitmask(bits)
+            }
+        }
+    };
+}
+
+/// Comparisons and masks per width ([`Lanes::Mask`]).
+pub trait MaskOps: Sized {
+    type M: LaneMask<Self>;
+    fn lt(self, o: Self) -> Self::M;
+    fn le(self, o: Self) -> Self::M;
+    fn gt(self, o: Self) -> Self::M;
+    fn ge(self, o: Self) -> Self::M;
+    fn first_lanes(n: usize) -> Self::M;
+    fn from_bitmask(bits: u32) -> Self::M;
+}
+
+/// Masks as lane vectors with all bits set (true) or clear (false), as `wide` makes them.
+macro_rules! vector_masks {
+    ($t:ty, $u:ty, $n:expr) => {
+        impl LaneMask<$t> for $t {
+            #[inline(always)]
+            fn select(self, a: Self, b: Self) -> Self {
+                self.bitselect(a, b)
+            }
+            #[inline(always)]
             fn bitmask(self) -> u32 {
                 self.to_bitmask()
             }
@@ -193,10 +245,24 @@ macro_rules! impl_lanes {
             fn none(self) -> bool {
                 <$t>::none(self)
             }
+        }
+        impl MaskOps for $t {
+            type M = $t;
             #[inline(always)]
-            fn exponent_power(self) -> Self {
-                let bits: $u = wide::bytemuck::cast(self);
-                wide::bytemuck::cast(bits & <$u>::splat(0x7f80_0000))
+            fn lt(self, o: Self) -> Self {
+                self.simd_lt(o)
+            }
+            #[inline(always)]
+            fn le(self, o: Self) -> Self {
+                self.simd_le(o)
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> Self {
+                self.simd_gt(o)
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> Self {
+                self.simd_ge(o)
             }
             #[inline(always)]
             fn first_lanes(n: usize) -> Self {
@@ -235,6 +301,96 @@ macro_rules! impl_lanes {
     };
 }
 
+vector_masks!(f32x4, u32x4, 4);
+vector_masks!(f32x8, u32x8, 8);
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+vector_masks!(f32x16, u32x16, 16);
+
+/// With AVX-512, a 16-lane mask is the 16 bits of a mask register: comparisons write it and
+/// blends read it directly, where a vector mask would be converted each way.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mask16(u16);
+
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+mod mask16 {
+    use super::*;
+    use core::arch::x86_64::{_CMP_GE_OQ, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ};
+    use safe_arch::{blend_varying_m512, cmp_op_mask_f32, m512};
+
+    impl BitAnd for Mask16 {
+        type Output = Self;
+        #[inline(always)]
+        fn bitand(self, o: Self) -> Self {
+            Mask16(self.0 & o.0)
+        }
+    }
+    impl BitOr for Mask16 {
+        type Output = Self;
+        #[inline(always)]
+        fn bitor(self, o: Self) -> Self {
+            Mask16(self.0 | o.0)
+        }
+    }
+    impl Not for Mask16 {
+        type Output = Self;
+        #[inline(always)]
+        fn not(self) -> Self {
+            Mask16(!self.0)
+        }
+    }
+    impl LaneMask<f32x16> for Mask16 {
+        #[inline(always)]
+        fn select(self, a: f32x16, b: f32x16) -> f32x16 {
+            f32x16::from(blend_varying_m512(m512(b.into()), m512(a.into()), self.0).0)
+        }
+        #[inline(always)]
+        fn bitmask(self) -> u32 {
+            self.0 as u32
+        }
+        #[inline(always)]
+        fn any(self) -> bool {
+            self.0 != 0
+        }
+        #[inline(always)]
+        fn none(self) -> bool {
+            self.0 == 0
+        }
+    }
+    #[inline(always)]
+    fn cmp<const OP: i32>(a: f32x16, b: f32x16) -> Mask16 {
+        Mask16(cmp_op_mask_f32::<OP>(m512(a.into()), m512(b.into())))
+    }
+    impl MaskOps for f32x16 {
+        type M = Mask16;
+        // The ordered, quiet predicates `wide` compares with: false where a lane is NaN.
+        #[inline(always)]
+        fn lt(self, o: Self) -> Mask16 {
+            cmp::<_CMP_LT_OQ>(self, o)
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> Mask16 {
+            cmp::<_CMP_LE_OQ>(self, o)
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> Mask16 {
+            cmp::<_CMP_GT_OQ>(self, o)
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> Mask16 {
+            cmp::<_CMP_GE_OQ>(self, o)
+        }
+        #[inline(always)]
+        fn first_lanes(n: usize) -> Mask16 {
+            Mask16(if n >= 16 { u16::MAX } else { (1u16 << n) - 1 })
+        }
+        #[inline(always)]
+        fn from_bitmask(bits: u32) -> Mask16 {
+            Mask16(bits as u16)
+        }
+    }
+}
+
 /// A packet's shadow answers (one byte per lane, 0 or 1, as the traversals write them) as a
 /// mask, lane i at bit i: eight bytes at a time, each byte's bit moved to bit 56 + i of one
 /// product (byte i times 2^(56 − 7i); every other term lands above bit 63 or below bit 56,
@@ -250,43 +406,6 @@ pub(crate) fn answer_bits(answers: &[u8]) -> u32 {
         bits |= ((spread.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
     }
     bits
-}
-
-/// `Lanes::select` per width: a bit select (and, and-not, or), except with AVX-512, where a
-/// blend under the mask's sign bits lets LLVM keep a comparison's result in a mask register
-/// (a bit select needs it as a vector: a conversion each way). The two agree on masks, whose
-/// lanes are all ones or all zeros.
-trait SelectLanes: Sized {
-    fn select_lanes(self, a: Self, b: Self) -> Self;
-}
-impl SelectLanes for f32x4 {
-    #[inline(always)]
-    fn select_lanes(self, a: Self, b: Self) -> Self {
-        self.bitselect(a, b)
-    }
-}
-impl SelectLanes for f32x8 {
-    #[inline(always)]
-    fn select_lanes(self, a: Self, b: Self) -> Self {
-        self.bitselect(a, b)
-    }
-}
-impl SelectLanes for f32x16 {
-    #[inline(always)]
-    fn select_lanes(self, a: Self, b: Self) -> Self {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
-        {
-            let k = self.to_bitmask() as u16;
-            let blend = safe_arch::blend_varying_m512(
-                safe_arch::m512(b.into()),
-                safe_arch::m512(a.into()),
-                k,
-            );
-            f32x16::from(blend.0)
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
-        self.bitselect(a, b)
-    }
 }
 
 /// `powf_simd` under one name for both widths.
@@ -356,6 +475,54 @@ impl Not for F32x32 {
     }
 }
 
+/// The mask of an [`F32x32`]: the masks of its halves.
+#[derive(Clone, Copy, Debug)]
+pub struct MaskPair(<f32x16 as Lanes>::Mask, <f32x16 as Lanes>::Mask);
+
+impl BitAnd for MaskPair {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        MaskPair(self.0 & o.0, self.1 & o.1)
+    }
+}
+impl BitOr for MaskPair {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        MaskPair(self.0 | o.0, self.1 | o.1)
+    }
+}
+impl Not for MaskPair {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        MaskPair(!self.0, !self.1)
+    }
+}
+impl LaneMask<F32x32> for MaskPair {
+    #[inline(always)]
+    fn select(self, a: F32x32, b: F32x32) -> F32x32 {
+        F32x32(
+            LaneMask::select(self.0, a.0, b.0),
+            LaneMask::select(self.1, a.1, b.1),
+        )
+    }
+    #[inline(always)]
+    fn bitmask(self) -> u32 {
+        LaneMask::bitmask(self.0) | LaneMask::bitmask(self.1) << 16
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        // The halves' bits joined as integers: with AVX-512, two mask registers.
+        self.bitmask() != 0
+    }
+    #[inline(always)]
+    fn none(self) -> bool {
+        self.bitmask() == 0
+    }
+}
+
 /// `F32x32(a.f(b), ...)` for the 16-lane [`Lanes`] method `f` of one or two more arguments.
 macro_rules! halves {
     ($f:ident, $s:ident) => {
@@ -415,25 +582,22 @@ impl Lanes for F32x32 {
         self.0.store_bits(lo);
         self.1.store_bits(hi);
     }
+    type Mask = MaskPair;
     #[inline(always)]
-    fn lt(self, o: Self) -> Self {
-        halves!(lt, self, o)
+    fn lt(self, o: Self) -> MaskPair {
+        MaskPair(Lanes::lt(self.0, o.0), Lanes::lt(self.1, o.1))
     }
     #[inline(always)]
-    fn le(self, o: Self) -> Self {
-        halves!(le, self, o)
+    fn le(self, o: Self) -> MaskPair {
+        MaskPair(Lanes::le(self.0, o.0), Lanes::le(self.1, o.1))
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> Self {
-        halves!(gt, self, o)
+    fn gt(self, o: Self) -> MaskPair {
+        MaskPair(Lanes::gt(self.0, o.0), Lanes::gt(self.1, o.1))
     }
     #[inline(always)]
-    fn ge(self, o: Self) -> Self {
-        halves!(ge, self, o)
-    }
-    #[inline(always)]
-    fn select(self, a: Self, b: Self) -> Self {
-        halves!(select, self, a, b)
+    fn ge(self, o: Self) -> MaskPair {
+        MaskPair(Lanes::ge(self.0, o.0), Lanes::ge(self.1, o.1))
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
@@ -468,31 +632,21 @@ impl Lanes for F32x32 {
         halves!(powf, self, n)
     }
     #[inline(always)]
-    fn bitmask(self) -> u32 {
-        self.0.bitmask() | self.1.bitmask() << 16
+    fn sign_bits(self) -> u32 {
+        Lanes::sign_bits(self.0) | Lanes::sign_bits(self.1) << 16
     }
     #[inline(always)]
-    fn any(self) -> bool {
-        // The halves' sign bits joined as integers: with AVX-512, two mask registers (an OR
-        // of the vectors would first turn both comparisons' masks into vectors).
-        self.bitmask() != 0
-    }
-    #[inline(always)]
-    fn none(self) -> bool {
-        self.bitmask() == 0
-    }
-    #[inline(always)]
-    fn first_lanes(n: usize) -> Self {
-        F32x32(
-            f32x16::first_lanes(n),
-            f32x16::first_lanes(n.saturating_sub(16)),
+    fn first_lanes(n: usize) -> MaskPair {
+        MaskPair(
+            <f32x16 as Lanes>::first_lanes(n),
+            <f32x16 as Lanes>::first_lanes(n.saturating_sub(16)),
         )
     }
     #[inline(always)]
-    fn from_bitmask(bits: u32) -> Self {
-        F32x32(
-            f32x16::from_bitmask(bits & 0xffff),
-            f32x16::from_bitmask(bits >> 16),
+    fn from_bitmask(bits: u32) -> MaskPair {
+        MaskPair(
+            <f32x16 as Lanes>::from_bitmask(bits & 0xffff),
+            <f32x16 as Lanes>::from_bitmask(bits >> 16),
         )
     }
     #[inline(always)]

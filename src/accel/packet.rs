@@ -15,7 +15,7 @@
 //! [`intersect`]), so rays cannot slip between triangles that share an edge.
 
 use super::cutout::Cutouts;
-use super::lanes::{Lanes, arr3};
+use super::lanes::{LaneMask, Lanes, arr3};
 use super::soa::TriGeom;
 use super::{Accel, HitSoa, NO_HIT, Node, RaySoa, TriangleSoa};
 
@@ -54,7 +54,7 @@ pub struct Packet<L: Lanes> {
     pub o: [L; 3],
     pub d: [L; 3],
     pub inv_d: [L; 3],
-    pub active: L,
+    pub active: L::Mask,
     /// The first active lane's [`direction_signs`], which order a node's children.
     positive: u32,
 }
@@ -107,15 +107,20 @@ pub fn intersect<L: Lanes>(
     p: &Packet<L>,
     tris: &TriangleSoa,
     i: usize,
-    mask: L,
+    mask: L::Mask,
     t_limit: L,
-) -> (L, L) {
+) -> (L::Mask, L) {
     intersect_geom(p, &tris.geom[i], mask, t_limit)
 }
 
 /// [`intersect`] of the triangle record `g`.
 #[inline(always)]
-pub fn intersect_geom<L: Lanes>(p: &Packet<L>, g: &TriGeom, mask: L, t_limit: L) -> (L, L) {
+pub fn intersect_geom<L: Lanes>(
+    p: &Packet<L>,
+    g: &TriGeom,
+    mask: L::Mask,
+    t_limit: L,
+) -> (L::Mask, L) {
     let e1 = arr3(|k| L::splat(g.e1[k]));
     let e2 = arr3(|k| L::splat(g.e2[k]));
     let v0 = arr3(|k| L::splat(g.v0[k]));
@@ -230,7 +235,7 @@ impl NodeStack for Vec<u32> {
 /// The lanes of `active` whose ray enters `node`'s box before `t_far` (a mask: the entry
 /// distance itself is not needed, and returning it cost a select and a compare per visit).
 #[inline(always)]
-fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
+fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L::Mask) -> L::Mask {
     let mut t_min = L::splat(0.0);
     let mut t_max = t_far;
     for k in 0..3 {
@@ -246,12 +251,12 @@ fn box_hit<L: Lanes>(p: &Packet<L>, node: &Node, t_far: L, active: L) -> L {
 /// queries here and the common-origin occlusion query of `from_point` share [`traverse`].
 pub(crate) trait PacketQuery<L: Lanes> {
     /// Lanes still looking for a hit.
-    fn live(&self) -> L;
+    fn live(&self) -> L::Mask;
     /// The lanes of `live` whose ray enters `node`'s box (node `ni` of the tree) within their
     /// current range.
-    fn enter(&self, ni: u32, node: &Node, live: L) -> L;
+    fn enter(&self, ni: u32, node: &Node, live: L::Mask) -> L::Mask;
     /// Tests triangles `first..first + count` against the lanes of `mask`.
-    fn leaf(&mut self, first: usize, count: usize, mask: L);
+    fn leaf(&mut self, first: usize, count: usize, mask: L::Mask);
     /// Whether a node's first child is visited first when the children split along `axis`.
     fn first_child_first(&self, axis: u8) -> bool;
     /// Whether the query is answered for every lane (the traversal stops).
@@ -327,15 +332,15 @@ struct Closest<'a, L: Lanes, const CUT: bool> {
 
 impl<L: Lanes, const CUT: bool> PacketQuery<L> for Closest<'_, L, CUT> {
     #[inline(always)]
-    fn live(&self) -> L {
+    fn live(&self) -> L::Mask {
         self.p.active
     }
     #[inline(always)]
-    fn enter(&self, _ni: u32, node: &Node, live: L) -> L {
+    fn enter(&self, _ni: u32, node: &Node, live: L::Mask) -> L::Mask {
         box_hit(self.p, node, self.t_best, live)
     }
     #[inline(always)]
-    fn leaf(&mut self, first: usize, count: usize, mask: L) {
+    fn leaf(&mut self, first: usize, count: usize, mask: L::Mask) {
         // The leaf's records sliced once: one bounds check per leaf, not per triangle.
         for (i, g) in (first..).zip(&self.tris.geom[first..first + count]) {
             let (mut hit, t) = intersect_geom(self.p, g, mask, self.t_best);
@@ -368,21 +373,21 @@ struct Occluded<'a, L: Lanes, const CUT: bool> {
     tris: &'a TriangleSoa,
     cut: Option<&'a Cutouts>,
     t_max: L,
-    remaining: L,
-    blocked: L,
+    remaining: L::Mask,
+    blocked: L::Mask,
 }
 
 impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
     #[inline(always)]
-    fn live(&self) -> L {
+    fn live(&self) -> L::Mask {
         self.remaining
     }
     #[inline(always)]
-    fn enter(&self, _ni: u32, node: &Node, live: L) -> L {
+    fn enter(&self, _ni: u32, node: &Node, live: L::Mask) -> L::Mask {
         box_hit(self.p, node, self.t_max, live)
     }
     #[inline(always)]
-    fn leaf(&mut self, first: usize, count: usize, mask: L) {
+    fn leaf(&mut self, first: usize, count: usize, mask: L::Mask) {
         let mut mask = mask;
         for (i, g) in (first..).zip(&self.tris.geom[first..first + count]) {
             let (mut hit, _) = intersect_geom(self.p, g, mask, self.t_max);

@@ -9,7 +9,7 @@ use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
 use super::prepare::Prepared;
 use super::sampled::EMITTER_HIT;
 use crate::accel::lanes::{MAX_LANES, answer_bits, arr3};
-use crate::accel::{Lanes, NO_HIT};
+use crate::accel::{LaneMask, Lanes, NO_HIT};
 use crate::render::offset::offset_distance_lanes;
 use crate::render::path;
 use crate::scene::MaterialKind;
@@ -359,7 +359,7 @@ fn barycentric_lanes<L: Lanes>(
     gs: &[[f32; MAX_LANES]; ATTR_ROWS],
     o: [L; 3],
     d: [L; 3],
-    mask: L,
+    mask: L::Mask,
 ) -> [L; 3] {
     let row = |r: usize| arr3(|k| L::load(&gs[r + k]));
     let (v0, e1, e2) = (row(ATTR_V0), row(ATTR_V0 + 3), row(ATTR_V0 + 6));
@@ -398,7 +398,7 @@ fn texture_lanes<L: Lanes>(
     prep: &Prepared,
     gs: &[[f32; MAX_LANES]; ATTR_ROWS],
     b: [L; 3],
-    textured: L,
+    textured: L::Mask,
     lanes: usize,
     lane_material: &[u32; MAX_LANES],
     gt: &mut [[f32; MAX_LANES]; 9],
