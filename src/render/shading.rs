@@ -4,6 +4,8 @@
 
 use glam::{DVec3, Vec3};
 
+use crate::accel::lanes::{LaneMask, Lanes, arr3};
+
 /// Mirror direction of `d` about unit normal `n`.
 pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
     d - n * (2.0 * d.dot(n))
@@ -140,9 +142,40 @@ pub fn refract_f32(d: Vec3, n: Vec3, n1: f32, n2: f32) -> (f32, Option<Vec3>) {
     (f, Some(t.normalize()))
 }
 
+/// [`refract_f32`] for a packet's lanes at once, by the same operations in the same order
+/// (products and sums, no fused multiply-add; Rust's `clamp`; glam's `dot` and `normalize`),
+/// so every lane's bits are the scalar ones. Per lane: `d`, `n` (unit, facing the ray) and the
+/// indices `n1`, `n2`; returns the reflectance, the mask of lanes with a refracted ray (not
+/// under total internal reflection) and that direction.
+#[inline(always)]
+pub fn refract_lanes<L: Lanes>(d: [L; 3], n: [L; 3], n1: L, n2: L) -> (L, L::Mask, [L; 3]) {
+    let (zero, one) = (L::splat(0.0), L::splat(1.0));
+    let clamp01 = |x: L| {
+        let low = x.lt(zero).select(zero, x);
+        low.gt(one).select(one, low)
+    };
+    let same = n1.ge(n2) & n1.le(n2);
+    let cos_i = clamp01(-(d[0] * n[0] + d[1] * n[1] + d[2] * n[2]));
+    let eta = n1 / n2;
+    let sin2_t = eta * eta * (one - cos_i * cos_i);
+    let total = sin2_t.ge(one);
+    let cos_t = (one - sin2_t).sqrt();
+    let rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
+    let rp = (n1 * cos_t - n2 * cos_i) / (n1 * cos_t + n2 * cos_i);
+    let f = L::splat(0.5) * (rs * rs + rp * rp);
+    let f = f.abs().lt(L::splat(f32::INFINITY)).select(clamp01(f), one);
+    let k = eta * cos_i - cos_t;
+    let t = arr3(|a| d[a] * eta + n[a] * k);
+    let recip = one / (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+    let t = arr3(|a| same.select(d[a], t[a] * recip));
+    let reflectance = same.select(zero, total.select(one, f));
+    (reflectance, same | !total, t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::lanes::MAX_LANES;
 
     #[test]
     fn smooth_normals_never_send_a_ray_to_the_wrong_side() {
@@ -237,5 +270,67 @@ mod tests {
         let same = refract(d, DVec3::Z, 1.0, 1.0);
         assert_eq!(same.reflectance, 0.0);
         assert!((same.transmitted.unwrap() - d).length() < 1e-12);
+    }
+
+    /// The packet Fresnel is the scalar one to the bit, at 16 and 32 lanes: both sides of
+    /// glass (1.5 and 1/1.5), equal indices, grazing and head-on rays, total internal
+    /// reflection.
+    #[test]
+    fn refract_lanes_are_the_scalar_ones() {
+        fn check<L: Lanes>() {
+            let mut x = 0x9e37_79b9_7f4a_7c15u64;
+            let mut next = || {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+            };
+            for round in 0..400 {
+                let mut rows = [[0.0f32; MAX_LANES]; 8];
+                for lane in 0..L::N {
+                    let n = Vec3::new(next(), next(), next()).normalize_or(Vec3::Z);
+                    let mut d = Vec3::new(next(), next(), next()).normalize_or(-Vec3::Z);
+                    if d.dot(n) > 0.0 {
+                        d = -d;
+                    }
+                    if round % 7 == 0 {
+                        d = -n;
+                    }
+                    let (n1, n2) = match (round + lane) % 4 {
+                        0 => (1.0, 1.5),
+                        1 => (1.5, 1.0),
+                        2 => (1.33, 1.33),
+                        _ => (1.0, 2.4),
+                    };
+                    let v = [d.x, d.y, d.z, n.x, n.y, n.z, n1, n2];
+                    for (row, v) in rows.iter_mut().zip(v) {
+                        row[lane] = v;
+                    }
+                }
+                let row = |r: usize| L::load(&rows[r]);
+                let (f, refracted, t) =
+                    refract_lanes::<L>(arr3(row), arr3(|k| row(3 + k)), row(6), row(7));
+                let mut out = [[0.0f32; MAX_LANES]; 4];
+                f.store(&mut out[0]);
+                for k in 0..3 {
+                    t[k].store(&mut out[1 + k]);
+                }
+                for lane in 0..L::N {
+                    let at =
+                        |r: usize| Vec3::new(rows[r][lane], rows[r + 1][lane], rows[r + 2][lane]);
+                    let (want_f, want_t) = refract_f32(at(0), at(3), rows[6][lane], rows[7][lane]);
+                    assert_eq!(out[0][lane].to_bits(), want_f.to_bits(), "lane {lane}");
+                    assert_eq!(refracted.bitmask() >> lane & 1 == 1, want_t.is_some());
+                    if let Some(want_t) = want_t {
+                        for k in 0..3 {
+                            assert_eq!(out[1 + k][lane].to_bits(), want_t[k].to_bits());
+                        }
+                    }
+                }
+            }
+        }
+        check::<wide::f32x8>();
+        check::<wide::f32x16>();
+        check::<crate::accel::lanes::F32x32>();
     }
 }

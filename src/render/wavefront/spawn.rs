@@ -8,11 +8,11 @@ use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
 use super::prepare::{Prepared, refraction_indices};
 use super::sampled::pixel_key;
 use crate::accel::lanes::{MAX_LANES, arr3};
-use crate::accel::{Lanes, RaySlices};
+use crate::accel::{LaneMask, Lanes, RaySlices};
 use crate::render::RayCounts;
 use crate::render::effects::{SpecularLobe, diffuse_child, glossy_direction};
 use crate::render::sampling::{child_key, slot};
-use crate::render::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32};
+use crate::render::shading::{fresnel_normal_f32, mirror_normal_f32, refract_f32, refract_lanes};
 use crate::scene::MaterialKind;
 
 /// Reorders the first `len` rays of `batch` by the octant of their direction (a stable
@@ -190,7 +190,8 @@ impl<'a> WhittedChildren<'a> {
 /// left in `sf.reflecting`, so walls and floors cost nothing here), and the mirror directions
 /// and both offset origins are computed a packet at a time in SIMD, by the same operations in
 /// the same order as [`spawn_whitted_as`] (products and sums, no fused multiply-add: the same
-/// bits). Glass keeps the scalar Fresnel; children come out in the same order as there.
+/// bits), and so are the Fresnel events of glass and Fresnel mirrors (`refract_lanes`);
+/// children come out in the same order as there.
 #[inline(never)]
 fn spawn_whitted_flat<L: Lanes>(
     prep: &Prepared,
@@ -214,6 +215,10 @@ fn spawn_whitted_flat<L: Lanes>(
     );
     // Per lane of the packet: mirror direction, origin in front of the surface, behind it.
     let mut out = [[0.0f32; MAX_LANES]; 9];
+    // Per lane of the packet: a Fresnel event's indices n1, n2; its reflectance and refracted
+    // direction.
+    let mut ior = [[1.0f32; MAX_LANES]; 2];
+    let mut split = [[0.0f32; MAX_LANES]; 4];
     for c in 0..packets {
         let mut bits = reflecting[c];
         if bits == 0 {
@@ -233,6 +238,29 @@ fn spawn_whitted_flat<L: Lanes>(
             (p[a] + along).store(&mut out[3 + a]);
             (p[a] - along).store(&mut out[6 + a]);
         }
+        // Fresnel lanes (Fresnel mirrors, glass): their indices, then reflectance and
+        // refracted direction a packet at a time (`refract_lanes`: refract_f32's bits).
+        let mut fresnel = 0u32;
+        let mut b = bits;
+        while b != 0 {
+            let lane = b.trailing_zeros() as usize;
+            b &= b - 1;
+            let m = &materials[s_info[c * L::N + lane].material as usize];
+            if matches!(m.kind, MaterialKind::FresnelMirror | MaterialKind::Glass) {
+                let (n1, n2) = refraction_indices(sf.entering_lane(c, lane), m.ni);
+                (ior[0][lane], ior[1][lane]) = (n1, n2);
+                fresnel |= 1 << lane;
+            }
+        }
+        let mut refracted = 0;
+        if fresnel != 0 {
+            let (f, r, t) = refract_lanes(d, n, L::load(&ior[0]), L::load(&ior[1]));
+            f.store(&mut split[0]);
+            for a in 0..3 {
+                t[a].store(&mut split[1 + a]);
+            }
+            refracted = r.bitmask();
+        }
         let at = |row: usize, lane: usize| {
             Vec3::new(out[row][lane], out[row + 1][lane], out[row + 2][lane])
         };
@@ -251,10 +279,9 @@ fn spawn_whitted_flat<L: Lanes>(
                     }
                 }
                 MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                    let (n1, n2) = refraction_indices(sf.entering_lane(c, lane), m.ni);
-                    let dj = Vec3::new(sf.d[0][j], sf.d[1][j], sf.d[2][j]);
-                    let nj = Vec3::new(sf.n[0][j], sf.n[1][j], sf.n[2][j]);
-                    let (reflectance, transmitted) = refract_f32(dj, nj, n1, n2);
+                    let reflectance = split[0][lane];
+                    let transmitted = (refracted >> lane & 1 != 0)
+                        .then(|| Vec3::new(split[1][lane], split[2][lane], split[3][lane]));
                     let rw = si.weight * reflectance;
                     if reflectance > 0.0 && children.keeps(rw) {
                         children.push_reflection(front, r, si.pixel, rw);
