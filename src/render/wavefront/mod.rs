@@ -316,13 +316,14 @@ pub(super) fn camera_batch<L: Lanes>(
     let mut k = 0;
     {
         let mut rays = sc.current.rays.slices();
-        // Camera rays in blocks of one packet: 2 x 2, 4 x 2 or 4 x 4 pixels, directions
+        // Camera rays in blocks of one packet: 2 x 2, 4 x 2, 4 x 4 or 8 x 4 pixels, directions
         // computed a block at a time in f32 lanes (the reference computes the same
         // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
         let (bw, bh) = match L::N {
             4 => (2, 2),
             8 => (4, 2),
-            _ => (4, 4),
+            16 => (4, 4),
+            _ => (8, 4),
         };
         let (right, up, forward) = scene.camera.frame();
         let tan = scene.camera.tan_half_fov();
@@ -366,6 +367,15 @@ pub(super) fn camera_batch<L: Lanes>(
                 });
                 let inv =
                     L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                if c == L::N {
+                    // A whole block: every row written a packet at a time.
+                    for a in 0..3 {
+                        (d[a] * inv).store(&mut rays.d[a][start..]);
+                        L::splat(eye[a]).store(&mut rays.o[a][start..]);
+                    }
+                    L::splat(f32::INFINITY).store(&mut rays.t_max[start..]);
+                    continue;
+                }
                 let mut lanes = [[0.0f32; MAX_LANES]; 3];
                 for a in 0..3 {
                     (d[a] * inv).store(&mut lanes[a]);
