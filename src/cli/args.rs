@@ -238,7 +238,7 @@ impl SettingsArgs {
 #[derive(clap::Args)]
 pub struct PacketArgs {
     /// Packet engine: rays per packet (SIMD lanes). The default depends on the build and the
-    /// scene: 32 with AVX-512 for scenes of at most 131,072 triangles, else 16 with AVX2 or
+    /// scene: 32 with AVX-512 for scenes of at most 524,288 triangles, else 16 with AVX2 or
     /// AVX-512, else 8.
     #[arg(long, value_enum)]
     pub lanes: Option<LanesArg>,

@@ -73,16 +73,17 @@ impl Default for PacketWidth {
 
 /// Scenes of at most this many triangles get 32 lanes by default where the build has
 /// AVX-512 ([`PacketWidth::for_triangles`]).
-pub const WIDE_PACKET_SCENE: usize = 1 << 17;
+pub const WIDE_PACKET_SCENE: usize = 1 << 19;
 
 impl PacketWidth {
     /// The default width for a scene of `triangles` triangles: 32 lanes (two AVX-512
     /// registers) for scenes of at most [`WIDE_PACKET_SCENE`] triangles where the build has
-    /// AVX-512, else [`PacketWidth::default`]. On a Zen 5, 32 lanes rendered the seed room in
-    /// 0.96 of the time of 16, the Cornell box, glossy room and small meshes in 0.91-0.98,
-    /// a 100 k-triangle sphere in the room level (0.99), and 300 k and 1 M triangles level
-    /// and 1.04 (PERF.md, session 18): a larger packet shares each node and triangle test
-    /// between more rays, until the mesh no longer fits in the caches.
+    /// AVX-512, else [`PacketWidth::default`]. On a Zen 5 (PERF.md, session 18), 32 lanes
+    /// rendered the seed room in 0.96-0.97 of the time of 16 lanes, the Cornell box, glossy
+    /// room and small meshes in 0.91-0.98, spheres of 100 k, 300 k and 500 k triangles in the
+    /// room in 0.96, 0.99 and 0.99, and the 1 M-triangle sphere in 1.02: a larger packet
+    /// shares each node and triangle test between more rays, until the mesh no longer fits in
+    /// the caches.
     pub fn for_triangles(triangles: usize) -> Self {
         if cfg!(target_feature = "avx512f") && triangles <= WIDE_PACKET_SCENE {
             PacketWidth::ThirtyTwo
