@@ -239,14 +239,24 @@ fn write_format(
                 Some(b) => std::borrow::Cow::Borrowed(b),
                 None => std::borrow::Cow::Owned(image.to_srgb8()),
             };
-            image::codecs::png::PngEncoder::new(&mut out)
-                .write_image(
-                    &bytes,
-                    image.width,
-                    image.height,
-                    image::ExtendedColorType::Rgb8,
-                )
-                .map_err(|e| err(&e))?;
+            use image::codecs::png::{CompressionType, FilterType};
+            // Paeth on every row, not the adaptive choice among all five filters per row: at
+            // 1080², the seed room's PNG is written in 4.6 ms instead of 5.5 (0.3 % smaller),
+            // the Cornell box's and the 1 M case's 0.3-0.4 ms faster (within 0.4 % in size), a
+            // textured room's 0.6 ms faster and 3 % larger (PERF.md, session 18).
+            let filter = FilterType::Paeth;
+            image::codecs::png::PngEncoder::new_with_quality(
+                &mut out,
+                CompressionType::Fast,
+                filter,
+            )
+            .write_image(
+                &bytes,
+                image.width,
+                image.height,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| err(&e))?;
         }
         OutputFormat::Exr => {
             // The encoder reads the film's own bytes: no copy of a float image that may be
