@@ -77,8 +77,6 @@ pub trait Lanes:
     fn flip_signs(self, sign: Self) -> Self;
     /// `self^n` lane by lane (self >= 0).
     fn powf(self, n: Self) -> Self;
-    /// Bit i set when lane i is negative (its sign bit).
-    fn sign_bits(self) -> u32;
     /// The mask of the first `n` lanes.
     fn first_lanes(n: usize) -> Self::Mask;
     /// A mask with the lanes of bit `i` of `bits` set.
@@ -192,10 +190,6 @@ macro_rules! impl_lanes {
             #[inline(always)]
             fn powf(self, n: Self) -> Self {
                 self.pow_f32x(n)
-            }
-            #[inline(always)]
-            fn sign_bits(self) -> u32 {
-                self.to_bitmask()
             }
             #[inline(always)]
             fn exponent_power(self) -> Self {
@@ -523,6 +517,18 @@ impl LaneMask<F32x32> for MaskPair {
     }
 }
 
+/// The comparisons of [`F32x32`]: each half's, into a [`MaskPair`].
+macro_rules! compare_halves {
+    ($($f:ident),*) => {
+        $(
+            #[inline(always)]
+            fn $f(self, o: Self) -> MaskPair {
+                MaskPair(Lanes::$f(self.0, o.0), Lanes::$f(self.1, o.1))
+            }
+        )*
+    };
+}
+
 /// `F32x32(a.f(b), ...)` for the 16-lane [`Lanes`] method `f` of one or two more arguments.
 macro_rules! halves {
     ($f:ident, $s:ident) => {
@@ -583,22 +589,7 @@ impl Lanes for F32x32 {
         self.1.store_bits(hi);
     }
     type Mask = MaskPair;
-    #[inline(always)]
-    fn lt(self, o: Self) -> MaskPair {
-        MaskPair(Lanes::lt(self.0, o.0), Lanes::lt(self.1, o.1))
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> MaskPair {
-        MaskPair(Lanes::le(self.0, o.0), Lanes::le(self.1, o.1))
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> MaskPair {
-        MaskPair(Lanes::gt(self.0, o.0), Lanes::gt(self.1, o.1))
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> MaskPair {
-        MaskPair(Lanes::ge(self.0, o.0), Lanes::ge(self.1, o.1))
-    }
+    compare_halves!(lt, le, gt, ge);
     #[inline(always)]
     fn min(self, o: Self) -> Self {
         halves!(min, self, o)
@@ -630,10 +621,6 @@ impl Lanes for F32x32 {
     #[inline(always)]
     fn powf(self, n: Self) -> Self {
         halves!(powf, self, n)
-    }
-    #[inline(always)]
-    fn sign_bits(self) -> u32 {
-        Lanes::sign_bits(self.0) | Lanes::sign_bits(self.1) << 16
     }
     #[inline(always)]
     fn first_lanes(n: usize) -> MaskPair {
