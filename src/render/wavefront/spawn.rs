@@ -178,6 +178,22 @@ impl<'a> WhittedChildren<'a> {
         self.reflection += 1;
     }
 
+    /// A whole packet's reflections, lane `i` the `i`-th child: directions and origins from
+    /// rows 0-2 and 3-5 of `out` (as `spawn_whitted_flat` fills them), `info` per lane. The
+    /// caller checks that there is room for `L::N` children.
+    #[inline(always)]
+    fn push_reflection_packet<L: Lanes>(&mut self, out: &[[f32; MAX_LANES]; 9], info: &[RayInfo]) {
+        let at = self.len;
+        for a in 0..3 {
+            L::load(&out[a]).store(&mut self.rays.d[a][at..]);
+            L::load(&out[3 + a]).store(&mut self.rays.o[a][at..]);
+        }
+        L::splat(f32::INFINITY).store(&mut self.rays.t_max[at..]);
+        self.info[at..at + L::N].copy_from_slice(&info[..L::N]);
+        self.len += L::N;
+        self.reflection += L::N as u64;
+    }
+
     #[inline(always)]
     fn push_refraction(&mut self, o: Vec3, d: Vec3, pixel: u32, weight: Vec3) {
         self.push(o, d, pixel, weight);
@@ -219,6 +235,7 @@ fn spawn_whitted_flat<L: Lanes>(
     // direction.
     let mut ior = [[1.0f32; MAX_LANES]; 2];
     let mut split = [[0.0f32; MAX_LANES]; 4];
+    let mut packet_info = [RayInfo::default(); MAX_LANES];
     for c in 0..packets {
         let mut bits = reflecting[c];
         if bits == 0 {
@@ -260,6 +277,28 @@ fn spawn_whitted_flat<L: Lanes>(
                 t[a].store(&mut split[1 + a]);
             }
             refracted = r.bitmask();
+        }
+        // A packet of mirror lanes only, every child kept (most packets on the seed room's
+        // two mirrors): its children written a packet at a time, in the lane order the loop
+        // below would write them.
+        if fresnel == 0
+            && bits == u32::MAX >> (32 - L::N)
+            && children.len + L::N <= children.info.len()
+        {
+            let mut kept = true;
+            for (lane, child) in packet_info[..L::N].iter_mut().enumerate() {
+                let si = &s_info[c * L::N + lane];
+                let cw = si.weight * materials[si.material as usize].ks;
+                kept &= children.keeps(cw);
+                *child = RayInfo {
+                    pixel: si.pixel,
+                    weight: cw,
+                };
+            }
+            if kept {
+                children.push_reflection_packet::<L>(&out, &packet_info);
+                continue;
+            }
         }
         let at = |row: usize, lane: usize| {
             Vec3::new(out[row][lane], out[row + 1][lane], out[row + 2][lane])
