@@ -2,14 +2,14 @@
 //! f32 vectors and [`F32x32`] (two 16-lane ones), so the packet width is a type parameter
 //! (the widths are measured against each other in PERF.md) rather than code written twice.
 //!
-//! Comparisons give a [`Lanes::Mask`], which [`LaneMask::select`] takes: lane vectors with all
-//! bits set (true) or clear (false), as `wide` makes them, except at 16 lanes with AVX-512,
-//! where a mask is the 16 bits of a mask register (`Mask16`; 32 lanes hold two masks of
-//! 16). A vector mask had to be converted to a mask register for every blend and test and
-//! back for every AND: the closest-hit kernel's 44 conversions and the shadow kernel's 380
-//! went to 0 and 8, and the seed room and the 1 M-triangle case render 3 % faster (PERF.md,
-//! session 18). Triangle ids travel in lanes as raw bits (`splat_bits`), so `select` moves
-//! them with the distances they belong to.
+//! Comparisons give a [`MaskOps::Mask`] (`MaskOps` is a supertrait of `Lanes`), which
+//! [`LaneMask::select`] takes: lane vectors with all bits set (true) or clear (false), as
+//! `wide` makes them, except at 16 lanes with AVX-512, where a mask is the 16 bits of a mask
+//! register (`Mask16`; 32 lanes hold two masks of 16). A vector mask had to be converted to a
+//! mask register for every blend and test and back for every AND: the closest-hit kernel's 44
+//! conversions and the shadow kernel's 380 went to 0 and 8, and the seed room and the
+//! 1 M-triangle case render 3 % faster (PERF.md, session 18). Triangle ids travel in lanes as
+//! raw bits (`splat_bits`), so `select` moves them with the distances they belong to.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -37,6 +37,7 @@ pub trait Lanes:
     + Not<Output = Self>
     + Send
     + Sync
+    + MaskOps
 {
     const N: usize;
     /// `N` floats in memory: one packet's lanes of an array.
@@ -58,12 +59,6 @@ pub trait Lanes:
     fn store(self, out: &mut [f32]);
     /// Writes the lanes' raw bits to `out[..N]`.
     fn store_bits(self, out: &mut [u32]);
-    /// One bool per lane: what the comparisons give and [`LaneMask::select`] takes.
-    type Mask: LaneMask<Self>;
-    fn lt(self, o: Self) -> Self::Mask;
-    fn le(self, o: Self) -> Self::Mask;
-    fn gt(self, o: Self) -> Self::Mask;
-    fn ge(self, o: Self) -> Self::Mask;
     /// Minimum and maximum without NaN handling (inputs are never NaN where used).
     fn min(self, o: Self) -> Self;
     fn max(self, o: Self) -> Self;
@@ -77,10 +72,6 @@ pub trait Lanes:
     fn flip_signs(self, sign: Self) -> Self;
     /// `self^n` lane by lane (self >= 0).
     fn powf(self, n: Self) -> Self;
-    /// The mask of the first `n` lanes.
-    fn first_lanes(n: usize) -> Self::Mask;
-    /// A mask with the lanes of bit `i` of `bits` set.
-    fn from_bitmask(bits: u32) -> Self::Mask;
     /// The power of two of each lane's binary exponent (its sign, mantissa cleared):
     /// 2^⌊log2 |x|⌋ for normal numbers, 0 for zero and subnormals.
     fn exponent_power(self) -> Self;
@@ -142,23 +133,6 @@ macro_rules! impl_lanes {
                     *o = v.to_bits();
                 }
             }
-            type Mask = <$t as MaskOps>::M;
-            #[inline(always)]
-            fn lt(self, o: Self) -> Self::Mask {
-                MaskOps::lt(self, o)
-            }
-            #[inline(always)]
-            fn le(self, o: Self) -> Self::Mask {
-                MaskOps::le(self, o)
-            }
-            #[inline(always)]
-            fn gt(self, o: Self) -> Self::Mask {
-                MaskOps::gt(self, o)
-            }
-            #[inline(always)]
-            fn ge(self, o: Self) -> Self::Mask {
-                MaskOps::ge(self, o)
-            }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
                 self.fast_min(o)
@@ -196,27 +170,23 @@ macro_rules! impl_lanes {
                 let bits: $u = wide::bytemuck::cast(self);
                 wide::bytemuck::cast(bits & <$u>::splat(0x7f80_0000))
             }
-            #[inline(always)]
-            fn first_lanes(n: usize) -> Self::Mask {
-                <$t as MaskOps>::first_lanes(n)
-            }
-            #[inline(always)]
-            fn from_bitmask(bits: u32) -> Self::Mask {
-                <$t as MaskOps>::from_bitmask(bits)
-            }
         }
     };
 }
 
-/// Comparisons and masks per width ([`Lanes::Mask`]).
+/// The comparisons and masks of a [`Lanes`] width (a supertrait of it, implemented per
+/// width: vector masks, or with AVX-512 at 16 lanes `Mask16`).
 pub trait MaskOps: Sized {
-    type M: LaneMask<Self>;
-    fn lt(self, o: Self) -> Self::M;
-    fn le(self, o: Self) -> Self::M;
-    fn gt(self, o: Self) -> Self::M;
-    fn ge(self, o: Self) -> Self::M;
-    fn first_lanes(n: usize) -> Self::M;
-    fn from_bitmask(bits: u32) -> Self::M;
+    /// One bool per lane: what the comparisons give and [`LaneMask::select`] takes.
+    type Mask: LaneMask<Self>;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn ge(self, o: Self) -> Self::Mask;
+    /// The mask of the first `n` lanes.
+    fn first_lanes(n: usize) -> Self::Mask;
+    /// A mask with the lanes of bit `i` of `bits` set.
+    fn from_bitmask(bits: u32) -> Self::Mask;
 }
 
 /// Masks as lane vectors with all bits set (true) or clear (false), as `wide` makes them.
@@ -241,7 +211,7 @@ macro_rules! vector_masks {
             }
         }
         impl MaskOps for $t {
-            type M = $t;
+            type Mask = $t;
             #[inline(always)]
             fn lt(self, o: Self) -> Self {
                 self.simd_lt(o)
@@ -356,7 +326,7 @@ mod mask16 {
         Mask16(cmp_op_mask_f32::<OP>(m512(a.into()), m512(b.into())))
     }
     impl MaskOps for f32x16 {
-        type M = Mask16;
+        type Mask = Mask16;
         // The ordered, quiet predicates `wide` compares with: false where a lane is NaN.
         #[inline(always)]
         fn lt(self, o: Self) -> Mask16 {
@@ -471,7 +441,7 @@ impl Not for F32x32 {
 
 /// The mask of an [`F32x32`]: the masks of its halves.
 #[derive(Clone, Copy, Debug)]
-pub struct MaskPair(<f32x16 as Lanes>::Mask, <f32x16 as Lanes>::Mask);
+pub struct MaskPair(<f32x16 as MaskOps>::Mask, <f32x16 as MaskOps>::Mask);
 
 impl BitAnd for MaskPair {
     type Output = Self;
@@ -523,7 +493,7 @@ macro_rules! compare_halves {
         $(
             #[inline(always)]
             fn $f(self, o: Self) -> MaskPair {
-                MaskPair(Lanes::$f(self.0, o.0), Lanes::$f(self.1, o.1))
+                MaskPair(MaskOps::$f(self.0, o.0), MaskOps::$f(self.1, o.1))
             }
         )*
     };
@@ -540,6 +510,25 @@ macro_rules! halves {
     ($f:ident, $s:ident, $a:ident, $b:ident) => {
         F32x32(Lanes::$f($s.0, $a.0, $b.0), Lanes::$f($s.1, $a.1, $b.1))
     };
+}
+
+impl MaskOps for F32x32 {
+    type Mask = MaskPair;
+    compare_halves!(lt, le, gt, ge);
+    #[inline(always)]
+    fn first_lanes(n: usize) -> MaskPair {
+        MaskPair(
+            <f32x16 as MaskOps>::first_lanes(n),
+            <f32x16 as MaskOps>::first_lanes(n.saturating_sub(16)),
+        )
+    }
+    #[inline(always)]
+    fn from_bitmask(bits: u32) -> MaskPair {
+        MaskPair(
+            <f32x16 as MaskOps>::from_bitmask(bits & 0xffff),
+            <f32x16 as MaskOps>::from_bitmask(bits >> 16),
+        )
+    }
 }
 
 impl Lanes for F32x32 {
@@ -588,8 +577,6 @@ impl Lanes for F32x32 {
         self.0.store_bits(lo);
         self.1.store_bits(hi);
     }
-    type Mask = MaskPair;
-    compare_halves!(lt, le, gt, ge);
     #[inline(always)]
     fn min(self, o: Self) -> Self {
         halves!(min, self, o)
@@ -621,20 +608,6 @@ impl Lanes for F32x32 {
     #[inline(always)]
     fn powf(self, n: Self) -> Self {
         halves!(powf, self, n)
-    }
-    #[inline(always)]
-    fn first_lanes(n: usize) -> MaskPair {
-        MaskPair(
-            <f32x16 as Lanes>::first_lanes(n),
-            <f32x16 as Lanes>::first_lanes(n.saturating_sub(16)),
-        )
-    }
-    #[inline(always)]
-    fn from_bitmask(bits: u32) -> MaskPair {
-        MaskPair(
-            <f32x16 as Lanes>::from_bitmask(bits & 0xffff),
-            <f32x16 as Lanes>::from_bitmask(bits >> 16),
-        )
     }
     #[inline(always)]
     fn exponent_power(self) -> Self {

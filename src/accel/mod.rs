@@ -22,7 +22,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 pub use bvh::{BuildQuality, Node};
-pub use lanes::{LaneMask, Lanes};
+pub use lanes::{LaneMask, Lanes, MaskOps};
 pub use soa::TriangleSoa;
 
 /// Above this many triangles a scene is large: its leaves hold up to
