@@ -244,11 +244,10 @@ fn write_format(
             // 1080², the seed room's PNG is written in 4.6 ms instead of 5.5 (0.3 % smaller),
             // the Cornell box's and the 1 M case's 0.3-0.4 ms faster (within 0.4 % in size), a
             // textured room's 0.6 ms faster and 3 % larger (PERF.md, session 18).
-            let filter = FilterType::Paeth;
             image::codecs::png::PngEncoder::new_with_quality(
                 &mut out,
                 CompressionType::Fast,
-                filter,
+                FilterType::Paeth,
             )
             .write_image(
                 &bytes,

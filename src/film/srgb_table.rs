@@ -4,9 +4,10 @@
 //! (0, 1). Their positions (the smallest f32 reaching each level) are found once by bisection
 //! on the f32 bit patterns, using `encode_srgb8` itself, so they are the formula's own steps.
 //! Values in (0, 1) are bucketed by their top 16 bits (65,536 consecutive f32 values per
-//! bucket), from the first step's bucket on (everything below it encodes as 0); no bucket holds two steps (checked when the table is built: a bucket that did
-//! would be marked and computed by the formula), so one comparison with the bucket's next
-//! step finishes the lookup.
+//! bucket), from the first step's bucket on (everything below it encodes as 0); no bucket
+//! holds two steps (checked when the table is built: a bucket that did would be marked and
+//! computed by the formula), so one comparison with the bucket's next step finishes the
+//! lookup.
 
 use std::sync::OnceLock;
 
@@ -65,15 +66,11 @@ fn build() -> Table {
             while level < 255 && steps[level + 1] <= first_value {
                 level += 1;
             }
-            let inside: Vec<f32> = steps[level + 1..]
-                .iter()
-                .copied()
-                .take_while(|&s| s <= last_value)
-                .collect();
-            let next = match inside[..] {
-                [] => 0x1_0000,
-                [step] => step.to_bits() & 0xffff,
-                _ => return level as u32 | FORMULA,
+            let mut inside = steps[level + 1..].iter().take_while(|&&s| s <= last_value);
+            let next = match (inside.next(), inside.next()) {
+                (None, _) => 0x1_0000,
+                (Some(step), None) => step.to_bits() & 0xffff,
+                (Some(_), Some(_)) => return level as u32 | FORMULA,
             };
             level as u32 | next << NEXT_SHIFT
         })

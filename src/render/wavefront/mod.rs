@@ -52,7 +52,8 @@ use crate::film::Image;
 /// (two): measured fastest on both (PERF.md, sessions 2 and 12: on a Zen 3, 16 lanes in two
 /// AVX2 registers rendered the seed room in 0.92-0.93 of the time of 8 and the 1 M-triangle
 /// case in 0.98-0.99), else 8.
-/// [`PacketWidth::for_triangles`] picks 32 for small scenes on AVX-512.
+///
+/// [`PacketWidth::for_triangles`], the CLI's default, picks 32 for small scenes on AVX-512.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PacketWidth {
     Four,
