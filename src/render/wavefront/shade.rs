@@ -229,24 +229,17 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         out_reflecting[c] = reflecting;
         let o = arr3(|k| L::load_block(&in_o[k][c]));
         let d = arr3(|k| L::load_block(&in_d[k][c]));
-        let t = L::load_block(&hit_t[c]);
-        // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
-        let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
-        let p = arr3(|k| d[k].mul_add(t, o[k]));
         let n = if edge_normals {
             edge_normal_lanes::<L>(&ge)
         } else {
             arr3(|k| L::load(&g[k]))
         };
-        let n_dot_d = n[0].mul_add(d[0], n[1].mul_add(d[1], n[2] * d[2]));
-        let entering = n_dot_d.lt(zero);
-        let nf = arr3(|k| entering.select(n[k], -n[k]));
-        let magnitude = p[0]
-            .abs()
-            .max(p[1].abs())
-            .max(p[2].abs())
-            .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
-        let offset = offset_distance_lanes(magnitude);
+        let HitLanes {
+            p,
+            n: nf,
+            entering,
+            offset,
+        } = hit_lanes(o, d, L::load_block(&hit_t[c]), n);
         // Barycentrics of the hits that need them (smooth or textured triangles).
         let half = L::splat(0.5);
         let has_normals = L::load(&gs[ATTR_HAS_NORMALS]).gt(half);
@@ -317,7 +310,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
 /// same order (products and sums, no fused multiply-add), so every lane's bits are the
 /// scalar ones; zero edges (lanes without a surface) give a zero normal, as there.
 #[inline(always)]
-fn edge_normal_lanes<L: Lanes>(ge: &[[f32; MAX_LANES]; 6]) -> [L; 3] {
+pub(super) fn edge_normal_lanes<L: Lanes>(ge: &[[f32; MAX_LANES]; 6]) -> [L; 3] {
     let a = arr3(|k| L::load(&ge[k]));
     let b = arr3(|k| L::load(&ge[3 + k]));
     let c = [
@@ -569,10 +562,7 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
     let t_min_out = L::blocks_mut(&mut sh.t_min[..padded]);
     let [c0, c1, c2] = &mut sh.contribution;
     let contribution_out = [c0, c1, c2].map(|c| L::blocks_mut(&mut c[..padded]));
-    let lp = arr3(|k| L::splat(light.position[k]));
-    let intensity = arr3(|k| L::splat(light.color[k]));
-    let lp_magnitude = L::splat(light.position.abs().max_element());
-    let physical = prep.scene.settings.physical;
+    let consts = LightConsts::new(&light, prep.scene.settings.physical);
     let zero = L::splat(0.0);
     let mut cast = 0;
     {
@@ -583,85 +573,45 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
         for c in 0..packets {
             let p = arr3(|k| L::load_block(&sp[k][c]));
             let n = arr3(|k| L::load_block(&sn[k][c]));
-            let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
-            let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
-            let inv_len = L::splat(1.0) / len2.sqrt();
-            // Physical mode: point lights fall off with the square of the distance.
-            let falloff = if physical {
-                L::splat(1.0) / len2
-            } else {
-                L::splat(1.0)
+            let w_ks = arr3(|k| L::load_block(&s_ks[k][c]));
+            let off = || L::load_block(&s_offset[c]);
+            // Smooth: from the terminator-corrected point, off the geometric surface.
+            let so = || {
+                let off = off();
+                if smooth {
+                    arr3(|k| {
+                        L::load_block(&s_ng[k][c]).mul_add(off, L::load_block(&s_shadow_p[k][c]))
+                    })
+                } else {
+                    arr3(|k| n[k].mul_add(off, p[k]))
+                }
             };
-            let l = arr3(|k| to_l[k] * inv_len);
-            let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
-            let facing = n_dot_l.gt(zero);
-            let bits = facing.bitmask();
-            facing_out[c] = bits;
-            if bits == 0 {
+            let lit = light_lanes(
+                &consts,
+                LaneSurface {
+                    p,
+                    n,
+                    w_ks,
+                    w_kd: || arr3(|k| L::load_block(&s_kd[k][c])),
+                    d: || arr3(|k| L::load_block(&sd[k][c])),
+                    ns: || L::load_block(&s_ns[c]),
+                },
+                so,
+            );
+            let Some(lit) = lit else {
+                facing_out[c] = 0;
                 zero.store_block(&mut ray_t_max[c]);
                 continue;
-            }
+            };
+            let bits = lit.facing.bitmask();
+            facing_out[c] = bits;
             cast += bits.count_ones();
-            // Shadow segment: from the light to the offset origin, trimmed at both ends by the
-            // offset rule (`offset::shadow_segment`, as the reference's, reversed).
-            let off = L::load_block(&s_offset[c]);
-            // Smooth: from the terminator-corrected point, off the geometric surface.
-            let so = if smooth {
-                arr3(|k| L::load_block(&s_ng[k][c]).mul_add(off, L::load_block(&s_shadow_p[k][c])))
-            } else {
-                arr3(|k| n[k].mul_add(off, p[k]))
-            };
-            let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
-            let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
-            let inv_dist = L::splat(1.0) / dist;
-            let magnitude = so[0]
-                .abs()
-                .max(so[1].abs())
-                .max(so[2].abs())
-                .max(lp_magnitude);
-            let trim = offset_distance_lanes(magnitude);
-            trim.store_block(&mut t_min_out[c]);
-            // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its
-            // costly power) only where some lane has one: walls of Ks = 0 skip it.
-            let w_ks = arr3(|k| L::load_block(&s_ks[k][c]));
-            let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
-            let spec = if has_highlight.any() {
-                let d = arr3(|k| L::load_block(&sd[k][c]));
-                let two_ndl = n_dot_l + n_dot_l;
-                let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
-                let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
-                let positive = r_dot_v.gt(zero);
-                // R·V can round above 1, and (1 + ε)^Ns is infinite for a large Ns.
-                let base = positive.select(r_dot_v.min(L::splat(1.0)), L::splat(0.5));
-                // wide's power is wrong for huge exponents (0.3^1e20 = ∞); past 1e9 every
-                // base below 1 gives 0 to f32 (the largest, 1 − 2⁻²⁴, gives e⁻⁶⁰) and 1 gives
-                // 1, so the clamp changes nothing else.
-                let ns = L::load_block(&s_ns[c]).min(L::splat(1e9));
-                // The power only where some lane's can show: x^n <= e^(-n (1 - x)) (ln x <=
-                // x - 1), so past n (1 - x) > 104 it is below the least f32 (2^-149 = e^-103.3)
-                // and the power gives exactly 0 anyway. Mirrors (Ns = 500) away from a
-                // light's reflection skip it; the image is bit-identical.
-                let shows =
-                    positive & has_highlight & (ns * (L::splat(1.0) - base)).le(L::splat(104.0));
-                if shows.any() {
-                    positive.select(base.powf(ns), zero)
-                } else {
-                    zero
-                }
-            } else {
-                zero
-            };
-            // Neither mode weighs the highlight by N·L: Whitted's has no cosine, and physical
-            // mode's lobe is a density of directions (`effects::phong_term`).
+            lit.t_min.store_block(&mut t_min_out[c]);
             for k in 0..3 {
-                let w_kd = L::load_block(&s_kd[k][c]);
-                let term = intensity[k] * falloff * w_kd.mul_add(n_dot_l, w_ks[k] * spec);
-                term.store_block(&mut contribution_out[k][c]);
-                (-(t[k] * inv_dist)).store_block(&mut ray_d[k][c]);
+                lit.term[k].store_block(&mut contribution_out[k][c]);
+                lit.dir[k].store_block(&mut ray_d[k][c]);
             }
-            facing
-                .select(dist - trim, zero)
-                .store_block(&mut ray_t_max[c]);
+            lit.t_max.store_block(&mut ray_t_max[c]);
         }
     }
     sh.rays.finish(count, L::N);
@@ -712,6 +662,162 @@ fn light_surfaces_as<L: Lanes, const SMOOTH: bool>(
             accum[info[e].pixel as usize] += Vec3::new(c0[e], c1[e], c2[e]);
         }
     }
+}
+
+/// A packet's hits as the shading passes use them: point, normal facing the ray, whether the
+/// ray meets the side the geometric normal points to, and the offset for rays leaving it.
+pub(super) struct HitLanes<L: Lanes> {
+    pub(super) p: [L; 3],
+    pub(super) n: [L; 3],
+    pub(super) entering: L::Mask,
+    pub(super) offset: L,
+}
+
+/// [`HitLanes`] of rays `o` + t `d` hitting at `t` where the surface normal is `n` (zero where
+/// nothing is shaded).
+#[inline(always)]
+pub(super) fn hit_lanes<L: Lanes>(o: [L; 3], d: [L; 3], t: L, n: [L; 3]) -> HitLanes<L> {
+    let zero = L::splat(0.0);
+    // Misses have t = ∞: keep their point finite (their normal is zero, so it is unused).
+    let t = t.lt(L::splat(f32::INFINITY)).select(t, zero);
+    let p = arr3(|k| d[k].mul_add(t, o[k]));
+    let n_dot_d = n[0].mul_add(d[0], n[1].mul_add(d[1], n[2] * d[2]));
+    let entering = n_dot_d.lt(zero);
+    let magnitude = p[0]
+        .abs()
+        .max(p[1].abs())
+        .max(p[2].abs())
+        .max(o[0].abs().max(o[1].abs()).max(o[2].abs()));
+    HitLanes {
+        p,
+        n: arr3(|k| entering.select(n[k], -n[k])),
+        entering,
+        offset: offset_distance_lanes(magnitude),
+    }
+}
+
+/// A point light as the light pass's lanes use it.
+pub(super) struct LightConsts<L: Lanes> {
+    lp: [L; 3],
+    intensity: [L; 3],
+    lp_magnitude: L,
+    physical: bool,
+}
+
+impl<L: Lanes> LightConsts<L> {
+    pub(super) fn new(light: &crate::scene::PointLight, physical: bool) -> Self {
+        LightConsts {
+            lp: arr3(|k| L::splat(light.position[k])),
+            intensity: arr3(|k| L::splat(light.color[k])),
+            lp_magnitude: L::splat(light.position.abs().max_element()),
+            physical,
+        }
+    }
+}
+
+/// A packet of surfaces as the light pass reads them: point, shading normal and weight × Ks
+/// at once; weight × Kd, ray direction and Ns only when some lane needs them.
+pub(super) struct LaneSurface<L: Lanes, Kd, D, Ns> {
+    pub(super) p: [L; 3],
+    pub(super) n: [L; 3],
+    pub(super) w_ks: [L; 3],
+    pub(super) w_kd: Kd,
+    pub(super) d: D,
+    pub(super) ns: Ns,
+}
+
+/// One light's shadow rays and terms for a packet of surfaces ([`light_lanes`]): the lanes
+/// facing the light, their terms should the light reach them, and their shadow segments
+/// traced from the light (direction, `t_min`, `t_max`; `t_max` 0 where not facing).
+pub(super) struct LitLanes<L: Lanes> {
+    pub(super) facing: L::Mask,
+    pub(super) term: [L; 3],
+    pub(super) dir: [L; 3],
+    pub(super) t_min: L,
+    pub(super) t_max: L,
+}
+
+/// The direction to the light, N·L, the shadow segment from the light to the offset origin
+/// `so` (trimmed at both ends by the offset rule: `offset::shadow_segment`, as the
+/// reference's, reversed) and the Phong term `I × (w·Kd·N·L + w·Ks·max(0, R·V)^Ns)`, for a
+/// packet of surfaces; `None` when no lane faces the light. The light pass and the
+/// depth-first renderer both shade through it.
+#[inline(always)]
+pub(super) fn light_lanes<L: Lanes, Kd, D, Ns>(
+    light: &LightConsts<L>,
+    s: LaneSurface<L, Kd, D, Ns>,
+    so: impl FnOnce() -> [L; 3],
+) -> Option<LitLanes<L>>
+where
+    Kd: FnOnce() -> [L; 3],
+    D: FnOnce() -> [L; 3],
+    Ns: FnOnce() -> L,
+{
+    let (lp, zero) = (light.lp, L::splat(0.0));
+    let (p, n, w_ks) = (s.p, s.n, s.w_ks);
+    let to_l = [lp[0] - p[0], lp[1] - p[1], lp[2] - p[2]];
+    let len2 = to_l[0].mul_add(to_l[0], to_l[1].mul_add(to_l[1], to_l[2] * to_l[2]));
+    let inv_len = L::splat(1.0) / len2.sqrt();
+    // Physical mode: point lights fall off with the square of the distance.
+    let falloff = if light.physical {
+        L::splat(1.0) / len2
+    } else {
+        L::splat(1.0)
+    };
+    let l = arr3(|k| to_l[k] * inv_len);
+    let n_dot_l = n[0].mul_add(l[0], n[1].mul_add(l[1], n[2] * l[2]));
+    let facing = n_dot_l.gt(zero);
+    if facing.none() {
+        return None;
+    }
+    let so = so();
+    let t = [lp[0] - so[0], lp[1] - so[1], lp[2] - so[2]];
+    let dist = t[0].mul_add(t[0], t[1].mul_add(t[1], t[2] * t[2])).sqrt();
+    let inv_dist = L::splat(1.0) / dist;
+    let magnitude = so[0]
+        .abs()
+        .max(so[1].abs())
+        .max(so[2].abs())
+        .max(light.lp_magnitude);
+    let trim = offset_distance_lanes(magnitude);
+    // Phong: R = 2 (N·L) N − L; V = −D, so R·V = −(R·D). The highlight (and its costly
+    // power) only where some lane has one: walls of Ks = 0 skip it.
+    let has_highlight = (w_ks[0].gt(zero) | w_ks[1].gt(zero) | w_ks[2].gt(zero)) & facing;
+    let spec = if has_highlight.any() {
+        let d = (s.d)();
+        let two_ndl = n_dot_l + n_dot_l;
+        let r = arr3(|k| two_ndl.mul_sub(n[k], l[k]));
+        let r_dot_v = -(r[0].mul_add(d[0], r[1].mul_add(d[1], r[2] * d[2])));
+        let positive = r_dot_v.gt(zero);
+        // R·V can round above 1, and (1 + ε)^Ns is infinite for a large Ns.
+        let base = positive.select(r_dot_v.min(L::splat(1.0)), L::splat(0.5));
+        // wide's power is wrong for huge exponents (0.3^1e20 = ∞); past 1e9 every base below
+        // 1 gives 0 to f32 (the largest, 1 − 2⁻²⁴, gives e⁻⁶⁰) and 1 gives 1, so the clamp
+        // changes nothing else.
+        let ns = (s.ns)().min(L::splat(1e9));
+        // The power only where some lane's can show: x^n <= e^(-n (1 - x)) (ln x <= x - 1),
+        // so past n (1 - x) > 104 it is below the least f32 (2^-149 = e^-103.3) and the power
+        // gives exactly 0 anyway. Mirrors (Ns = 500) away from a light's reflection skip it;
+        // the image is bit-identical.
+        let shows = positive & has_highlight & (ns * (L::splat(1.0) - base)).le(L::splat(104.0));
+        if shows.any() {
+            positive.select(base.powf(ns), zero)
+        } else {
+            zero
+        }
+    } else {
+        zero
+    };
+    // Neither mode weighs the highlight by N·L: Whitted's has no cosine, and physical mode's
+    // lobe is a density of directions (`effects::phong_term`).
+    let w_kd = (s.w_kd)();
+    Some(LitLanes {
+        facing,
+        term: arr3(|k| light.intensity[k] * falloff * w_kd[k].mul_add(n_dot_l, w_ks[k] * spec)),
+        dir: arr3(|k| -(t[k] * inv_dist)),
+        t_min: trim,
+        t_max: facing.select(dist - trim, zero),
+    })
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 use glam::Vec3;
 
 use super::batches::{NO_MATERIAL, RayBatch, RayInfo, Scratch, SurfaceSoa};
-use super::prepare::{Prepared, refraction_indices};
+use super::prepare::{Prepared, ShadeMaterial, refraction_indices};
 use super::sampled::pixel_key;
 use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::{LaneMask, Lanes, RaySlices};
@@ -124,7 +124,7 @@ fn worth_a_ray(w: Vec3, min_weight: f32) -> bool {
 
 /// Where a Whitted spawn writes the next level's rays, one after another from the batch's
 /// start, and which weights are worth a ray (`PacketOptions::min_weight`).
-struct WhittedChildren<'a> {
+pub(super) struct WhittedChildren<'a> {
     rays: RaySlices<'a>,
     info: &'a mut [RayInfo],
     len: usize,
@@ -133,7 +133,7 @@ struct WhittedChildren<'a> {
     /// `&mut RayCounts` was a store per child, kept in memory for the panic paths.
     reflection: u64,
     refraction: u64,
-    min_weight: f32,
+    pub(super) min_weight: f32,
 }
 
 impl<'a> WhittedChildren<'a> {
@@ -246,38 +246,11 @@ fn spawn_whitted_flat<L: Lanes>(
             arr3(|a| L::load_block(&sn[a][c])),
             arr3(|a| L::load_block(&sd[a][c])),
         );
-        // `d - n * (2.0 * d.dot(n))` and `p ± n * off`, as glam evaluates them on `Vec3`.
-        let two_dn = L::splat(2.0) * (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]);
-        let off = L::load_block(&s_offset[c]);
-        for a in 0..3 {
-            (d[a] - n[a] * two_dn).store(&mut out[a]);
-            let along = n[a] * off;
-            (p[a] + along).store(&mut out[3 + a]);
-            (p[a] - along).store(&mut out[6 + a]);
-        }
-        // Fresnel lanes (Fresnel mirrors, glass): their indices, then reflectance and
-        // refracted direction a packet at a time (`refract_lanes`: refract_f32's bits).
-        let mut fresnel = 0u32;
-        let mut b = bits;
-        while b != 0 {
-            let lane = b.trailing_zeros() as usize;
-            b &= b - 1;
-            let m = &materials[s_info[c * L::N + lane].material as usize];
-            if matches!(m.kind, MaterialKind::FresnelMirror | MaterialKind::Glass) {
-                let (n1, n2) = refraction_indices(sf.entering_lane(c, lane), m.ni);
-                (ior[0][lane], ior[1][lane]) = (n1, n2);
-                fresnel |= 1 << lane;
-            }
-        }
-        let mut refracted = 0;
-        if fresnel != 0 {
-            let (f, r, t) = refract_lanes(d, n, L::load(&ior[0]), L::load(&ior[1]));
-            f.store(&mut split[0]);
-            for a in 0..3 {
-                t[a].store(&mut split[1 + a]);
-            }
-            refracted = r.bitmask();
-        }
+        mirror_rows(p, n, d, L::load_block(&s_offset[c]), &mut out);
+        let material = |lane: usize| &materials[s_info[c * L::N + lane].material as usize];
+        let entering = |lane: usize| sf.entering_lane(c, lane);
+        let (fresnel, refracted) =
+            fresnel_lanes(d, n, bits, material, entering, &mut ior, &mut split);
         // A packet of mirror lanes only, every child kept (most packets on the seed room's
         // two mirrors): its children written a packet at a time, in the lane order the loop
         // below would write them.
@@ -306,37 +279,114 @@ fn spawn_whitted_flat<L: Lanes>(
         while bits != 0 {
             let lane = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let j = c * L::N + lane;
-            let si = &s_info[j];
-            let m = &materials[si.material as usize];
-            let (r, front) = (at(0, lane), at(3, lane));
-            match m.kind {
-                MaterialKind::Mirror => {
-                    let cw = si.weight * m.ks;
-                    if children.keeps(cw) {
-                        children.push_reflection(front, r, si.pixel, cw);
-                    }
-                }
-                MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                    let reflectance = split[0][lane];
-                    let transmitted = (refracted >> lane & 1 != 0)
-                        .then(|| Vec3::new(split[1][lane], split[2][lane], split[3][lane]));
-                    let rw = si.weight * reflectance;
-                    if reflectance > 0.0 && children.keeps(rw) {
-                        children.push_reflection(front, r, si.pixel, rw);
-                    }
-                    if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
-                        let tw = si.weight * m.tf * (1.0 - reflectance);
-                        if children.keeps(tw) {
-                            children.push_refraction(at(6, lane), t, si.pixel, tw);
-                        }
-                    }
-                }
-                _ => {}
+            let si = &s_info[c * L::N + lane];
+            let transmits = refracted >> lane & 1 != 0;
+            let (reflected, transmitted) = whitted_children(
+                material(lane),
+                si.weight,
+                split[0][lane],
+                transmits,
+                children.min_weight,
+            );
+            if let Some(rw) = reflected {
+                children.push_reflection(at(3, lane), at(0, lane), si.pixel, rw);
+            }
+            if let Some(tw) = transmitted {
+                let t = Vec3::new(split[1][lane], split[2][lane], split[3][lane]);
+                children.push_refraction(at(6, lane), t, si.pixel, tw);
             }
         }
     }
     children.finish(counts)
+}
+
+/// Rows 0-2 of `out`: the mirror directions `d − n (2 d·n)`; rows 3-5 and 6-7: the origins
+/// `p ± n off` in front of the surface and behind it; as glam evaluates them on `Vec3`
+/// (products and sums, no fused multiply-add), so each lane has `spawn_whitted_as`'s bits.
+#[inline(always)]
+pub(super) fn mirror_rows<L: Lanes>(
+    p: [L; 3],
+    n: [L; 3],
+    d: [L; 3],
+    off: L,
+    out: &mut [[f32; MAX_LANES]; 9],
+) {
+    let two_dn = L::splat(2.0) * (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]);
+    for a in 0..3 {
+        (d[a] - n[a] * two_dn).store(&mut out[a]);
+        let along = n[a] * off;
+        (p[a] + along).store(&mut out[3 + a]);
+        (p[a] - along).store(&mut out[6 + a]);
+    }
+}
+
+/// The Fresnel lanes among `bits` (Fresnel mirrors, glass; `material` and `entering` per
+/// lane): their indices into `ior`, then reflectance (row 0 of `split`) and refracted
+/// direction (rows 1-3) a packet at a time (`refract_lanes`: refract_f32's bits). Returns
+/// the Fresnel lanes and those that refract.
+#[inline(always)]
+pub(super) fn fresnel_lanes<'m, L: Lanes>(
+    d: [L; 3],
+    n: [L; 3],
+    bits: u32,
+    material: impl Fn(usize) -> &'m ShadeMaterial,
+    entering: impl Fn(usize) -> bool,
+    ior: &mut [[f32; MAX_LANES]; 2],
+    split: &mut [[f32; MAX_LANES]; 4],
+) -> (u32, u32) {
+    let mut fresnel = 0u32;
+    let mut b = bits;
+    while b != 0 {
+        let lane = b.trailing_zeros() as usize;
+        b &= b - 1;
+        let m = material(lane);
+        if matches!(m.kind, MaterialKind::FresnelMirror | MaterialKind::Glass) {
+            let (n1, n2) = refraction_indices(entering(lane), m.ni);
+            (ior[0][lane], ior[1][lane]) = (n1, n2);
+            fresnel |= 1 << lane;
+        }
+    }
+    let mut refracted = 0;
+    if fresnel != 0 {
+        let (f, r, t) = refract_lanes(d, n, L::load(&ior[0]), L::load(&ior[1]));
+        f.store(&mut split[0]);
+        for a in 0..3 {
+            t[a].store(&mut split[1 + a]);
+        }
+        refracted = r.bitmask();
+    }
+    (fresnel, refracted)
+}
+
+/// A reflecting surface's Whitted children of ray weight `w`: the reflection's weight, and
+/// the refraction's where the material is glass and the ray `transmits`, each only if it is
+/// worth a ray; `reflectance` is the Fresnel term (unused for a mirror).
+#[inline(always)]
+pub(super) fn whitted_children(
+    m: &ShadeMaterial,
+    w: Vec3,
+    reflectance: f32,
+    transmits: bool,
+    min_weight: f32,
+) -> (Option<Vec3>, Option<Vec3>) {
+    match m.kind {
+        MaterialKind::Mirror => {
+            let cw = w * m.ks;
+            (worth_a_ray(cw, min_weight).then_some(cw), None)
+        }
+        MaterialKind::FresnelMirror | MaterialKind::Glass => {
+            let rw = w * reflectance;
+            let reflected = (reflectance > 0.0 && worth_a_ray(rw, min_weight)).then_some(rw);
+            let transmitted = if m.kind == MaterialKind::Glass && transmits {
+                let tw = w * m.tf * (1.0 - reflectance);
+                worth_a_ray(tw, min_weight).then_some(tw)
+            } else {
+                None
+            };
+            (reflected, transmitted)
+        }
+        _ => (None, None),
+    }
 }
 
 /// [`spawn_whitted`] for scenes with shading normals (`SMOOTH`) or without, with colour
