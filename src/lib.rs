@@ -15,6 +15,8 @@
 //!                          per light: shadow rays (N·L > 0) ─ trace_occluded_from ─> Phong in bulk
 //!                          area-light samples, occlusion rays ─ trace_occluded ─> added if open
 //!                          mirrors/glass/glossy/diffuse ─> next level's RaySoa (compacted, reused)
+//!                        (--order depth-first, flat Whitted scenes: packet by packet instead,
+//!                         each camera packet's reflection/refraction packets depth first)
 //!      reference:        f64, one ray at a time, plain recursion (the oracle)
 //!      both:             render::effects + render::sampling: the same keyed random samples
 //!                                                          ▼

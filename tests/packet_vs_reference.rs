@@ -15,7 +15,7 @@ use lancer::accel::NO_HIT;
 use lancer::film::encode_srgb8;
 use lancer::render::RenderOptions;
 use lancer::render::reference::Reference;
-use lancer::render::wavefront::{PacketOptions, PacketWidth, Prepared, primary_hits};
+use lancer::render::wavefront::{PacketOptions, PacketWidth, Prepared, TraceOrder, primary_hits};
 use lancer::scene::Scene;
 use lancer::{Engine, Image};
 
@@ -487,4 +487,36 @@ fn a_split_scene_shadows_as_in_the_reference() {
         lancer::accel::split::shadow_split(&scene.triangles, |_| true).expect("the scene splits");
     assert_eq!(split.large.len(), 16, "panel, ceiling and block");
     check_scene("a panel over 3 200 small triangles, split", &scene);
+}
+
+/// The depth-first order (`--order depth-first`) against the reference, with the same bounds:
+/// the seed room at full size, the flat scenes of `scenes/`, and supersampling. (Scenes it
+/// does not serve are traced level by level, which the tests above cover.)
+#[test]
+fn depth_first_order_agrees() {
+    let options = PacketOptions {
+        order: TraceOrder::DepthFirst,
+        ..PacketOptions::default()
+    };
+    let seed = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    check_scene_with("seed-room 1080x1080 depth 15, depth first", &seed, options);
+    for name in [
+        "materials.toml",
+        "cornell-box.toml",
+        "cornell-box-physical.toml",
+    ] {
+        let scene = Scene::load(&repo("scenes").join(name)).unwrap();
+        check_scene_with(&format!("{name}, depth first"), &scene, options);
+    }
+    let mut scene = Scene::load(&repo("scenes/materials.toml")).unwrap();
+    (
+        scene.settings.width,
+        scene.settings.height,
+        scene.settings.spp,
+    ) = (160, 90, 5);
+    check_scene_with(
+        "materials 160x90, 5 samples per pixel, depth first",
+        &scene,
+        options,
+    );
 }

@@ -267,6 +267,66 @@ impl<L: Lanes, const CUT: bool, const PRE: bool> PacketQuery<L> for OccludedFrom
     }
 }
 
+/// [`trace_occluded_from_in`] of one packet (the depth-first renderer's shadow rays, traced as
+/// each packet is shaded): which lanes of `live` (bits) are blocked at `t_min` < t < `t_max`
+/// (lanes with `t_max <= 0` are inactive). The same query and the same first lane as the
+/// batch version, so the same answers; no cut-outs.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn occluded_from_packet<L: Lanes>(
+    accel: &Accel,
+    root: u32,
+    from: Vec3,
+    d: [L; 3],
+    t_min: L,
+    t_max: L,
+    live: u32,
+    stack: &mut ArrayStack,
+) -> u32 {
+    let active = L::from_bitmask(live) & t_max.gt(L::splat(0.0));
+    if active.none() {
+        return 0;
+    }
+    let first = active.bitmask().trailing_zeros().min(L::N as u32 - 1);
+    let p = FromPoint {
+        o: from,
+        d,
+        inv_d: safe_inverse(d),
+        active,
+        positive: direction_signs(&d, first),
+    };
+    match accel.from_point.as_deref().filter(|t| t.serve(from)) {
+        Some(t) => {
+            let mut q = OccludedFrom::<L, false, true> {
+                p: &p,
+                accel,
+                planes: &t.planes[..accel.nodes.len()],
+                terms: &t.tris[..accel.tris.geom.len()],
+                t_min,
+                t_max,
+                remaining: p.active,
+                blocked: L::from_bitmask(0),
+            };
+            traverse(accel, root, &mut q, stack);
+            q.blocked.bitmask()
+        }
+        None => {
+            let mut q = OccludedFrom::<L, false, false> {
+                p: &p,
+                accel,
+                planes: &[],
+                terms: &[],
+                t_min,
+                t_max,
+                remaining: p.active,
+                blocked: L::from_bitmask(0),
+            };
+            traverse(accel, root, &mut q, stack);
+            q.blocked.bitmask()
+        }
+    }
+}
+
 /// For every ray of `rays` (directions and `t_max`; the origins are ignored: every ray starts
 /// at `from`), whether something lies along it at `t_min[i]` < t < `t_max[i]`: written to
 /// `blocked` as 0 or 1. Rays with `t_max <= 0` are inactive.

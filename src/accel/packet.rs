@@ -417,6 +417,27 @@ impl<L: Lanes, const CUT: bool> PacketQuery<L> for Occluded<'_, L, CUT> {
     }
 }
 
+/// One packet's nearest hits through the whole tree, from its lanes' `t_max`: the distances
+/// and the leaf-order triangle ids as lane bits ([`NO_HIT`] where none), as
+/// [`trace_closest`] gives them for the same packet. No cut-outs.
+#[inline(always)]
+pub(crate) fn closest_packet<L: Lanes>(
+    accel: &Accel,
+    p: &Packet<L>,
+    t_max: L,
+    stack: &mut ArrayStack,
+) -> (L, L) {
+    let mut q = Closest::<L, false> {
+        p,
+        tris: &accel.tris,
+        cut: None,
+        t_best: t_max,
+        id_best: L::splat_bits(NO_HIT),
+    };
+    traverse(accel, 0, &mut q, stack);
+    (q.t_best, q.id_best)
+}
+
 /// Nearest hit of every ray of `rays` (padded to a multiple of `L::N`) into `hits`.
 #[inline(never)]
 pub fn trace_closest<L: Lanes>(accel: &Accel, rays: &RaySoa, hits: &mut HitSoa) {

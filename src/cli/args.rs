@@ -8,7 +8,7 @@ use lancer::Engine;
 use lancer::accel::{AccelOptions, BuildQuality};
 use lancer::accuracy::SampleCount;
 use lancer::render::parts::{Part, SampleRange};
-use lancer::render::wavefront::{PacketOptions, PacketWidth};
+use lancer::render::wavefront::{PacketOptions, PacketWidth, TraceOrder};
 use lancer::scene::{
     Crop, LoadOptions, MAX_DEPTH_LIMIT, MAX_IMAGE_SIDE, MAX_RAYS_PER_HIT, MAX_SPP, SettingsOverride,
 };
@@ -258,6 +258,26 @@ pub struct PacketArgs {
     /// direction octant (for measurements; the image is the same).
     #[arg(long)]
     pub no_regroup: bool,
+    /// Packet engine: trace each tile's rays level by level as wavefronts (default), or
+    /// depth-first packet by packet (flat Whitted scenes; others stay level by level): faster
+    /// on the seed room, the same rays, the sums into glass pixels in another order (PERF.md).
+    #[arg(long, value_enum, default_value_t = OrderArg::Level)]
+    pub order: OrderArg,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OrderArg {
+    Level,
+    DepthFirst,
+}
+
+impl From<OrderArg> for TraceOrder {
+    fn from(o: OrderArg) -> TraceOrder {
+        match o {
+            OrderArg::Level => TraceOrder::Level,
+            OrderArg::DepthFirst => TraceOrder::DepthFirst,
+        }
+    }
 }
 
 impl PacketArgs {
@@ -272,6 +292,7 @@ impl PacketArgs {
                     .map_or_else(|| PacketWidth::for_triangles(triangles), Into::into),
                 min_weight: self.min_weight,
                 regroup: !self.no_regroup,
+                order: self.order.into(),
                 accel: AccelOptions {
                     quality: self.bvh_quality.into(),
                     ..AccelOptions::default()

@@ -16,11 +16,15 @@
 //! 5. mirrors, glass, glossy and diffuse surfaces spawn the next level's rays into a compacted
 //!    batch (`spawn`).
 //!
+//! With [`TraceOrder::DepthFirst`] a flat Whitted scene's tile is traced packet by packet
+//! instead (`depth_first`), through the same per-packet shading helpers.
+//!
 //! Every buffer lives in a per-thread [`Scratch`] reused across levels and tiles: no
 //! allocation per ray. Weights multiply down the levels, so each level adds
 //! `weight × local shading` straight into the tile's accumulators.
 
 mod batches;
+mod depth_first;
 #[doc(hidden)]
 pub mod passes;
 mod prepare;
@@ -118,6 +122,21 @@ pub struct PacketOptions {
     /// faster on the glossy seed room and a 74k-triangle cathedral with inter-reflection
     /// (PERF.md); the image is the same.
     pub regroup: bool,
+    /// In what order a tile's rays are traced.
+    pub order: TraceOrder,
+}
+
+/// In what order the packet engine traces a tile's rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TraceOrder {
+    /// As wavefronts, one per recursion level: each level's whole batch traced to its nearest
+    /// hits, shaded pass by pass, its children compacted into the next level's batch.
+    #[default]
+    Level,
+    /// Packet by packet, depth first (`depth_first`): each camera packet traced and shaded
+    /// with its shadow packets, then its reflection and refraction packets, recursively.
+    /// Flat Whitted scenes only; others are traced level by level.
+    DepthFirst,
 }
 
 impl Default for PacketOptions {
@@ -128,6 +147,7 @@ impl Default for PacketOptions {
             accel: AccelOptions::default(),
             min_weight: 0.0,
             regroup: true,
+            order: TraceOrder::Level,
         }
     }
 }
@@ -156,6 +176,7 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
     let s = &prep.scene.settings;
     let window = s.window();
     let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
+    let depth_first = prep.options.order == TraceOrder::DepthFirst && depth_first::serves(prep);
     let band_len = (w * tile) as usize;
     let pixel_count = w as usize * h as usize;
     // With `srgb8`, no linear film: each tile's rows are encoded into the sRGB bytes as they
@@ -211,7 +232,11 @@ pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced 
                 if !prep.selection.contains(x0, y0) {
                     continue;
                 }
-                render_tile::<L>(prep, scratch, x0, y0, tw, th);
+                if depth_first {
+                    depth_first::render_tile::<L>(prep, scratch, (x0, y0, tw, th));
+                } else {
+                    render_tile::<L>(prep, scratch, x0, y0, tw, th);
+                }
                 for yy in 0..th {
                     let (dst, src) = ((yy * w + x0 - window.x) as usize, (yy * tw) as usize);
                     let row = &scratch.accum[src..src + tw as usize];
@@ -302,31 +327,25 @@ pub(super) fn begin_tile(sc: &mut Scratch, (x0, y0, tw, th): (u32, u32, u32, u32
     sc.tile = (x0, y0, tw);
 }
 
-/// Sample `sample`'s camera rays of the `tw` x `th` tile at (`x0`, `y0`) into `sc.current`.
-pub(super) fn camera_batch<L: Lanes>(
-    prep: &Prepared,
-    sc: &mut Scratch,
-    (x0, y0, tw, th): (u32, u32, u32, u32),
-    sample: u32,
-) {
-    let scene = prep.scene;
-    let s = &scene.settings;
-    let n = (tw * th) as usize;
-    let eye = scene.camera.eye.as_vec3();
-    let sample_weight = Vec3::splat(1.0 / prep.selection.samples.len() as f32);
-    sc.current.reset(n, L::N);
-    let mut k = 0;
-    {
-        let mut rays = sc.current.rays.slices();
-        // Camera rays in blocks of one packet: 2 x 2, 4 x 2, 4 x 4 or 8 x 4 pixels, directions
-        // computed a block at a time in f32 lanes (the reference computes the same
-        // formula, `Camera::direction`, in f64: the two differ by f32 rounding).
-        let (bw, bh) = match L::N {
-            4 => (2, 2),
-            8 => (4, 2),
-            16 => (4, 4),
-            _ => (8, 4),
-        };
+/// Camera rays a block of one packet at a time: 2 x 2, 4 x 2, 4 x 4 or 8 x 4 pixels of a tile,
+/// directions computed in f32 lanes (the reference computes the same formula,
+/// `Camera::direction`, in f64: the two differ by f32 rounding).
+struct CameraBlocks {
+    eye: Vec3,
+    base: Vec3,
+    rx: Vec3,
+    uy: Vec3,
+    seed: u64,
+    spp: u32,
+    sample_weight: Vec3,
+    /// Block width and height in pixels.
+    size: (u32, u32),
+}
+
+impl CameraBlocks {
+    fn new<L: Lanes>(prep: &Prepared) -> Self {
+        let scene = prep.scene;
+        let s = &scene.settings;
         let (right, up, forward) = scene.camera.frame();
         let tan = scene.camera.tan_half_fov();
         let aspect = s.width as f64 / s.height as f64;
@@ -335,44 +354,98 @@ pub(super) fn camera_batch<L: Lanes>(
             2.0 * tan / s.height as f64,
         );
         // d = forward + right (fx kx − tan aspect) + up (tan − fy ky), then normalised.
-        let base = (forward - right * (tan * aspect) + up * tan).as_vec3();
-        let (rx, uy) = ((right * kx).as_vec3(), (up * -ky).as_vec3());
+        CameraBlocks {
+            eye: scene.camera.eye.as_vec3(),
+            base: (forward - right * (tan * aspect) + up * tan).as_vec3(),
+            rx: (right * kx).as_vec3(),
+            uy: (up * -ky).as_vec3(),
+            seed: s.seed,
+            spp: s.spp,
+            sample_weight: Vec3::splat(1.0 / prep.selection.samples.len() as f32),
+            size: match L::N {
+                4 => (2, 2),
+                8 => (4, 2),
+                16 => (4, 4),
+                _ => (8, 4),
+            },
+        }
+    }
+
+    fn eye(&self) -> Vec3 {
+        self.eye
+    }
+
+    /// Sample `sample`'s rays of the block at (`bx`, `by`) of the `tw` x `th` tile at (`x0`,
+    /// `y0`), row by row: their unit directions and, per lane, the pixel (within the tile) and
+    /// weight; returns how many lanes are rays (fewer at the tile's right and bottom edges).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn block<L: Lanes>(
+        &self,
+        (x0, y0, tw, th): (u32, u32, u32, u32),
+        (bx, by): (u32, u32),
+        sample: u32,
+        info: &mut [RayInfo; MAX_LANES],
+    ) -> ([L; 3], usize) {
+        let (bw, bh) = self.size;
         let mut fxs = [0.0f32; MAX_LANES];
         let mut fys = [0.0f32; MAX_LANES];
-        for by in (0..th).step_by(bh) {
-            for bx in (0..tw).step_by(bw) {
+        let mut c = 0;
+        for yy in by..(by + bh).min(th) {
+            for xx in bx..(bx + bw).min(tw) {
+                let (dx, dy) = pixel_sample(self.seed, x0 + xx, y0 + yy, sample, self.spp);
+                fxs[c] = ((x0 + xx) as f64 + dx) as f32;
+                fys[c] = ((y0 + yy) as f64 + dy) as f32;
+                info[c] = RayInfo {
+                    pixel: yy * tw + xx,
+                    weight: self.sample_weight,
+                };
+                c += 1;
+            }
+        }
+        let (fx, fy) = (L::load(&fxs), L::load(&fys));
+        let d = arr3(|a| {
+            fx.mul_add(
+                L::splat(self.rx[a]),
+                fy.mul_add(L::splat(self.uy[a]), L::splat(self.base[a])),
+            )
+        });
+        let inv = L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+        (arr3(|a| d[a] * inv), c)
+    }
+}
+
+/// Sample `sample`'s camera rays of the `tw` x `th` tile at (`x0`, `y0`) into `sc.current`.
+pub(super) fn camera_batch<L: Lanes>(
+    prep: &Prepared,
+    sc: &mut Scratch,
+    tile: (u32, u32, u32, u32),
+    sample: u32,
+) {
+    let (_, _, tw, th) = tile;
+    let n = (tw * th) as usize;
+    let camera = CameraBlocks::new::<L>(prep);
+    let eye = camera.eye();
+    let (bw, bh) = camera.size;
+    sc.current.reset(n, L::N);
+    let mut k = 0;
+    {
+        let mut rays = sc.current.rays.slices();
+        let mut info = [RayInfo::default(); MAX_LANES];
+        for by in (0..th).step_by(bh as usize) {
+            for bx in (0..tw).step_by(bw as usize) {
                 let start = k;
-                let mut c = 0;
-                for yy in by..(by + bh as u32).min(th) {
-                    for xx in bx..(bx + bw as u32).min(tw) {
-                        let (dx, dy) = pixel_sample(s.seed, x0 + xx, y0 + yy, sample, s.spp);
-                        fxs[c] = ((x0 + xx) as f64 + dx) as f32;
-                        fys[c] = ((y0 + yy) as f64 + dy) as f32;
-                        sc.current.info[k] = RayInfo {
-                            pixel: yy * tw + xx,
-                            weight: sample_weight,
-                        };
-                        if prep.sampled {
-                            sc.current.keys[k] = root_key(sample);
-                            sc.current.diffuse[k] = false;
-                        }
-                        c += 1;
-                        k += 1;
-                    }
+                let (d, c) = camera.block::<L>(tile, (bx, by), sample, &mut info);
+                sc.current.info[start..start + c].copy_from_slice(&info[..c]);
+                if prep.sampled {
+                    sc.current.keys[start..start + c].fill(root_key(sample));
+                    sc.current.diffuse[start..start + c].fill(false);
                 }
-                let (fx, fy) = (L::load(&fxs), L::load(&fys));
-                let d = arr3(|a| {
-                    fx.mul_add(
-                        L::splat(rx[a]),
-                        fy.mul_add(L::splat(uy[a]), L::splat(base[a])),
-                    )
-                });
-                let inv =
-                    L::splat(1.0) / d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2])).sqrt();
+                k += c;
                 if c == L::N {
                     // A whole block: every row written a packet at a time.
                     for a in 0..3 {
-                        (d[a] * inv).store(&mut rays.d[a][start..]);
+                        d[a].store(&mut rays.d[a][start..]);
                         L::splat(eye[a]).store(&mut rays.o[a][start..]);
                     }
                     L::splat(f32::INFINITY).store(&mut rays.t_max[start..]);
@@ -380,7 +453,7 @@ pub(super) fn camera_batch<L: Lanes>(
                 }
                 let mut lanes = [[0.0f32; MAX_LANES]; 3];
                 for a in 0..3 {
-                    (d[a] * inv).store(&mut lanes[a]);
+                    d[a].store(&mut lanes[a]);
                 }
                 let [lx, ly, lz] = &lanes;
                 for (i, ((x, y), z)) in lx.iter().zip(ly).zip(lz).take(c).enumerate() {

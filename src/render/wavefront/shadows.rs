@@ -114,6 +114,42 @@ impl ShadowAccel {
         }
     }
 
+    /// [`ShadowAccel::trace`] of one packet of rays from `from` (directions `d`, ranges
+    /// `t_min`..`t_max`): the lanes of `live` blocked.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn trace_packet<L: Lanes>(
+        &self,
+        scene: &Accel,
+        from: Vec3,
+        d: [L; 3],
+        t_min: L,
+        t_max: L,
+        live: u32,
+        stack: &mut crate::accel::packet::ArrayStack,
+    ) -> u32 {
+        use crate::accel::from_point::occluded_from_packet;
+        match self {
+            ShadowAccel::Scene => {
+                occluded_from_packet(scene, 0, from, d, t_min, t_max, live, stack)
+            }
+            ShadowAccel::Occluders(a) => {
+                occluded_from_packet(a, 0, from, d, t_min, t_max, live, stack)
+            }
+            ShadowAccel::Unblockable => 0,
+            ShadowAccel::Split(large) => {
+                let rest = scene
+                    .rest_root
+                    .expect("a split shadow accel needs a split tree");
+                let first = large.as_ref().map_or(0, |a| {
+                    occluded_from_packet(a, 0, from, d, t_min, t_max, live, stack)
+                });
+                first
+                    | occluded_from_packet(scene, rest, from, d, t_min, t_max, live & !first, stack)
+            }
+        }
+    }
+
     /// Whether each ray of `rays` (from `from`, ranges `t_min`..`t_max`) is blocked, into
     /// `blocked` (0 or 1), `scene` being the scene's tree.
     pub(super) fn trace<L: Lanes>(

@@ -1,0 +1,333 @@
+//! The depth-first order of the packet engine (`TraceOrder::DepthFirst`), for flat Whitted
+//! scenes: a tile's camera packets one at a time, each traced to its nearest hits, shaded in
+//! registers (its shadow packets traced as each light is shaded), and then its reflection and
+//! refraction packets, recursively. A child packet is its parent's packet with the lanes that
+//! keep a child: no compaction. The Embree peer's packet tracer works this way; on the seed
+//! room it measured 0.80-0.89 of the level-by-level wavefronts' time (PERF.md, session 19).
+//!
+//! Every lane goes through the same operations as in the wavefront passes (the helpers
+//! `hit_lanes`, `light_lanes`, `mirror_rows`, `fresnel_lanes` and `whitted_children` are
+//! theirs), and the same rays are traced. What differs is the order of the sums into a pixel
+//! whose ray tree branches (glass): the reference's recursion order here, level order there,
+//! so such pixels can differ in their last bits. A packet holding other rays than its
+//! compacted counterpart can also resolve an exact tie between two triangles otherwise.
+//!
+//! Data enters as the prepared scene and a tile; it leaves as the tile's accumulators, ray
+//! counts and path signatures in the thread's `Scratch`.
+
+use glam::Vec3;
+
+use super::CameraBlocks;
+use super::batches::{RayInfo, Scratch};
+use super::begin_tile;
+use super::prepare::Prepared;
+use super::shade::{HitLanes, LaneSurface, LightConsts, edge_normal_lanes, hit_lanes, light_lanes};
+use super::spawn::{fresnel_lanes, mirror_rows, whitted_children};
+use crate::accel::lanes::{MAX_LANES, arr3};
+use crate::accel::packet::{ARRAY_STACK_DEPTH, ArrayStack, Packet, closest_packet};
+use crate::accel::{LaneMask, Lanes, NO_HIT};
+use crate::render::path;
+use crate::scene::MaterialKind;
+
+/// Whether the depth-first order serves `prep`: point lights, no shading normals, colour
+/// textures, sampled effects, cut-outs or area lights, and a tree (a flat scene's sweep and
+/// trees deeper than the fixed stack stay with the wavefronts).
+pub(super) fn serves(prep: &Prepared) -> bool {
+    !prep.smooth
+        && !prep.textured
+        && !prep.sampled
+        && !prep.occlusion
+        && !prep.fresnel_diffuse
+        && prep.scene.area_lights.is_empty()
+        && prep.accel.cutouts.is_none()
+        && !prep.accel.nodes.is_empty()
+        && prep.accel.depth <= ARRAY_STACK_DEPTH
+}
+
+/// One packet's rays: the lanes of `live` are rays, of weight `w` (rows by colour channel).
+/// Their pixels are the camera packet's, lane for lane, for the whole tree.
+struct Rays<L: Lanes> {
+    o: [L; 3],
+    d: [L; 3],
+    w: [[f32; MAX_LANES]; 3],
+    live: u32,
+}
+
+impl<L: Lanes> Rays<L> {
+    fn none() -> Self {
+        let zero = L::splat(0.0);
+        Rays {
+            o: [zero; 3],
+            d: [zero; 3],
+            w: [[0.0; MAX_LANES]; 3],
+            live: 0,
+        }
+    }
+
+    fn weight(&self, lane: usize) -> Vec3 {
+        Vec3::new(self.w[0][lane], self.w[1][lane], self.w[2][lane])
+    }
+
+    fn set_weight(&mut self, lane: usize, w: Vec3) {
+        for k in 0..3 {
+            self.w[k][lane] = w[k];
+        }
+    }
+}
+
+/// Renders the `tw` x `th` tile at (`x0`, `y0`) into `sc.accum`, depth first.
+pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u32, u32, u32, u32)) {
+    let (_, _, tw, th) = tile;
+    begin_tile(sc, tile);
+    let camera = CameraBlocks::new::<L>(prep);
+    let (bw, bh) = camera.size;
+    let eye = arr3(|a| L::splat(camera.eye()[a]));
+    let max_level = if prep.secondary {
+        prep.scene.settings.max_depth
+    } else {
+        0
+    };
+    let mut stack = ArrayStack::new();
+    for sample in prep.selection.samples.start..prep.selection.samples.end {
+        for by in (0..th).step_by(bh as usize) {
+            for bx in (0..tw).step_by(bw as usize) {
+                let mut info = [RayInfo::default(); MAX_LANES];
+                let (d, c) = camera.block::<L>(tile, (bx, by), sample, &mut info);
+                let mut rays = Rays {
+                    o: eye,
+                    d,
+                    w: [[0.0; MAX_LANES]; 3],
+                    live: u32::MAX >> (32 - c),
+                };
+                let mut pixel = [0u32; MAX_LANES];
+                for (lane, i) in info[..c].iter().enumerate() {
+                    pixel[lane] = i.pixel;
+                    rays.set_weight(lane, i.weight);
+                }
+                sc.rays.primary += c as u64;
+                let tree = Tree {
+                    prep,
+                    pixel: &pixel,
+                    max_level,
+                };
+                // Path signatures as a constant: the plain render pays nothing for them
+                // (measured: 5 % with a run-time flag).
+                if prep.selection.record_paths {
+                    trace_tree::<L, true>(&tree, sc, &mut stack, &rays, 0);
+                } else {
+                    trace_tree::<L, false>(&tree, sc, &mut stack, &rays, 0);
+                }
+            }
+        }
+    }
+    sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// What a camera packet's whole tree shares: the scene, its lanes' pixels, the depth.
+struct Tree<'a, 'p> {
+    prep: &'a Prepared<'p>,
+    pixel: &'a [u32; MAX_LANES],
+    max_level: u32,
+}
+
+/// Traces one packet (of recursion `level`) to its nearest hits and shades them into the
+/// tile's accumulators, then its reflected and refracted packets, recursively (each built on
+/// this call's stack: passing them back measured slower, the copies showing in the profile).
+#[inline(never)]
+fn trace_tree<L: Lanes, const RECORD: bool>(
+    tree: &Tree,
+    sc: &mut Scratch,
+    stack: &mut ArrayStack,
+    rays: &Rays<L>,
+    level: u32,
+) {
+    let spawn = level < tree.max_level;
+    // Held at once: this packet and its parents' two children each, at most.
+    sc.peak_held = sc.peak_held.max((2 * level as usize + 1) * L::N);
+    let (prep, pixel) = (tree.prep, tree.pixel);
+    let live = rays.live;
+    // Lanes that are no ray are traced with a negative range: they enter no box.
+    let t_max = L::from_bitmask(live).select(L::splat(f32::INFINITY), L::splat(-1.0));
+    let packet = Packet::from_lanes(rays.o, rays.d, t_max, L::N);
+    let (t_hit, id) = closest_packet(&prep.accel, &packet, t_max, stack);
+    let mut ids = [NO_HIT; MAX_LANES];
+    id.store_bits(&mut ids[..L::N]);
+    // Per lane, as the gather pass: the sums every hit adds at once, and the rows of the
+    // shaded lanes (normal 0-2, Kd 3-5, Ks 6-8, Ns 9, weight 10-12; zero elsewhere).
+    let tris = &prep.accel.tris;
+    let record = RECORD;
+    let background = prep.scene.settings.background;
+    let edge_normals = !tris.stores_normals();
+    let mut g = [[0.0f32; MAX_LANES]; 13];
+    let mut ge = [[0.0f32; MAX_LANES]; 6];
+    let mut material = [0u32; MAX_LANES];
+    let mut reflecting = 0u32;
+    // The tile's arrays bound once: through `sc`, every store made the compiler reload them.
+    let (accum, path_sig, any_hit) = (&mut sc.accum[..], &mut sc.path[..], &mut sc.any_hit[..]);
+    let mut shadow_rays = 0u64;
+    let mut b = live;
+    while b != 0 {
+        let lane = b.trailing_zeros() as usize;
+        b &= b - 1;
+        let (px, w) = (pixel[lane] as usize, rays.weight(lane));
+        let tri = ids[lane];
+        if record {
+            let id = if tri == NO_HIT {
+                path::MISS
+            } else {
+                tris.source[tri as usize] as u64
+            };
+            path_sig[px] = path_sig[px].wrapping_add(path::hit(level, id));
+        }
+        if level == 0 {
+            any_hit[px] |= tri != NO_HIT;
+        }
+        if tri == NO_HIT {
+            accum[px] += w * background;
+            continue;
+        }
+        let t = tri as usize;
+        let m = &prep.materials[tris.material[t] as usize];
+        if m.kind == MaterialKind::Constant {
+            accum[px] += w * m.kd;
+            continue;
+        }
+        accum[px] += w * m.at_hit;
+        material[lane] = tris.material[t];
+        reflecting |= (m.kind.reflects() as u32) << lane;
+        if edge_normals {
+            let geom = &tris.geom[t];
+            for k in 0..3 {
+                ge[k][lane] = geom.e1[k];
+                ge[3 + k][lane] = geom.e2[k];
+            }
+        } else {
+            for (row, normal) in g.iter_mut().zip(&tris.normal) {
+                row[lane] = normal[t];
+            }
+        }
+        for k in 0..3 {
+            g[3 + k][lane] = m.kd_light[k];
+            g[6 + k][lane] = m.ks_light[k];
+            g[10 + k][lane] = w[k];
+        }
+        g[9][lane] = m.ns;
+    }
+    let n = if edge_normals {
+        edge_normal_lanes::<L>(&ge)
+    } else {
+        arr3(|k| L::load(&g[k]))
+    };
+    let d = rays.d;
+    let HitLanes {
+        p,
+        n,
+        entering,
+        offset,
+    } = hit_lanes(rays.o, d, t_hit, n);
+    let w = arr3(|k| L::load(&g[10 + k]));
+    let w_kd = arr3(|k| w[k] * L::load(&g[3 + k]));
+    let w_ks = arr3(|k| w[k] * L::load(&g[6 + k]));
+    let physical = prep.scene.settings.physical;
+    for (li, light) in prep.scene.lights.iter().enumerate() {
+        let surface = LaneSurface {
+            p,
+            n,
+            w_ks,
+            w_kd: || w_kd,
+            d: || d,
+            ns: || L::load(&g[9]),
+        };
+        let so = || arr3(|k| n[k].mul_add(offset, p[k]));
+        let consts = LightConsts::<L>::new(light, physical);
+        let Some(lit) = light_lanes(&consts, surface, so) else {
+            continue;
+        };
+        let facing = lit.facing.bitmask();
+        shadow_rays += facing.count_ones() as u64;
+        let blocked = prep.shadow_accel[li].trace_packet::<L>(
+            &prep.accel,
+            light.position,
+            lit.dir,
+            lit.t_min,
+            lit.t_max,
+            facing,
+            stack,
+        );
+        if record {
+            let mut b = facing;
+            while b != 0 {
+                let lane = b.trailing_zeros() as usize;
+                b &= b - 1;
+                let px = pixel[lane] as usize;
+                let is_blocked = blocked >> lane & 1 != 0;
+                path_sig[px] = path_sig[px].wrapping_add(path::shadow(level, li, is_blocked));
+            }
+        }
+        let mut term = [[0.0f32; MAX_LANES]; 3];
+        for (row, v) in term.iter_mut().zip(lit.term) {
+            v.store(row);
+        }
+        let mut b = facing & !blocked;
+        while b != 0 {
+            let lane = b.trailing_zeros() as usize;
+            b &= b - 1;
+            let px = pixel[lane] as usize;
+            accum[px] += Vec3::new(term[0][lane], term[1][lane], term[2][lane]);
+        }
+    }
+    sc.rays.shadow += shadow_rays;
+    if !spawn || reflecting == 0 {
+        return;
+    }
+    // Children, as the flat spawn pass.
+    let mut rows = [[0.0; MAX_LANES]; 9];
+    let mut split = [[0.0; MAX_LANES]; 4];
+    mirror_rows(p, n, d, offset, &mut rows);
+    let entering = entering.bitmask();
+    let materials = &prep.materials[..];
+    let material_of = |lane: usize| &materials[material[lane] as usize];
+    let mut ior = [[1.0f32; MAX_LANES]; 2];
+    let (_, transmits) = fresnel_lanes(
+        d,
+        n,
+        reflecting,
+        material_of,
+        |lane| entering >> lane & 1 != 0,
+        &mut ior,
+        &mut split,
+    );
+    let min_weight = prep.options.min_weight;
+    let (mut reflected, mut refracted) = (Rays::<L>::none(), Rays::<L>::none());
+    let mut b = reflecting;
+    while b != 0 {
+        let lane = b.trailing_zeros() as usize;
+        b &= b - 1;
+        let (rw, tw) = whitted_children(
+            material_of(lane),
+            rays.weight(lane),
+            split[0][lane],
+            transmits >> lane & 1 != 0,
+            min_weight,
+        );
+        if let Some(rw) = rw {
+            reflected.set_weight(lane, rw);
+            reflected.live |= 1 << lane;
+        }
+        if let Some(tw) = tw {
+            refracted.set_weight(lane, tw);
+            refracted.live |= 1 << lane;
+        }
+    }
+    let row = |r: &[[f32; MAX_LANES]]| arr3(|a| L::load(&r[a]));
+    if reflected.live != 0 {
+        (reflected.d, reflected.o) = (row(&rows[0..3]), row(&rows[3..6]));
+        sc.rays.reflection += reflected.live.count_ones() as u64;
+        trace_tree::<L, RECORD>(tree, sc, stack, &reflected, level + 1);
+    }
+    if refracted.live != 0 {
+        (refracted.d, refracted.o) = (row(&split[1..4]), row(&rows[6..9]));
+        sc.rays.refraction += refracted.live.count_ones() as u64;
+        trace_tree::<L, RECORD>(tree, sc, stack, &refracted, level + 1);
+    }
+}
