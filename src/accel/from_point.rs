@@ -295,36 +295,42 @@ pub(crate) fn occluded_from_packet<L: Lanes>(
         active,
         positive: direction_signs(&d, first),
     };
+    let ranges = (t_min, t_max);
     match accel.from_point.as_deref().filter(|t| t.serve(from)) {
         Some(t) => {
-            let mut q = OccludedFrom::<L, false, true> {
-                p: &p,
-                accel,
-                planes: &t.planes[..accel.nodes.len()],
-                terms: &t.tris[..accel.tris.geom.len()],
-                t_min,
-                t_max,
-                remaining: p.active,
-                blocked: L::from_bitmask(0),
-            };
-            traverse(accel, root, &mut q, stack);
-            q.blocked.bitmask()
+            let tables = (
+                &t.planes[..accel.nodes.len()],
+                &t.tris[..accel.tris.geom.len()],
+            );
+            packet_blocked::<L, true>(accel, root, &p, tables, ranges, stack)
         }
-        None => {
-            let mut q = OccludedFrom::<L, false, false> {
-                p: &p,
-                accel,
-                planes: &[],
-                terms: &[],
-                t_min,
-                t_max,
-                remaining: p.active,
-                blocked: L::from_bitmask(0),
-            };
-            traverse(accel, root, &mut q, stack);
-            q.blocked.bitmask()
-        }
+        None => packet_blocked::<L, false>(accel, root, &p, (&[], &[]), ranges, stack),
     }
+}
+
+/// The lanes of `p` blocked through the subtree at `root` within `(t_min, t_max)`; with
+/// `PRE`, by the point tables' planes and triangle terms (cut to the tree's sizes).
+#[inline(always)]
+fn packet_blocked<L: Lanes, const PRE: bool>(
+    accel: &Accel,
+    root: u32,
+    p: &FromPoint<L>,
+    (planes, terms): (&[[f32; 6]], &[PointTri]),
+    (t_min, t_max): (L, L),
+    stack: &mut ArrayStack,
+) -> u32 {
+    let mut q = OccludedFrom::<L, false, PRE> {
+        p,
+        accel,
+        planes,
+        terms,
+        t_min,
+        t_max,
+        remaining: p.active,
+        blocked: L::from_bitmask(0),
+    };
+    traverse(accel, root, &mut q, stack);
+    q.blocked.bitmask()
 }
 
 /// For every ray of `rays` (directions and `t_max`; the origins are ignored: every ray starts
