@@ -3,7 +3,9 @@
 //! registers (its shadow packets traced as each light is shaded), and then its reflection and
 //! refraction packets, recursively. A child packet is its parent's packet with the lanes that
 //! keep a child: no compaction. The Embree peer's packet tracer works this way; on the seed
-//! room it measured 0.80-0.89 of the level-by-level wavefronts' time (PERF.md, session 19).
+//! room it measured 0.80-0.89 of the level-by-level wavefronts' time at depth 15, but 1.8x at
+//! depth 40 and 6.2x at 64, where glass trees branch into many sparse packets that level
+//! order would compact (PERF.md, session 19).
 //!
 //! Every lane goes through the same operations as in the wavefront passes (the helpers
 //! `hit_lanes`, `light_lanes`, `mirror_rows`, `fresnel_lanes` and `whitted_children` are
