@@ -472,6 +472,42 @@ fn a_crop_window_renders_its_size() {
 }
 
 #[test]
+fn both_trace_orders_render_and_a_bad_one_is_refused() {
+    let d = Dir::new();
+    d.file("tri.obj", TRIANGLE_OBJ);
+    let ok = d.file("ok.toml", &scene_text("tri.obj", ""));
+    let render = |order: &str, name: &str| {
+        let out = d.path(name);
+        let o = lancer(&[
+            "render",
+            ok.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--order",
+            order,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        lancer::film::read_image(&out).unwrap()
+    };
+    // One triangle, no glass: no pixel's sums can come in another order.
+    let (level, depth) = (
+        render("level", "level.png"),
+        render("depth-first", "depth.png"),
+    );
+    assert!(level.pixels == depth.pixels);
+    let o = lancer(&[
+        "render",
+        ok.to_str().unwrap(),
+        "-o",
+        "x.png",
+        "--order",
+        "sideways",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--order"), "{}", stderr(&o));
+}
+
+#[test]
 fn a_bare_mesh_renders_smooth_from_a_view_given_by_flags() {
     let d = Dir::new();
     let mesh = repo("scenes/shapes/sphere.obj");
