@@ -82,6 +82,15 @@ fn seed_room_and_flat_scenes_trace_alike_in_both_orders() {
         let scene = Scene::load(&repo("scenes").join(name)).unwrap();
         orders_agree(name, &scene);
     }
+    // Depth 40: the glass cube's trees branch into packets of few live lanes, which the
+    // depth-first order hands to level-order batches (`depth_first::defer`).
+    let mut deep = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    (
+        deep.settings.width,
+        deep.settings.height,
+        deep.settings.max_depth,
+    ) = (96, 96, 40);
+    orders_agree("seed room 96x96 depth 40", &deep);
     let mut supersampled = Scene::load(&repo("scenes/materials.toml")).unwrap();
     supersampled.settings.spp = 4;
     orders_agree("materials, 4 samples per pixel", &supersampled);

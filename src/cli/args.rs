@@ -260,8 +260,8 @@ pub struct PacketArgs {
     pub no_regroup: bool,
     /// Packet engine: trace each tile's rays level by level as wavefronts (default), or
     /// depth-first packet by packet (flat Whitted scenes; others stay level by level): the
-    /// same rays, the sums into glass pixels in another order; faster on the seed room at
-    /// depth 15, slower where glass trees branch deep (depth 40 and more; PERF.md).
+    /// same rays, the sums into glass pixels in another order; 0.90 of level order's time
+    /// on the seed room (PERF.md).
     #[arg(long, value_enum, default_value_t = OrderArg::Level)]
     pub order: OrderArg,
 }

@@ -272,6 +272,9 @@ pub struct Scratch {
     /// to trace at once are taken in chunks, depth first (`trace_levels`).
     pub(super) pending: Vec<RayBatch>,
     pub(super) done: Vec<usize>,
+    /// The depth-first order's rays handed to level order, per level: how many `pending`
+    /// holds (`depth_first::defer`).
+    pub(super) deferred: Vec<usize>,
     /// The most rays held in `pending` (and the chunk being traced) at once.
     pub(super) peak_held: usize,
     /// Where [`regroup_by_octant`] writes the next batch before swapping it in.

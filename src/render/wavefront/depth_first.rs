@@ -2,10 +2,11 @@
 //! scenes: a tile's camera packets one at a time, each traced to its nearest hits, shaded in
 //! registers (its shadow packets traced as each light is shaded), and then its reflection and
 //! refraction packets, recursively. A child packet is its parent's packet with the lanes that
-//! keep a child: no compaction. The Embree peer's packet tracer works this way; on the seed
-//! room it measured 0.80-0.89 of the level-by-level wavefronts' time at depth 15, but 1.8x at
-//! depth 40 and 6.2x at 64, where glass trees branch into many sparse packets that level
-//! order would compact (PERF.md, session 19).
+//! keep a child, not compacted (the Embree peer's packet tracer works this way), unless at
+//! most a quarter of its lanes are live: then its rays go to the tile's level-order batches,
+//! traced once the tile's camera packets are done (`defer`, `drain_deferred`). On the seed
+//! room this measured 0.90 of the level-by-level wavefronts' time at depth 15, 0.79 at depth
+//! 40 and 1.03 at 64 (PERF.md, session 19).
 //!
 //! Every lane goes through the same operations as in the wavefront passes (the helpers
 //! `hit_lanes`, `light_lanes`, `mirror_rows`, `fresnel_lanes` and `whitted_children` are
@@ -122,7 +123,58 @@ pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u3
             }
         }
     }
+    drain_deferred::<L>(prep, sc, max_level);
     sc.background += sc.any_hit.iter().filter(|h| !**h).count() as u64;
+}
+
+/// Child packets with at most a quarter of their lanes live are not traced depth first: their
+/// rays are handed to the tile's level-order batches (`defer`), which compact them. Deep
+/// glass trees branch into many such packets, each of which would cost a whole packet's work
+/// here: the seed room at depth 64 took 6.2x level order's time without this, 1.03x with it
+/// (PERF.md; 2 and 4 of 32 lanes measured slower there, and every share cost the seed room's
+/// depth 15 about the same 3-5 %).
+const SPARSE_SHARE: u32 = 4;
+
+/// Hands lane `lane` of a child packet of recursion `level` (origin and direction rows `o`,
+/// `d`) to level order: appended to `sc.pending[level]`.
+fn defer(
+    sc: &mut Scratch,
+    level: usize,
+    (o, d): (&[[f32; MAX_LANES]], &[[f32; MAX_LANES]]),
+    lane: usize,
+    info: RayInfo,
+) {
+    while sc.pending.len() <= level {
+        sc.pending.push(Default::default());
+        sc.done.push(0);
+    }
+    if sc.deferred.len() < sc.pending.len() {
+        sc.deferred.resize(sc.pending.len(), 0);
+    }
+    let n = sc.deferred[level];
+    let batch = &mut sc.pending[level];
+    if batch.info.len() <= n || batch.rays.slices().room() <= n {
+        // Grows the arrays, keeping what they hold (`reset` only resizes them).
+        batch.reset(2 * n + 256, MAX_LANES);
+    }
+    let at = |r: &[[f32; MAX_LANES]]| Vec3::new(r[0][lane], r[1][lane], r[2][lane]);
+    batch.rays.slices().set(n, at(o), at(d), f32::INFINITY);
+    batch.info[n] = info;
+    sc.deferred[level] = n + 1;
+}
+
+/// Traces the rays [`defer`] handed to level order, level by level from the deepest.
+fn drain_deferred<L: Lanes>(prep: &Prepared, sc: &mut Scratch, max_level: u32) {
+    let Some(deepest) = sc.deferred.iter().rposition(|&n| n > 0) else {
+        return;
+    };
+    for level in 0..sc.pending.len() {
+        let n = sc.deferred.get(level).copied().unwrap_or(0);
+        sc.pending[level].finish(n, L::N);
+        sc.done[level] = 0;
+    }
+    sc.deferred.fill(0);
+    super::run_levels::<L>(prep, sc, max_level, deepest);
 }
 
 /// What a camera packet's whole tree shares: the scene, its lanes' pixels, the depth.
@@ -322,14 +374,34 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
         }
     }
     let row = |r: &[[f32; MAX_LANES]]| arr3(|a| L::load(&r[a]));
-    if reflected.live != 0 {
-        (reflected.d, reflected.o) = (row(&rows[0..3]), row(&rows[3..6]));
-        sc.rays.reflection += reflected.live.count_ones() as u64;
-        trace_tree::<L, RECORD>(tree, sc, stack, &reflected, level + 1);
-    }
-    if refracted.live != 0 {
-        (refracted.d, refracted.o) = (row(&split[1..4]), row(&rows[6..9]));
-        sc.rays.refraction += refracted.live.count_ones() as u64;
-        trace_tree::<L, RECORD>(tree, sc, stack, &refracted, level + 1);
+    let children = [
+        (&mut reflected, (&rows[3..6], &rows[0..3])),
+        (&mut refracted, (&rows[6..9], &split[1..4])),
+    ];
+    for (i, (child, (o, d))) in children.into_iter().enumerate() {
+        let count = child.live.count_ones();
+        if count == 0 {
+            continue;
+        }
+        if i == 0 {
+            sc.rays.reflection += count as u64;
+        } else {
+            sc.rays.refraction += count as u64;
+        }
+        if count <= L::N as u32 / SPARSE_SHARE {
+            let mut b = child.live;
+            while b != 0 {
+                let lane = b.trailing_zeros() as usize;
+                b &= b - 1;
+                let info = RayInfo {
+                    pixel: pixel[lane],
+                    weight: child.weight(lane),
+                };
+                defer(sc, level as usize + 1, (o, d), lane, info);
+            }
+            continue;
+        }
+        (child.o, child.d) = (row(o), row(d));
+        trace_tree::<L, RECORD>(tree, sc, stack, child, level + 1);
     }
 }

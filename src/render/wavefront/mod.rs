@@ -482,7 +482,14 @@ fn trace_levels<L: Lanes>(prep: &Prepared, sc: &mut Scratch, max_level: u32) {
     }
     std::mem::swap(&mut sc.current, &mut sc.pending[0]);
     sc.done[0] = 0;
-    let mut level = 0usize;
+    run_levels::<L>(prep, sc, max_level, 0);
+}
+
+/// The loop of [`trace_levels`] from `level`, every level's `pending` batch and its `done`
+/// count set: traces what is left of `pending[level]`, descending into the children each
+/// chunk spawns and climbing back when a level is done, until level 0 is.
+fn run_levels<L: Lanes>(prep: &Prepared, sc: &mut Scratch, max_level: u32, start: usize) {
+    let mut level = start;
     loop {
         let total = sc.pending[level].len();
         let start = sc.done[level];
