@@ -528,17 +528,31 @@ fn levels_that_grow_with_depth_are_traced_in_bounded_chunks() {
         settings(2, 2, depth),
     );
     let packet = lancer::render(&s, lancer::Engine::packet(), &|_| {}).unwrap();
+    // The depth-first order hands these 2 x 2 pixels' sparse packets to the same chunked
+    // levels (`depth_first::defer`): the same rays, within the same bound.
+    let depth_first = lancer::render(
+        &s,
+        lancer::Engine::Packet(lancer::render::wavefront::PacketOptions {
+            order: lancer::render::wavefront::TraceOrder::DepthFirst,
+            ..Default::default()
+        }),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(depth_first.rays, packet.rays);
     let deepest_level = packet.rays.reflection + packet.rays.refraction;
     let bound = (depth as usize + 1) * lancer::render::wavefront::LEVEL_RAYS;
     assert!(
         deepest_level as usize > 4 * lancer::render::wavefront::LEVEL_RAYS,
         "the scene must outgrow one chunk to test anything: {deepest_level} rays"
     );
-    assert!(
-        packet.peak_level_rays <= bound,
-        "a thread held {} rays (bound {bound})",
-        packet.peak_level_rays
-    );
+    for out in [&packet, &depth_first] {
+        assert!(
+            out.peak_level_rays <= bound,
+            "a thread held {} rays (bound {bound})",
+            out.peak_level_rays
+        );
+    }
     let reference = common::render_reference(&s);
     for (a, b) in packet.image.pixels.iter().zip(&reference.image.pixels) {
         assert!((*a - *b).abs().max_element() < 1e-3, "{a} against {b}");

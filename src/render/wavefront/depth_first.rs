@@ -399,6 +399,11 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
                 };
                 defer(sc, level as usize + 1, (o, d), lane, info);
             }
+            // At most a level's chunk held, as level order holds (`LEVEL_RAYS`): past it the
+            // deferred rays are traced now (nothing of the recursion lives in those batches).
+            if sc.deferred[level as usize + 1] >= super::LEVEL_RAYS {
+                drain_deferred::<L>(prep, sc, tree.max_level);
+            }
             continue;
         }
         (child.o, child.d) = (row(o), row(d));
