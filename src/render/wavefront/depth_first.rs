@@ -4,13 +4,16 @@
 //! refraction packets, recursively. A child packet is its parent's packet with the lanes that
 //! keep a child, not compacted (the Embree peer's packet tracer works this way), unless at
 //! most a quarter of its lanes are live: then its rays go to the tile's level-order batches,
-//! traced once the tile's camera packets are done (`defer`, `drain_deferred`). On the seed
-//! room this measured 0.90 of the level-by-level wavefronts' time at depth 15, 0.79 at depth
-//! 40 and 1.03 at 64 (PERF.md, session 19).
+//! traced once the tile's camera packets are done (`defer`, `drain_deferred`). Since a
+//! child's lanes are its camera packet's, a pixel's sums stay in lanes (registers, then one
+//! array per camera packet) until its tree is done, and a packet whose rays all hit one
+//! triangle takes that triangle's rows at once. Measured on the seed room against the
+//! level-by-level wavefronts (PERF.md, sessions 19 and 20).
 //!
 //! Every lane goes through the same operations as in the wavefront passes (the helpers
-//! `hit_lanes`, `light_lanes`, `mirror_rows`, `fresnel_lanes` and `whitted_children` are
-//! theirs), and the same rays are traced. What differs is the order of the sums into a pixel
+//! `hit_lanes`, `light_lanes`, `mirror_rows` are theirs, and `child_lanes` is unit-tested
+//! against their `fresnel_lanes` and `whitted_children`), and the same rays are traced. What
+//! differs is the order of the sums into a pixel
 //! whose ray tree branches (glass): the reference's recursion order here, level order there,
 //! so such pixels can differ in their last bits. A packet holding other rays than its
 //! compacted counterpart can also resolve an exact tie between two triangles otherwise.
@@ -25,7 +28,7 @@ use super::batches::{RayInfo, Scratch};
 use super::begin_tile;
 use super::prepare::Prepared;
 use super::shade::{HitLanes, LaneSurface, LightConsts, edge_normal_lanes, hit_lanes, light_lanes};
-use super::spawn::{fresnel_lanes, mirror_rows, whitted_children};
+use super::spawn::{child_lanes, mirror_rows};
 use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::packet::{ARRAY_STACK_DEPTH, ArrayStack, Packet, closest_packet};
 use crate::accel::{LaneMask, Lanes, NO_HIT};
@@ -113,12 +116,16 @@ pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u3
                     pixel: &pixel,
                     max_level,
                 };
+                let mut acc = [[0.0f32; MAX_LANES]; 3];
                 // Path signatures as a constant: the plain render pays nothing for them
                 // (measured: 5 % with a run-time flag).
                 if prep.selection.record_paths {
-                    trace_tree::<L, true>(&tree, sc, &mut stack, &rays, 0);
+                    trace_tree::<L, true>(&tree, sc, &mut stack, &rays, &mut acc, 0);
                 } else {
-                    trace_tree::<L, false>(&tree, sc, &mut stack, &rays, 0);
+                    trace_tree::<L, false>(&tree, sc, &mut stack, &rays, &mut acc, 0);
+                }
+                for (lane, &px) in pixel[..c].iter().enumerate() {
+                    sc.accum[px as usize] += Vec3::new(acc[0][lane], acc[1][lane], acc[2][lane]);
                 }
             }
         }
@@ -193,6 +200,7 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     sc: &mut Scratch,
     stack: &mut ArrayStack,
     rays: &Rays<L>,
+    acc: &mut [[f32; MAX_LANES]; 3],
     level: u32,
 ) {
     let spawn = level < tree.max_level;
@@ -207,23 +215,76 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     let mut ids = [NO_HIT; MAX_LANES];
     id.store_bits(&mut ids[..L::N]);
     // Per lane, as the gather pass: the sums every hit adds at once, and the rows of the
-    // shaded lanes (normal 0-2, Kd 3-5, Ks 6-8, Ns 9, weight 10-12; zero elsewhere).
+    // shaded lanes (normal 0-2, Kd 3-5, Ks 6-8, Ns 9; zero elsewhere).
     let tris = &prep.accel.tris;
     let record = RECORD;
     let background = prep.scene.settings.background;
     let edge_normals = !tris.stores_normals();
-    let mut g = [[0.0f32; MAX_LANES]; 13];
+    let mut g = [[0.0f32; MAX_LANES]; 10];
     let mut ge = [[0.0f32; MAX_LANES]; 6];
     let mut material = [0u32; MAX_LANES];
+    // What each lane's hit adds at once, times its weight (the background, a constant
+    // colour, or the surface's own term `at_hit`); zero where no ray.
+    let mut emit = [[0.0f32; MAX_LANES]; 3];
     let mut reflecting = 0u32;
     // The tile's arrays bound once: through `sc`, every store made the compiler reload them.
-    let (accum, path_sig, any_hit) = (&mut sc.accum[..], &mut sc.path[..], &mut sc.any_hit[..]);
+    let (path_sig, any_hit) = (&mut sc.path[..], &mut sc.any_hit[..]);
     let mut shadow_rays = 0u64;
-    let mut b = live;
+    let live_lanes = L::from_bitmask(live);
+    // A packet whose rays all hit one triangle (most of the seed room's: its walls are a few
+    // large triangles): that triangle's rows for every lane at once.
+    let first = ids[live.trailing_zeros() as usize];
+    let mut same = 0u32;
+    for (lane, &id) in ids[..L::N].iter().enumerate() {
+        same |= ((id == first) as u32) << lane;
+    }
+    let one = (first != NO_HIT && same & live == live)
+        .then(|| tris.material[first as usize])
+        .filter(|&mi| prep.materials[mi as usize].kind != MaterialKind::Constant);
+    // Otherwise each lane on its own (the loop after this).
+    let mut b = if one.is_some() { 0 } else { live };
+    if let Some(mi) = one {
+        let (t, m) = (first as usize, &prep.materials[mi as usize]);
+        let zero = L::splat(0.0);
+        let fill =
+            |row: &mut [f32; MAX_LANES], x: f32| live_lanes.select(L::splat(x), zero).store(row);
+        for k in 0..3 {
+            fill(&mut emit[k], m.at_hit[k]);
+            fill(&mut g[3 + k], m.kd_light[k]);
+            fill(&mut g[6 + k], m.ks_light[k]);
+            if edge_normals {
+                fill(&mut ge[k], tris.geom[t].e1[k]);
+                fill(&mut ge[3 + k], tris.geom[t].e2[k]);
+            } else {
+                fill(&mut g[k], tris.normal[k][t]);
+            }
+        }
+        fill(&mut g[9], m.ns);
+        material = [mi; MAX_LANES];
+        if m.kind.reflects() {
+            reflecting = live;
+        }
+        let mut b = if record || level == 0 { live } else { 0 };
+        while b != 0 {
+            let px = pixel[b.trailing_zeros() as usize] as usize;
+            b &= b - 1;
+            if record {
+                path_sig[px] = path_sig[px].wrapping_add(path::hit(level, tris.source[t] as u64));
+            }
+            if level == 0 {
+                any_hit[px] = true;
+            }
+        }
+    }
+    let mut set_emit = |lane: usize, e: Vec3| {
+        for k in 0..3 {
+            emit[k][lane] = e[k];
+        }
+    };
     while b != 0 {
         let lane = b.trailing_zeros() as usize;
         b &= b - 1;
-        let (px, w) = (pixel[lane] as usize, rays.weight(lane));
+        let px = pixel[lane] as usize;
         let tri = ids[lane];
         if record {
             let id = if tri == NO_HIT {
@@ -237,16 +298,16 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
             any_hit[px] |= tri != NO_HIT;
         }
         if tri == NO_HIT {
-            accum[px] += w * background;
+            set_emit(lane, background);
             continue;
         }
         let t = tri as usize;
         let m = &prep.materials[tris.material[t] as usize];
         if m.kind == MaterialKind::Constant {
-            accum[px] += w * m.kd;
+            set_emit(lane, m.kd);
             continue;
         }
-        accum[px] += w * m.at_hit;
+        set_emit(lane, m.at_hit);
         material[lane] = tris.material[t];
         reflecting |= (m.kind.reflects() as u32) << lane;
         if edge_normals {
@@ -263,7 +324,6 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
         for k in 0..3 {
             g[3 + k][lane] = m.kd_light[k];
             g[6 + k][lane] = m.ks_light[k];
-            g[10 + k][lane] = w[k];
         }
         g[9][lane] = m.ns;
     }
@@ -279,7 +339,14 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
         entering,
         offset,
     } = hit_lanes(rays.o, d, t_hit, n);
-    let w = arr3(|k| L::load(&g[10 + k]));
+    // The lanes' sums in registers until the children are traced: the same additions in
+    // the same order as into the tile's accumulators, without a store per lane and term.
+    let mut sum = arr3(|k| {
+        let a = L::load(&acc[k]);
+        live_lanes.select(a + L::load(&rays.w[k]) * L::load(&emit[k]), a)
+    });
+    // The ray weights of every lane: Kd and Ks are zero where nothing is shaded.
+    let w = arr3(|k| L::load(&rays.w[k]));
     let w_kd = arr3(|k| w[k] * L::load(&g[3 + k]));
     let w_ks = arr3(|k| w[k] * L::load(&g[6 + k]));
     let physical = prep.scene.settings.physical;
@@ -318,17 +385,13 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
                 path_sig[px] = path_sig[px].wrapping_add(path::shadow(level, li, is_blocked));
             }
         }
-        let mut term = [[0.0f32; MAX_LANES]; 3];
-        for (row, v) in term.iter_mut().zip(lit.term) {
-            v.store(row);
+        let lit_lanes = L::from_bitmask(facing & !blocked);
+        for (s, term) in sum.iter_mut().zip(lit.term) {
+            *s = lit_lanes.select(*s + term, *s);
         }
-        let mut b = facing & !blocked;
-        while b != 0 {
-            let lane = b.trailing_zeros() as usize;
-            b &= b - 1;
-            let px = pixel[lane] as usize;
-            accum[px] += Vec3::new(term[0][lane], term[1][lane], term[2][lane]);
-        }
+    }
+    for (row, s) in acc.iter_mut().zip(sum) {
+        s.store(row);
     }
     sc.rays.shadow += shadow_rays;
     if !spawn || reflecting == 0 {
@@ -341,37 +404,20 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     let entering = entering.bitmask();
     let materials = &prep.materials[..];
     let material_of = |lane: usize| &materials[material[lane] as usize];
-    let mut ior = [[1.0f32; MAX_LANES]; 2];
-    let (_, transmits) = fresnel_lanes(
-        d,
-        n,
+    let kids = child_lanes(
+        (d, n),
         reflecting,
         material_of,
         |lane| entering >> lane & 1 != 0,
-        &mut ior,
+        w,
+        prep.options.min_weight,
         &mut split,
     );
-    let min_weight = prep.options.min_weight;
     let (mut reflected, mut refracted) = (Rays::<L>::none(), Rays::<L>::none());
-    let mut b = reflecting;
-    while b != 0 {
-        let lane = b.trailing_zeros() as usize;
-        b &= b - 1;
-        let (rw, tw) = whitted_children(
-            material_of(lane),
-            rays.weight(lane),
-            split[0][lane],
-            transmits >> lane & 1 != 0,
-            min_weight,
-        );
-        if let Some(rw) = rw {
-            reflected.set_weight(lane, rw);
-            reflected.live |= 1 << lane;
-        }
-        if let Some(tw) = tw {
-            refracted.set_weight(lane, tw);
-            refracted.live |= 1 << lane;
-        }
+    (reflected.live, refracted.live) = (kids.reflected, kids.refracted);
+    for k in 0..3 {
+        kids.reflected_w[k].store(&mut reflected.w[k]);
+        kids.refracted_w[k].store(&mut refracted.w[k]);
     }
     let row = |r: &[[f32; MAX_LANES]]| arr3(|a| L::load(&r[a]));
     let children = [
@@ -407,6 +453,6 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
             continue;
         }
         (child.o, child.d) = (row(o), row(d));
-        trace_tree::<L, RECORD>(tree, sc, stack, child, level + 1);
+        trace_tree::<L, RECORD>(tree, sc, stack, child, acc, level + 1);
     }
 }

@@ -358,6 +358,83 @@ pub(super) fn fresnel_lanes<'m, L: Lanes>(
     (fresnel, refracted)
 }
 
+/// A packet's Whitted children: the weights of its reflected and refracted rays (rows by
+/// colour channel) and the lanes where each is worth a ray.
+pub(super) struct ChildLanes<L: Lanes> {
+    pub(super) reflected_w: [L; 3],
+    pub(super) refracted_w: [L; 3],
+    pub(super) reflected: u32,
+    pub(super) refracted: u32,
+}
+
+/// [`whitted_children`] for the lanes of `bits` (reflecting materials, `material` and
+/// `entering` per lane, ray weights `w`) a packet at a time, with the same products and
+/// tests, so each lane's weights and decisions are that function's (unit-tested). The Fresnel
+/// lanes' refracted directions are left in rows 1-3 of `split` ([`fresnel_lanes`]).
+#[inline(always)]
+pub(super) fn child_lanes<'m, L: Lanes>(
+    (d, n): ([L; 3], [L; 3]),
+    bits: u32,
+    material: impl Fn(usize) -> &'m ShadeMaterial,
+    entering: impl Fn(usize) -> bool,
+    w: [L; 3],
+    min_weight: f32,
+    split: &mut [[f32; MAX_LANES]; 4],
+) -> ChildLanes<L> {
+    // Per lane: a mirror's Ks (its reflection's factor), a glass's transmission filter.
+    let mut ks = [[0.0f32; MAX_LANES]; 3];
+    let mut tf = [[0.0f32; MAX_LANES]; 3];
+    let mut ior = [[1.0f32; MAX_LANES]; 2];
+    let (mut mirror, mut fresnel, mut glass) = (0u32, 0u32, 0u32);
+    let mut b = bits;
+    while b != 0 {
+        let lane = b.trailing_zeros() as usize;
+        b &= b - 1;
+        let m = material(lane);
+        match m.kind {
+            MaterialKind::Mirror => {
+                mirror |= 1 << lane;
+                for (row, v) in ks.iter_mut().zip(m.ks.to_array()) {
+                    row[lane] = v;
+                }
+            }
+            MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                fresnel |= 1 << lane;
+                (ior[0][lane], ior[1][lane]) = refraction_indices(entering(lane), m.ni);
+                if m.kind == MaterialKind::Glass {
+                    glass |= 1 << lane;
+                    for (row, v) in tf.iter_mut().zip(m.tf.to_array()) {
+                        row[lane] = v;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let zero = L::splat(0.0);
+    let worth = |c: [L; 3]| {
+        let max = c[0].max(c[1]).max(c[2]);
+        (max.gt(zero) & max.ge(L::splat(min_weight))).bitmask()
+    };
+    let mirror_lanes = L::from_bitmask(mirror);
+    let (mut reflectance, mut transmits) = (zero, 0u32);
+    if fresnel != 0 {
+        let (f, r, t) = refract_lanes(d, n, L::load(&ior[0]), L::load(&ior[1]));
+        for a in 0..3 {
+            t[a].store(&mut split[1 + a]);
+        }
+        (reflectance, transmits) = (f, r.bitmask());
+    }
+    let reflected_w = arr3(|k| w[k] * mirror_lanes.select(L::load(&ks[k]), reflectance));
+    let refracted_w = arr3(|k| w[k] * L::load(&tf[k]) * (L::splat(1.0) - reflectance));
+    ChildLanes {
+        reflected_w,
+        refracted_w,
+        reflected: worth(reflected_w) & (mirror | fresnel & reflectance.gt(zero).bitmask()),
+        refracted: worth(refracted_w) & glass & transmits,
+    }
+}
+
 /// A reflecting surface's Whitted children of ray weight `w`: the reflection's weight, and
 /// the refraction's where the material is glass and the ray `transmits`, each only if it is
 /// worth a ray; `reflectance` is the Fresnel term (unused for a mirror).
@@ -668,5 +745,141 @@ mod tests {
         let mut b = batch_of(&[pos, neg_x, pos]);
         regroup_by_octant(&mut b, &mut spare, &mut dest, 2, 4, false);
         assert_eq!(order(&b, 2), vec![0, 1]);
+    }
+
+    /// A material of `kind` for the children's tests (only kind, Ks, Ni and Tf matter).
+    fn material_of_kind(kind: MaterialKind, ks: Vec3, ni: f32, tf: Vec3) -> ShadeMaterial {
+        ShadeMaterial {
+            kind,
+            kd: Vec3::splat(0.5),
+            ks,
+            ns: 10.0,
+            ni,
+            tf,
+            ambient: Vec3::ZERO,
+            kd_light: Vec3::splat(0.5),
+            ks_light: ks,
+            ke: Vec3::ZERO,
+            at_hit: Vec3::ZERO,
+            glossy: false,
+            lobe: false,
+            fresnel_diffuse: false,
+            maps: Default::default(),
+            colour_maps: false,
+        }
+    }
+
+    /// `child_lanes` gives every lane what `fresnel_lanes` and `whitted_children` give it,
+    /// weights to the bit and the same decisions: mirrors (one whose Ks is below the cut-off),
+    /// Fresnel mirrors, glass (and glass that filters all light out), a diffuse surface,
+    /// rays entering and leaving, total internal reflection, weights around the cut-off.
+    #[test]
+    fn child_lanes_are_whitted_children_lane_by_lane() {
+        fn check<L: Lanes>() {
+            let materials = [
+                material_of_kind(
+                    MaterialKind::Mirror,
+                    Vec3::new(0.9, 0.8, 0.7),
+                    1.0,
+                    Vec3::ONE,
+                ),
+                material_of_kind(MaterialKind::Mirror, Vec3::splat(1e-4), 1.0, Vec3::ONE),
+                material_of_kind(MaterialKind::FresnelMirror, Vec3::ONE, 1.8, Vec3::ONE),
+                material_of_kind(
+                    MaterialKind::Glass,
+                    Vec3::ONE,
+                    1.5,
+                    Vec3::new(0.9, 1.0, 0.8),
+                ),
+                material_of_kind(MaterialKind::Glass, Vec3::ONE, 2.4, Vec3::ZERO),
+                material_of_kind(MaterialKind::Phong, Vec3::splat(0.3), 1.0, Vec3::ONE),
+            ];
+            let mut x = 0x2545_f491_4f6c_dd1du64;
+            let mut next = || {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let min_weight = 1e-3;
+            // How often each child was kept and dropped: every case must occur.
+            let mut seen = [0u32; 4];
+            for round in 0..300 {
+                let mut rows = [[0.0f32; MAX_LANES]; 9];
+                let (mut mat, mut bits, mut entering) = ([0usize; MAX_LANES], 0u32, 0u32);
+                for lane in 0..L::N {
+                    let unit = |v: Vec3, or: Vec3| v.normalize_or(or);
+                    let n = unit(Vec3::new(next(), next(), next()) * 2.0 - 1.0, Vec3::Z);
+                    let mut d = unit(Vec3::new(next(), next(), next()) * 2.0 - 1.0, -Vec3::Z);
+                    if d.dot(n) > 0.0 {
+                        d = -d;
+                    }
+                    // Weights from well above the cut-off to well below it.
+                    let w = Vec3::new(next(), next(), next()) * 10f32.powf(-4.0 * next());
+                    for (row, v) in rows
+                        .iter_mut()
+                        .zip([d, n, w].map(|v| v.to_array()).concat())
+                    {
+                        row[lane] = v;
+                    }
+                    mat[lane] = (round * 7 + lane * 3) % materials.len();
+                    bits |= (materials[mat[lane]].kind.reflects() as u32) << lane;
+                    entering |= ((next() < 0.5) as u32) << lane;
+                }
+                let row = |r: usize| L::load(&rows[r]);
+                let (d, n, w) = (arr3(row), arr3(|k| row(3 + k)), arr3(|k| row(6 + k)));
+                let material = |lane: usize| &materials[mat[lane]];
+                let enters = |lane: usize| entering >> lane & 1 != 0;
+                let mut split = [[0.0f32; MAX_LANES]; 4];
+                let kids = child_lanes((d, n), bits, material, enters, w, min_weight, &mut split);
+                let (mut want_split, mut ior) = ([[0.0f32; MAX_LANES]; 4], [[1.0; MAX_LANES]; 2]);
+                let (_, transmits) =
+                    fresnel_lanes(d, n, bits, material, enters, &mut ior, &mut want_split);
+                let mut got = [[0.0f32; MAX_LANES]; 6];
+                for k in 0..3 {
+                    kids.reflected_w[k].store(&mut got[k]);
+                    kids.refracted_w[k].store(&mut got[3 + k]);
+                }
+                for lane in 0..L::N {
+                    let w = Vec3::new(rows[6][lane], rows[7][lane], rows[8][lane]);
+                    let (rw, tw) = whitted_children(
+                        material(lane),
+                        w,
+                        want_split[0][lane],
+                        transmits >> lane & 1 != 0,
+                        min_weight,
+                    );
+                    let lane_bit = |m: u32| m >> lane & 1 != 0;
+                    seen[rw.is_some() as usize] += 1;
+                    seen[2 + tw.is_some() as usize] += 1;
+                    assert_eq!(
+                        lane_bit(kids.reflected),
+                        rw.is_some(),
+                        "round {round} lane {lane}"
+                    );
+                    assert_eq!(
+                        lane_bit(kids.refracted),
+                        tw.is_some(),
+                        "round {round} lane {lane}"
+                    );
+                    for (want, at) in [(rw, 0), (tw, 3)] {
+                        if let Some(want) = want {
+                            for k in 0..3 {
+                                assert_eq!(got[at + k][lane].to_bits(), want[k].to_bits());
+                            }
+                        }
+                    }
+                    if tw.is_some() {
+                        for k in 1..4 {
+                            assert_eq!(split[k][lane].to_bits(), want_split[k][lane].to_bits());
+                        }
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&n| n > 100), "{seen:?}");
+        }
+        check::<wide::f32x8>();
+        check::<wide::f32x16>();
+        check::<crate::accel::lanes::F32x32>();
     }
 }
