@@ -231,20 +231,33 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     let (path_sig, any_hit) = (&mut sc.path[..], &mut sc.any_hit[..]);
     let mut shadow_rays = 0u64;
     let live_lanes = L::from_bitmask(live);
-    // A packet whose rays all hit one triangle (most of the seed room's: its walls are a few
-    // large triangles): that triangle's rows for every lane at once.
+    // A packet whose rays all hit one material (not a constant colour) takes its rows for
+    // every lane at once, and if they all hit one triangle (most of the seed room's packets:
+    // its walls are a few large triangles), that triangle's too.
     let first = ids[live.trailing_zeros() as usize];
     let mut same = 0u32;
     for (lane, &id) in ids[..L::N].iter().enumerate() {
         same |= ((id == first) as u32) << lane;
     }
-    let one = (first != NO_HIT && same & live == live)
+    let one_triangle = same & live == live;
+    let one = (first != NO_HIT)
         .then(|| tris.material[first as usize])
-        .filter(|&mi| prep.materials[mi as usize].kind != MaterialKind::Constant);
+        .filter(|&mi| prep.materials[mi as usize].kind != MaterialKind::Constant)
+        .filter(|&mi| {
+            let mut b = if one_triangle { 0 } else { live };
+            while b != 0 {
+                let id = ids[b.trailing_zeros() as usize];
+                if id == NO_HIT || tris.material[id as usize] != mi {
+                    return false;
+                }
+                b &= b - 1;
+            }
+            true
+        });
     // Otherwise each lane on its own (the loop after this).
     let mut b = if one.is_some() { 0 } else { live };
     if let Some(mi) = one {
-        let (t, m) = (first as usize, &prep.materials[mi as usize]);
+        let m = &prep.materials[mi as usize];
         let zero = L::splat(0.0);
         let fill =
             |row: &mut [f32; MAX_LANES], x: f32| live_lanes.select(L::splat(x), zero).store(row);
@@ -252,11 +265,11 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
             fill(&mut emit[k], m.at_hit[k]);
             fill(&mut g[3 + k], m.kd_light[k]);
             fill(&mut g[6 + k], m.ks_light[k]);
-            if edge_normals {
-                fill(&mut ge[k], tris.geom[t].e1[k]);
-                fill(&mut ge[3 + k], tris.geom[t].e2[k]);
-            } else {
-                fill(&mut g[k], tris.normal[k][t]);
+            if one_triangle && edge_normals {
+                fill(&mut ge[k], tris.geom[first as usize].e1[k]);
+                fill(&mut ge[3 + k], tris.geom[first as usize].e2[k]);
+            } else if one_triangle {
+                fill(&mut g[k], tris.normal[k][first as usize]);
             }
         }
         fill(&mut g[9], m.ns);
@@ -264,10 +277,26 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
         if m.kind.reflects() {
             reflecting = live;
         }
-        let mut b = if record || level == 0 { live } else { 0 };
+        let mut b = if record || level == 0 || !one_triangle {
+            live
+        } else {
+            0
+        };
         while b != 0 {
-            let px = pixel[b.trailing_zeros() as usize] as usize;
+            let lane = b.trailing_zeros() as usize;
             b &= b - 1;
+            let (px, t) = (pixel[lane] as usize, ids[lane] as usize);
+            if !one_triangle && edge_normals {
+                let geom = &tris.geom[t];
+                for k in 0..3 {
+                    ge[k][lane] = geom.e1[k];
+                    ge[3 + k][lane] = geom.e2[k];
+                }
+            } else if !one_triangle {
+                for (row, normal) in g.iter_mut().zip(&tris.normal) {
+                    row[lane] = normal[t];
+                }
+            }
             if record {
                 path_sig[px] = path_sig[px].wrapping_add(path::hit(level, tris.source[t] as u64));
             }
