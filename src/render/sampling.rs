@@ -167,6 +167,18 @@ pub fn cosine_power(axis: DVec3, e: f64, u1: f64, u2: f64) -> DVec3 {
 mod tests {
     use super::*;
 
+    /// The camera blocks' shortcut for one sample per pixel (`x as f32 + 0.5` instead of
+    /// `pixel_sample`'s offset added in f64 and rounded) is exact on every coordinate an image
+    /// can have.
+    #[test]
+    fn pixel_centres_are_exact_in_f32_on_every_side() {
+        for x in 0..=crate::scene::settings::MAX_IMAGE_SIDE {
+            let (dx, dy) = pixel_sample(7, x, x, 0, 1);
+            assert_eq!((x as f64 + dx) as f32, x as f32 + 0.5);
+            assert_eq!((x as f64 + dy) as f32, x as f32 + 0.5);
+        }
+    }
+
     #[test]
     fn uniform_is_deterministic_in_range_and_keyed() {
         let a = uniform(1, 2, 3, 4, 5);

@@ -391,11 +391,18 @@ impl CameraBlocks {
         let mut fxs = [0.0f32; MAX_LANES];
         let mut fys = [0.0f32; MAX_LANES];
         let mut c = 0;
+        let centred = self.spp <= 1;
         for yy in by..(by + bh).min(th) {
             for xx in bx..(bx + bw).min(tw) {
-                let (dx, dy) = pixel_sample(self.seed, x0 + xx, y0 + yy, sample, self.spp);
-                fxs[c] = ((x0 + xx) as f64 + dx) as f32;
-                fys[c] = ((y0 + yy) as f64 + dy) as f32;
+                let (x, y) = (x0 + xx, y0 + yy);
+                (fxs[c], fys[c]) = if centred {
+                    // `pixel_sample`'s (0.5, 0.5) without f64: a side is at most 16384
+                    // (`MAX_IMAGE_SIDE`), so x + 0.5 is exact in f32 as in f64.
+                    (x as f32 + 0.5, y as f32 + 0.5)
+                } else {
+                    let (dx, dy) = pixel_sample(self.seed, x, y, sample, self.spp);
+                    ((x as f64 + dx) as f32, (y as f64 + dy) as f32)
+                };
                 info[c] = RayInfo {
                     pixel: yy * tw + xx,
                     weight: self.sample_weight,
