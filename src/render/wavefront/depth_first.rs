@@ -94,6 +94,10 @@ pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u3
         0
     };
     let mut stack = ArrayStack::new();
+    let physical = prep.scene.settings.physical;
+    let lights: Vec<_> = (prep.scene.lights.iter())
+        .map(|light| LightConsts::<L>::new(light, physical))
+        .collect();
     for sample in prep.selection.samples.start..prep.selection.samples.end {
         for by in (0..th).step_by(bh as usize) {
             for bx in (0..tw).step_by(bw as usize) {
@@ -115,6 +119,7 @@ pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u3
                     prep,
                     pixel: &pixel,
                     max_level,
+                    lights: &lights,
                 };
                 let mut acc = [[0.0f32; MAX_LANES]; 3];
                 // Path signatures as a constant: the plain render pays nothing for them
@@ -185,10 +190,12 @@ fn drain_deferred<L: Lanes>(prep: &Prepared, sc: &mut Scratch, max_level: u32) {
 }
 
 /// What a camera packet's whole tree shares: the scene, its lanes' pixels, the depth.
-struct Tree<'a, 'p> {
+struct Tree<'a, 'p, L: Lanes> {
     prep: &'a Prepared<'p>,
     pixel: &'a [u32; MAX_LANES],
     max_level: u32,
+    /// The point lights in lanes, made once per tile.
+    lights: &'a [LightConsts<L>],
 }
 
 /// Traces one packet (of recursion `level`) to its nearest hits and shades them into the
@@ -196,7 +203,7 @@ struct Tree<'a, 'p> {
 /// this call's stack: passing them back measured slower, the copies showing in the profile).
 #[inline(never)]
 fn trace_tree<L: Lanes, const RECORD: bool>(
-    tree: &Tree,
+    tree: &Tree<L>,
     sc: &mut Scratch,
     stack: &mut ArrayStack,
     rays: &Rays<L>,
@@ -378,7 +385,6 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     let w = arr3(|k| L::load(&rays.w[k]));
     let w_kd = arr3(|k| w[k] * L::load(&g[3 + k]));
     let w_ks = arr3(|k| w[k] * L::load(&g[6 + k]));
-    let physical = prep.scene.settings.physical;
     for (li, light) in prep.scene.lights.iter().enumerate() {
         let surface = LaneSurface {
             p,
@@ -389,8 +395,7 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
             ns: || L::load(&g[9]),
         };
         let so = || arr3(|k| n[k].mul_add(offset, p[k]));
-        let consts = LightConsts::<L>::new(light, physical);
-        let Some(lit) = light_lanes(&consts, surface, so) else {
+        let Some(lit) = light_lanes(&tree.lights[li], surface, so) else {
             continue;
         };
         let facing = lit.facing.bitmask();
