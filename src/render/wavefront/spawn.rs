@@ -367,51 +367,79 @@ pub(super) struct ChildLanes<L: Lanes> {
     pub(super) refracted: u32,
 }
 
-/// [`whitted_children`] for the lanes of `bits` (reflecting materials, `material` and
-/// `entering` per lane, ray weights `w`) a packet at a time, with the same products and
-/// tests, so each lane's weights and decisions are that function's (unit-tested). The Fresnel
-/// lanes' refracted directions are left in rows 1-3 of `split` ([`fresnel_lanes`]).
+/// [`whitted_children`] for the lanes of `bits` (reflecting materials, `material` per lane,
+/// `one` where every lane of `bits` has that material; the lanes of `entering` meet the side
+/// their geometric normal points to; ray weights `w`) a packet at a time, with the same
+/// products and tests, so each lane's weights and decisions are that function's
+/// (unit-tested). The Fresnel lanes' refracted directions are left in rows 1-3 of `split`
+/// ([`fresnel_lanes`]).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn child_lanes<'m, L: Lanes>(
     (d, n): ([L; 3], [L; 3]),
     bits: u32,
     material: impl Fn(usize) -> &'m ShadeMaterial,
-    entering: impl Fn(usize) -> bool,
+    one: Option<&'m ShadeMaterial>,
+    entering: u32,
     w: [L; 3],
     min_weight: f32,
     split: &mut [[f32; MAX_LANES]; 4],
 ) -> ChildLanes<L> {
-    // Per lane: a mirror's Ks (its reflection's factor), a glass's transmission filter.
-    let mut ks = [[0.0f32; MAX_LANES]; 3];
-    let mut tf = [[0.0f32; MAX_LANES]; 3];
-    let mut ior = [[1.0f32; MAX_LANES]; 2];
-    let (mut mirror, mut fresnel, mut glass) = (0u32, 0u32, 0u32);
-    let mut b = bits;
-    while b != 0 {
-        let lane = b.trailing_zeros() as usize;
-        b &= b - 1;
-        let m = material(lane);
-        match m.kind {
-            MaterialKind::Mirror => {
-                mirror |= 1 << lane;
-                for (row, v) in ks.iter_mut().zip(m.ks.to_array()) {
-                    row[lane] = v;
-                }
-            }
-            MaterialKind::FresnelMirror | MaterialKind::Glass => {
-                fresnel |= 1 << lane;
-                (ior[0][lane], ior[1][lane]) = refraction_indices(entering(lane), m.ni);
-                if m.kind == MaterialKind::Glass {
-                    glass |= 1 << lane;
-                    for (row, v) in tf.iter_mut().zip(m.tf.to_array()) {
+    // Per lane: a mirror's Ks (its reflection's factor), a glass's transmission filter, the
+    // indices of refraction (zero, zero and one on lanes without them).
+    let (zero, unit) = (L::splat(0.0), L::splat(1.0));
+    let (ks, tf, n1, n2, mirror, fresnel, glass);
+    if let Some(m) = one {
+        // The rows the loop below would make, at once.
+        let on = L::from_bitmask(bits);
+        let row = |v: Vec3| arr3(|k| on.select(L::splat(v[k]), zero));
+        let kind = |kinds: &[MaterialKind]| if kinds.contains(&m.kind) { bits } else { 0 };
+        (mirror, glass) = (kind(&[MaterialKind::Mirror]), kind(&[MaterialKind::Glass]));
+        fresnel = kind(&[MaterialKind::FresnelMirror, MaterialKind::Glass]);
+        (ks, tf) = (
+            if mirror != 0 { row(m.ks) } else { [zero; 3] },
+            if glass != 0 { row(m.tf) } else { [zero; 3] },
+        );
+        let (fresnel_lanes, enters) = (L::from_bitmask(fresnel), L::from_bitmask(entering));
+        let ni = L::splat(m.ni);
+        n1 = fresnel_lanes.select(enters.select(unit, ni), unit);
+        n2 = fresnel_lanes.select(enters.select(ni, unit), unit);
+    } else {
+        let mut ks_rows = [[0.0f32; MAX_LANES]; 3];
+        let mut tf_rows = [[0.0f32; MAX_LANES]; 3];
+        let mut ior = [[1.0f32; MAX_LANES]; 2];
+        let (mut mirror_bits, mut fresnel_bits, mut glass_bits) = (0u32, 0u32, 0u32);
+        let mut b = bits;
+        while b != 0 {
+            let lane = b.trailing_zeros() as usize;
+            b &= b - 1;
+            let m = material(lane);
+            match m.kind {
+                MaterialKind::Mirror => {
+                    mirror_bits |= 1 << lane;
+                    for (row, v) in ks_rows.iter_mut().zip(m.ks.to_array()) {
                         row[lane] = v;
                     }
                 }
+                MaterialKind::FresnelMirror | MaterialKind::Glass => {
+                    fresnel_bits |= 1 << lane;
+                    let enters = entering >> lane & 1 != 0;
+                    (ior[0][lane], ior[1][lane]) = refraction_indices(enters, m.ni);
+                    if m.kind == MaterialKind::Glass {
+                        glass_bits |= 1 << lane;
+                        for (row, v) in tf_rows.iter_mut().zip(m.tf.to_array()) {
+                            row[lane] = v;
+                        }
+                    }
+                }
+                _ => {}
             }
-            _ => {}
         }
+        (mirror, fresnel, glass) = (mirror_bits, fresnel_bits, glass_bits);
+        ks = arr3(|k| L::load(&ks_rows[k]));
+        tf = arr3(|k| L::load(&tf_rows[k]));
+        (n1, n2) = (L::load(&ior[0]), L::load(&ior[1]));
     }
-    let zero = L::splat(0.0);
     let worth = |c: [L; 3]| {
         let max = c[0].max(c[1]).max(c[2]);
         (max.gt(zero) & max.ge(L::splat(min_weight))).bitmask()
@@ -419,14 +447,14 @@ pub(super) fn child_lanes<'m, L: Lanes>(
     let mirror_lanes = L::from_bitmask(mirror);
     let (mut reflectance, mut transmits) = (zero, 0u32);
     if fresnel != 0 {
-        let (f, r, t) = refract_lanes(d, n, L::load(&ior[0]), L::load(&ior[1]));
+        let (f, r, t) = refract_lanes(d, n, n1, n2);
         for a in 0..3 {
             t[a].store(&mut split[1 + a]);
         }
         (reflectance, transmits) = (f, r.bitmask());
     }
-    let reflected_w = arr3(|k| w[k] * mirror_lanes.select(L::load(&ks[k]), reflectance));
-    let refracted_w = arr3(|k| w[k] * L::load(&tf[k]) * (L::splat(1.0) - reflectance));
+    let reflected_w = arr3(|k| w[k] * mirror_lanes.select(ks[k], reflectance));
+    let refracted_w = arr3(|k| w[k] * tf[k] * (unit - reflectance));
     ChildLanes {
         reflected_w,
         refracted_w,
@@ -804,6 +832,8 @@ mod tests {
             let min_weight = 1e-3;
             // How often each child was kept and dropped: every case must occur.
             let mut seen = [0u32; 4];
+            // Lanes kept by the one-material rows: reflections, refractions.
+            let mut seen_at_once = [0u32; 2];
             for round in 0..300 {
                 let mut rows = [[0.0f32; MAX_LANES]; 9];
                 let (mut mat, mut bits, mut entering) = ([0usize; MAX_LANES], 0u32, 0u32);
@@ -831,7 +861,78 @@ mod tests {
                 let material = |lane: usize| &materials[mat[lane]];
                 let enters = |lane: usize| entering >> lane & 1 != 0;
                 let mut split = [[0.0f32; MAX_LANES]; 4];
-                let kids = child_lanes((d, n), bits, material, enters, w, min_weight, &mut split);
+                let kids = child_lanes(
+                    (d, n),
+                    bits,
+                    material,
+                    None,
+                    entering,
+                    w,
+                    min_weight,
+                    &mut split,
+                );
+                // Every lane of one material: the rows made at once are the loop's.
+                let only = &materials[round % materials.len()];
+                let all = if only.kind.reflects() {
+                    u32::MAX >> (32 - L::N)
+                } else {
+                    0
+                };
+                let mut by_lane = [[[0.0f32; MAX_LANES]; 4]; 2];
+                let [lane_split, one_split] = &mut by_lane;
+                let looped = child_lanes(
+                    (d, n),
+                    all,
+                    |_| only,
+                    None,
+                    entering,
+                    w,
+                    min_weight,
+                    lane_split,
+                );
+                let at_once = child_lanes(
+                    (d, n),
+                    all,
+                    |_| only,
+                    Some(only),
+                    entering,
+                    w,
+                    min_weight,
+                    one_split,
+                );
+                assert_eq!(looped.reflected, at_once.reflected);
+                seen_at_once[0] += at_once.reflected.count_ones();
+                seen_at_once[1] += at_once.refracted.count_ones();
+                assert_eq!(looped.refracted, at_once.refracted);
+                let bits_of = |rows: [L; 3]| {
+                    rows.map(|r| {
+                        let mut a = [0.0f32; MAX_LANES];
+                        r.store(&mut a);
+                        a.map(f32::to_bits)
+                    })
+                };
+                let kept = |m: u32, a: [[u32; MAX_LANES]; 3]| {
+                    a.map(|r| {
+                        (0..L::N)
+                            .map(|l| if m >> l & 1 != 0 { r[l] } else { 0 })
+                            .collect::<Vec<_>>()
+                    })
+                };
+                assert_eq!(
+                    kept(looped.reflected, bits_of(looped.reflected_w)),
+                    kept(at_once.reflected, bits_of(at_once.reflected_w))
+                );
+                assert_eq!(
+                    kept(looped.refracted, bits_of(looped.refracted_w)),
+                    kept(at_once.refracted, bits_of(at_once.refracted_w))
+                );
+                for lane in 0..L::N {
+                    if looped.refracted >> lane & 1 != 0 {
+                        for k in 1..4 {
+                            assert_eq!(lane_split[k][lane].to_bits(), one_split[k][lane].to_bits());
+                        }
+                    }
+                }
                 let (mut want_split, mut ior) = ([[0.0f32; MAX_LANES]; 4], [[1.0; MAX_LANES]; 2]);
                 let (_, transmits) =
                     fresnel_lanes(d, n, bits, material, enters, &mut ior, &mut want_split);
@@ -877,6 +978,7 @@ mod tests {
                 }
             }
             assert!(seen.iter().all(|&n| n > 100), "{seen:?}");
+            assert!(seen_at_once.iter().all(|&n| n > 100), "{seen_at_once:?}");
         }
         check::<wide::f32x8>();
         check::<wide::f32x16>();
