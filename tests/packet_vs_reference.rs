@@ -293,7 +293,7 @@ fn seed_room_is_thread_count_invariant_and_closed_for_any_tile() {
             .build()
             .unwrap();
         let options = PacketOptions {
-            tile,
+            tile: Some(tile),
             ..PacketOptions::default()
         };
         pool.install(|| lancer::render(&scene, Engine::Packet(options), &|_| {}).unwrap())

@@ -142,7 +142,7 @@ fn a_part_renders_only_its_tiles() {
         ..Default::default()
     };
     let odd = Engine::Packet(PacketOptions {
-        tile: 7,
+        tile: Some(7),
         ..PacketOptions::default()
     });
     let a = lancer::render_with(&scene, odd, options, &|_| {}).unwrap();

@@ -360,7 +360,10 @@ fn a_crop_window_matches_the_full_render() {
         cropped.settings.crop = Some(window);
         for tile in [16, 7] {
             let tiled = match engine {
-                Engine::Packet(options) => Engine::Packet(PacketOptions { tile, ..options }),
+                Engine::Packet(options) => Engine::Packet(PacketOptions {
+                    tile: Some(tile),
+                    ..options
+                }),
                 Engine::Reference => Engine::Reference,
             };
             let part = lancer::render(&cropped, tiled, &|_| {}).unwrap().image;

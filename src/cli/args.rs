@@ -245,9 +245,10 @@ pub struct PacketArgs {
     /// Packet engine: BVH builder: lancer's binned SAH (default), or an obvhs PLOC preset.
     #[arg(long, value_enum, default_value_t = BuildQuality::default().into())]
     pub bvh_quality: BvhArg,
-    /// Packet engine: tile side in pixels (1 to 1024).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub tile: u32,
+    /// Packet engine: tile side in pixels (1 to 1024). Default: 16 level by level, 64 depth
+    /// first.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub tile: Option<u32>,
     /// Packet engine: drop reflected/refracted rays whose weight is below W (0 to 1). The
     /// default 0 drops nothing that could change the image; W > 0 trades accuracy for speed
     /// (see PERF.md for the measured error).

@@ -70,7 +70,10 @@ pub fn estimate(
         + std::mem::size_of_val(&scene.normals[..]) as u64;
     let per_thread = if let Some(packet) = engine.packet_options() {
         let lanes = packet.lanes.lanes() as u64;
-        let tile = packet.tile.max(1) as u64;
+        // The larger of the orders' own tiles where none is given (the estimate is a bound).
+        let tile = (packet.tile)
+            .unwrap_or(super::wavefront::DEPTH_FIRST_TILE)
+            .max(1) as u64;
         let branching = 2 + s.glossy_samples as u64 + s.gi_samples as u64;
         let chunk = (LEVEL_RAYS as u64).max(lanes * branching);
         let levels = s.max_depth as u64 + 1;

@@ -51,7 +51,7 @@ pub fn digest(scene: &Scene, engine: &Engine) -> String {
         Engine::Packet(options) => format!(
             "packet {:?}",
             super::wavefront::PacketOptions {
-                tile: 0,
+                tile: None,
                 ..*options
             }
         ),

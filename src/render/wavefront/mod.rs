@@ -110,8 +110,9 @@ impl PacketWidth {
 /// How the packet engine runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PacketOptions {
-    /// Side of a square tile in pixels (the bands are this many rows high).
-    pub tile: u32,
+    /// Side of a square tile in pixels (the bands are this many rows high); `None`: the
+    /// order's own, [`LEVEL_TILE`] or [`DEPTH_FIRST_TILE`].
+    pub tile: Option<u32>,
     /// Rays per packet (SIMD lanes).
     pub lanes: PacketWidth,
     pub accel: AccelOptions,
@@ -125,6 +126,15 @@ pub struct PacketOptions {
     /// In what order a tile's rays are traced.
     pub order: TraceOrder,
 }
+
+/// The tile side level by level: a tile's batches stay in the caches (PERF.md: 64 measured
+/// 1.17x slower on the seed room).
+pub const LEVEL_TILE: u32 = 16;
+
+/// The tile side depth first, which holds no batches but those of the rays it defers: fewer,
+/// larger tiles drain fuller deferred batches and pay each tile's fixed costs less often
+/// (PERF.md: against 16, the seed room 0.954, the 1 M case 0.958).
+pub const DEPTH_FIRST_TILE: u32 = 64;
 
 /// In what order the packet engine traces a tile's rays.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -142,7 +152,7 @@ pub enum TraceOrder {
 impl Default for PacketOptions {
     fn default() -> Self {
         PacketOptions {
-            tile: 16,
+            tile: None,
             lanes: PacketWidth::default(),
             accel: AccelOptions::default(),
             min_weight: 0.0,
@@ -175,8 +185,15 @@ struct BandTotals {
 pub fn render_prepared<L: Lanes>(prep: &Prepared, progress: Progress) -> Traced {
     let s = &prep.scene.settings;
     let window = s.window();
-    let (w, h, tile) = (window.width, window.height, prep.options.tile.max(1));
     let depth_first = prep.options.order == TraceOrder::DepthFirst && depth_first::serves(prep);
+    let tile = (prep.options.tile)
+        .unwrap_or(if depth_first {
+            DEPTH_FIRST_TILE
+        } else {
+            LEVEL_TILE
+        })
+        .max(1);
+    let (w, h) = (window.width, window.height);
     let band_len = (w * tile) as usize;
     let pixel_count = w as usize * h as usize;
     // With `srgb8`, no linear film: each tile's rows are encoded into the sRGB bytes as they

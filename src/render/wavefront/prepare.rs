@@ -213,7 +213,7 @@ impl<'s> Prepared<'s> {
     /// on the tile size).
     pub fn with_selection(mut self, selection: Selection) -> Self {
         if selection.pixels.is_some() {
-            self.options.tile = crate::render::parts::PART_TILE;
+            self.options.tile = Some(crate::render::parts::PART_TILE);
         }
         Prepared { selection, ..self }
     }
