@@ -261,8 +261,8 @@ pub struct PacketArgs {
     pub no_regroup: bool,
     /// Packet engine: trace each tile's rays level by level as wavefronts (default), or
     /// depth-first packet by packet (flat Whitted scenes; others stay level by level): the
-    /// same rays, the sums into glass pixels in another order; 0.90 of level order's time
-    /// on the seed room (PERF.md).
+    /// same rays, the sums into glass pixels in another order; 0.60 of level order's time
+    /// on the seed room (PERF.md, session 20).
     #[arg(long, value_enum, default_value_t = OrderArg::Level)]
     pub order: OrderArg,
 }

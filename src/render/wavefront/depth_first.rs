@@ -7,8 +7,9 @@
 //! traced once the tile's camera packets are done (`defer`, `drain_deferred`). Since a
 //! child's lanes are its camera packet's, a pixel's sums stay in lanes (registers, then one
 //! array per camera packet) until its tree is done, and a packet whose rays all hit one
-//! triangle takes that triangle's rows at once. Measured on the seed room against the
-//! level-by-level wavefronts (PERF.md, sessions 19 and 20).
+//! material takes its rows at once (one triangle: that triangle's too), its children theirs.
+//! Against the level-by-level wavefronts (PERF.md, session 20): the seed room 0.60, at 540²
+//! and depth 25, 40 and 64 0.63, 0.70 and 1.00, the 1 M case 0.83.
 //!
 //! Every lane goes through the same operations as in the wavefront passes (the helpers
 //! `hit_lanes`, `light_lanes`, `mirror_rows` are theirs, and `child_lanes` is unit-tested
