@@ -199,31 +199,35 @@ struct Tree<'a, 'p, L: Lanes> {
     lights: &'a [LightConsts<L>],
 }
 
-/// Traces one packet (of recursion `level`) to its nearest hits and shades them into the
-/// tile's accumulators, then its reflected and refracted packets, recursively (each built on
-/// this call's stack: passing them back measured slower, the copies showing in the profile).
-#[inline(never)]
-fn trace_tree<L: Lanes, const RECORD: bool>(
-    tree: &Tree<L>,
-    sc: &mut Scratch,
-    stack: &mut ArrayStack,
-    rays: &Rays<L>,
-    acc: &mut [[f32; MAX_LANES]; 3],
+/// What a packet's hits give its shading, lane by lane, as the gather pass makes them.
+struct HitRows {
+    /// Normal (stored normals) 0-2, Kd 3-5, Ks 6-8, Ns 9; zero where nothing is shaded.
+    g: [[f32; MAX_LANES]; 10],
+    /// A large scene's edges e1 (0-2) and e2 (3-5), whose cross product is the normal.
+    ge: [[f32; MAX_LANES]; 6],
+    /// What each lane's hit adds at once, times its weight (the background, a constant
+    /// colour, or the surface's own term `at_hit`); zero where no ray.
+    emit: [[f32; MAX_LANES]; 3],
+    /// The shaded lanes' materials.
+    material: [u32; MAX_LANES],
+    /// Lanes on a mirror or glass.
+    reflecting: u32,
+    /// The material every lane hit, if they all hit one (not a constant colour).
+    one: Option<u32>,
+}
+
+/// [`HitRows`] of the lanes of `live`, whose nearest triangles are `ids` (leaf order) and
+/// pixels `pixel`, at recursion `level`; the tile's path signatures (`RECORD`) and level-0
+/// hit flags are updated on the way.
+#[inline(always)]
+fn hit_rows<L: Lanes, const RECORD: bool>(
+    prep: &Prepared,
+    ids: &[u32; MAX_LANES],
+    live: u32,
+    pixel: &[u32; MAX_LANES],
     level: u32,
-) {
-    let spawn = level < tree.max_level;
-    // Held at once: this packet and its parents' two children each, at most.
-    sc.peak_held = sc.peak_held.max((2 * level as usize + 1) * L::N);
-    let (prep, pixel) = (tree.prep, tree.pixel);
-    let live = rays.live;
-    // Lanes that are no ray are traced with a negative range: they enter no box.
-    let t_max = L::from_bitmask(live).select(L::splat(f32::INFINITY), L::splat(-1.0));
-    let packet = Packet::from_lanes(rays.o, rays.d, t_max, L::N);
-    let (t_hit, id) = closest_packet(&prep.accel, &packet, t_max, stack);
-    let mut ids = [NO_HIT; MAX_LANES];
-    id.store_bits(&mut ids[..L::N]);
-    // Per lane, as the gather pass: the sums every hit adds at once, and the rows of the
-    // shaded lanes (normal 0-2, Kd 3-5, Ks 6-8, Ns 9; zero elsewhere).
+    (path_sig, any_hit): (&mut [u64], &mut [bool]),
+) -> HitRows {
     let tris = &prep.accel.tris;
     let record = RECORD;
     let background = prep.scene.settings.background;
@@ -231,13 +235,8 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
     let mut g = [[0.0f32; MAX_LANES]; 10];
     let mut ge = [[0.0f32; MAX_LANES]; 6];
     let mut material = [0u32; MAX_LANES];
-    // What each lane's hit adds at once, times its weight (the background, a constant
-    // colour, or the surface's own term `at_hit`); zero where no ray.
     let mut emit = [[0.0f32; MAX_LANES]; 3];
     let mut reflecting = 0u32;
-    // The tile's arrays bound once: through `sc`, every store made the compiler reload them.
-    let (path_sig, any_hit) = (&mut sc.path[..], &mut sc.any_hit[..]);
-    let mut shadow_rays = 0u64;
     let live_lanes = L::from_bitmask(live);
     // A packet whose rays all hit one material (not a constant colour) takes its rows for
     // every lane at once, and if they all hit one triangle (most of the seed room's packets:
@@ -364,6 +363,62 @@ fn trace_tree<L: Lanes, const RECORD: bool>(
         }
         g[9][lane] = m.ns;
     }
+    HitRows {
+        g,
+        ge,
+        emit,
+        material,
+        reflecting,
+        one,
+    }
+}
+
+/// Traces one packet (of recursion `level`) to its nearest hits and shades them into the
+/// tile's accumulators, then its reflected and refracted packets, recursively (each built on
+/// this call's stack: passing them back measured slower, the copies showing in the profile).
+#[inline(never)]
+fn trace_tree<L: Lanes, const RECORD: bool>(
+    tree: &Tree<L>,
+    sc: &mut Scratch,
+    stack: &mut ArrayStack,
+    rays: &Rays<L>,
+    acc: &mut [[f32; MAX_LANES]; 3],
+    level: u32,
+) {
+    let spawn = level < tree.max_level;
+    // Held at once: this packet and its parents' two children each, at most.
+    sc.peak_held = sc.peak_held.max((2 * level as usize + 1) * L::N);
+    let (prep, pixel) = (tree.prep, tree.pixel);
+    let live = rays.live;
+    // Lanes that are no ray are traced with a negative range: they enter no box.
+    let t_max = L::from_bitmask(live).select(L::splat(f32::INFINITY), L::splat(-1.0));
+    let packet = Packet::from_lanes(rays.o, rays.d, t_max, L::N);
+    let (t_hit, id) = closest_packet(&prep.accel, &packet, t_max, stack);
+    let mut ids = [NO_HIT; MAX_LANES];
+    id.store_bits(&mut ids[..L::N]);
+    // Per lane, as the gather pass.
+    let HitRows {
+        g,
+        ge,
+        emit,
+        material,
+        reflecting,
+        one,
+    } = hit_rows::<L, RECORD>(
+        prep,
+        &ids,
+        live,
+        pixel,
+        level,
+        (&mut sc.path, &mut sc.any_hit),
+    );
+    let tris = &prep.accel.tris;
+    let edge_normals = !tris.stores_normals();
+    let live_lanes = L::from_bitmask(live);
+    let mut shadow_rays = 0u64;
+    // The tile's arrays bound once: through `sc`, every store made the compiler reload them.
+    let path_sig = &mut sc.path[..];
+    let record = RECORD;
     let n = if edge_normals {
         edge_normal_lanes::<L>(&ge)
     } else {
