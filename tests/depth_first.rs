@@ -133,3 +133,29 @@ fn unserved_scenes_fall_back_to_level_order() {
     assert_eq!(depth.rays, level.rays);
     assert!(depth.image.pixels == level.image.pixels);
 }
+
+/// Depth first with its own tile side (64) and with level order's (16): the same image to the
+/// bit, the same rays and paths (the deferred rays of more camera packets are traced together;
+/// each pixel's sums come in the same order).
+#[test]
+fn depth_first_does_not_depend_on_the_tile_side() {
+    let mut scene = Scene::load(&repo("scenes/seed-room.toml")).unwrap();
+    (scene.settings.width, scene.settings.height) = (200, 150);
+    let with_tile = |tile: Option<u32>| {
+        let options = PacketOptions {
+            order: TraceOrder::DepthFirst,
+            tile,
+            ..PacketOptions::default()
+        };
+        let paths = RenderOptions {
+            record_paths: true,
+            ..Default::default()
+        };
+        lancer::render_with(&scene, Engine::Packet(options), paths, &|_| {}).unwrap()
+    };
+    let (own, small) = (with_tile(None), with_tile(Some(16)));
+    assert_eq!(own.rays, small.rays);
+    assert!(own.path_signatures == small.path_signatures);
+    assert!(own.image.pixels == small.image.pixels);
+    assert!(own.rays.refraction > 0, "the glass cube must be in view");
+}
