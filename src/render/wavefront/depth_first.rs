@@ -14,10 +14,10 @@
 //! Every lane goes through the same operations as in the wavefront passes (the helpers
 //! `hit_lanes`, `light_lanes`, `mirror_rows` are theirs, and `child_lanes` is unit-tested
 //! against their `fresnel_lanes` and `whitted_children`), and the same rays are traced. What
-//! differs is the order of the sums into a pixel
-//! whose ray tree branches (glass): the reference's recursion order here, level order there,
-//! so such pixels can differ in their last bits. A packet holding other rays than its
-//! compacted counterpart can also resolve an exact tie between two triangles otherwise.
+//! differs is the order of the sums into a pixel whose ray tree branches (glass): the
+//! reference's recursion order here, level order there, so such pixels can differ in their
+//! last bits. A packet holding other rays than its compacted counterpart can also resolve an
+//! exact tie between two triangles otherwise.
 //!
 //! Data enters as the prepared scene and a tile; it leaves as the tile's accumulators, ray
 //! counts and path signatures in the thread's `Scratch`.
@@ -51,8 +51,10 @@ pub(super) fn serves(prep: &Prepared) -> bool {
         && prep.accel.depth <= ARRAY_STACK_DEPTH
 }
 
-/// One packet's rays: the lanes of `live` are rays, of weight `w` (rows by colour channel).
-/// Their pixels are the camera packet's, lane for lane, for the whole tree.
+/// One packet's rays: the lanes of `live` are rays, of weight `w` (rows by colour channel);
+/// the other lanes hold finite values that nothing adds up (a child's weights are computed
+/// for every lane, then masked). Their pixels are the camera packet's, lane for lane, for
+/// the whole tree.
 struct Rays<L: Lanes> {
     o: [L; 3],
     d: [L; 3],
@@ -373,9 +375,10 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
     }
 }
 
-/// Traces one packet (of recursion `level`) to its nearest hits and shades them into the
-/// tile's accumulators, then its reflected and refracted packets, recursively (each built on
-/// this call's stack: passing them back measured slower, the copies showing in the profile).
+/// Traces one packet (of recursion `level`) to its nearest hits and shades them into its
+/// camera packet's lane sums `acc`, then its reflected and refracted packets, recursively
+/// (each built on this call's stack: passing them back measured slower, the copies showing in
+/// the profile).
 #[inline(never)]
 fn trace_tree<L: Lanes, const RECORD: bool>(
     tree: &Tree<L>,

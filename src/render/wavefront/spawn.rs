@@ -386,7 +386,7 @@ pub(super) fn child_lanes<'m, L: Lanes>(
     split: &mut [[f32; MAX_LANES]; 4],
 ) -> ChildLanes<L> {
     // Per lane: a mirror's Ks (its reflection's factor), a glass's transmission filter, the
-    // indices of refraction (zero, zero and one on lanes without them).
+    // indices of refraction (Ks and Tf zero, the indices one, on lanes without them).
     let (zero, unit) = (L::splat(0.0), L::splat(1.0));
     let (ks, tf, n1, n2, mirror, fresnel, glass);
     if let Some(m) = one {
