@@ -17,7 +17,8 @@
 //!    batch (`spawn`).
 //!
 //! With [`TraceOrder::DepthFirst`] a flat Whitted scene's tile is traced packet by packet
-//! instead (`depth_first`), through the same per-packet shading helpers.
+//! instead (`depth_first`), through the same per-packet shading helpers, and the tiles are
+//! larger unless the options say otherwise ([`LEVEL_TILE`], [`DEPTH_FIRST_TILE`]).
 //!
 //! Every buffer lives in a per-thread [`Scratch`] reused across levels and tiles: no
 //! allocation per ray. Weights multiply down the levels, so each level adds
