@@ -32,7 +32,7 @@ use super::shade::{HitLanes, LaneSurface, LightConsts, edge_normal_lanes, hit_la
 use super::spawn::{child_lanes, mirror_rows};
 use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::packet::{ARRAY_STACK_DEPTH, ArrayStack, Packet, closest_packet};
-use crate::accel::{LaneMask, Lanes, NO_HIT};
+use crate::accel::{LaneMask, Lanes, NO_HIT, TriangleSoa};
 use crate::render::path;
 use crate::scene::MaterialKind;
 
@@ -90,7 +90,7 @@ pub(super) fn render_tile<L: Lanes>(prep: &Prepared, sc: &mut Scratch, tile: (u3
     begin_tile(sc, tile);
     let camera = CameraBlocks::new::<L>(prep);
     let (bw, bh) = camera.size;
-    let eye = arr3(|a| L::splat(camera.eye()[a]));
+    let eye = arr3(|a| L::splat(camera.eye[a]));
     let max_level = if prep.secondary {
         prep.scene.settings.max_depth
     } else {
@@ -295,16 +295,8 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
             let lane = b.trailing_zeros() as usize;
             b &= b - 1;
             let (px, t) = (pixel[lane] as usize, ids[lane] as usize);
-            if !one_triangle && edge_normals {
-                let geom = &tris.geom[t];
-                for k in 0..3 {
-                    ge[k][lane] = geom.e1[k];
-                    ge[3 + k][lane] = geom.e2[k];
-                }
-            } else if !one_triangle {
-                for (row, normal) in g.iter_mut().zip(&tris.normal) {
-                    row[lane] = normal[t];
-                }
+            if !one_triangle {
+                geometry_rows((tris, edge_normals), t, lane, &mut g, &mut ge);
             }
             if record {
                 path_sig[px] = path_sig[px].wrapping_add(path::hit(level, tris.source[t] as u64));
@@ -348,17 +340,7 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
         set_emit(lane, m.at_hit);
         material[lane] = tris.material[t];
         reflecting |= (m.kind.reflects() as u32) << lane;
-        if edge_normals {
-            let geom = &tris.geom[t];
-            for k in 0..3 {
-                ge[k][lane] = geom.e1[k];
-                ge[3 + k][lane] = geom.e2[k];
-            }
-        } else {
-            for (row, normal) in g.iter_mut().zip(&tris.normal) {
-                row[lane] = normal[t];
-            }
-        }
+        geometry_rows((tris, edge_normals), t, lane, &mut g, &mut ge);
         for k in 0..3 {
             g[3 + k][lane] = m.kd_light[k];
             g[6 + k][lane] = m.ks_light[k];
@@ -372,6 +354,30 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
         material,
         reflecting,
         one,
+    }
+}
+
+/// Lane `lane`'s geometry rows for triangle `t` (leaf order): with `edge_normals` (a large
+/// scene, which stores no normals) its edges into `ge`, else its stored normal into rows 0-2
+/// of `g`.
+#[inline(always)]
+fn geometry_rows(
+    (tris, edge_normals): (&TriangleSoa, bool),
+    t: usize,
+    lane: usize,
+    g: &mut [[f32; MAX_LANES]; 10],
+    ge: &mut [[f32; MAX_LANES]; 6],
+) {
+    if edge_normals {
+        let geom = &tris.geom[t];
+        for k in 0..3 {
+            ge[k][lane] = geom.e1[k];
+            ge[3 + k][lane] = geom.e2[k];
+        }
+    } else {
+        for (row, normal) in g.iter_mut().zip(&tris.normal) {
+            row[lane] = normal[t];
+        }
     }
 }
 

@@ -389,10 +389,6 @@ impl CameraBlocks {
         }
     }
 
-    fn eye(&self) -> Vec3 {
-        self.eye
-    }
-
     /// Sample `sample`'s rays of the block at (`bx`, `by`) of the `tw` x `th` tile at (`x0`,
     /// `y0`), row by row: their unit directions and, per lane, the pixel (within the tile) and
     /// weight; returns how many lanes are rays (fewer at the tile's right and bottom edges).
@@ -450,7 +446,7 @@ pub(super) fn camera_batch<L: Lanes>(
     let (_, _, tw, th) = tile;
     let n = (tw * th) as usize;
     let camera = CameraBlocks::new::<L>(prep);
-    let eye = camera.eye();
+    let eye = camera.eye;
     let (bw, bh) = camera.size;
     sc.current.reset(n, L::N);
     let mut k = 0;

@@ -124,7 +124,7 @@ fn worth_a_ray(w: Vec3, min_weight: f32) -> bool {
 
 /// Where a Whitted spawn writes the next level's rays, one after another from the batch's
 /// start, and which weights are worth a ray (`PacketOptions::min_weight`).
-pub(super) struct WhittedChildren<'a> {
+struct WhittedChildren<'a> {
     rays: RaySlices<'a>,
     info: &'a mut [RayInfo],
     len: usize,
@@ -133,7 +133,7 @@ pub(super) struct WhittedChildren<'a> {
     /// `&mut RayCounts` was a store per child, kept in memory for the panic paths.
     reflection: u64,
     refraction: u64,
-    pub(super) min_weight: f32,
+    min_weight: f32,
 }
 
 impl<'a> WhittedChildren<'a> {
@@ -325,7 +325,7 @@ pub(super) fn mirror_rows<L: Lanes>(
 /// direction (rows 1-3) a packet at a time (`refract_lanes`: refract_f32's bits). Returns
 /// the Fresnel lanes and those that refract.
 #[inline(always)]
-pub(super) fn fresnel_lanes<'m, L: Lanes>(
+fn fresnel_lanes<'m, L: Lanes>(
     d: [L; 3],
     n: [L; 3],
     bits: u32,
@@ -467,7 +467,7 @@ pub(super) fn child_lanes<'m, L: Lanes>(
 /// the refraction's where the material is glass and the ray `transmits`, each only if it is
 /// worth a ray; `reflectance` is the Fresnel term (unused for a mirror).
 #[inline(always)]
-pub(super) fn whitted_children(
+fn whitted_children(
     m: &ShadeMaterial,
     w: Vec3,
     reflectance: f32,
@@ -548,16 +548,19 @@ fn spawn_whitted_as<const SMOOTH: bool, const TEXTURED: bool>(
                     let (f, t) = refract_f32(d, n, n1, n2);
                     (n, f, t)
                 };
-                let rw = si.weight * reflectance;
-                if reflectance > 0.0 && children.keeps(rw) {
+                let (rw, tw) = whitted_children(
+                    m,
+                    si.weight,
+                    reflectance,
+                    transmitted.is_some(),
+                    children.min_weight,
+                );
+                if let Some(rw) = rw {
                     let r = d - mn * (2.0 * d.dot(mn));
                     children.push_reflection(p + ng * off, r, si.pixel, rw);
                 }
-                if let (MaterialKind::Glass, Some(t)) = (m.kind, transmitted) {
-                    let tw = si.weight * m.tf * (1.0 - reflectance);
-                    if children.keeps(tw) {
-                        children.push_refraction(p - ng * off, t, si.pixel, tw);
-                    }
+                if let (Some(tw), Some(t)) = (tw, transmitted) {
+                    children.push_refraction(p - ng * off, t, si.pixel, tw);
                 }
             }
             _ => {}
