@@ -131,7 +131,64 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
             gs[ATTR_HAS_NORMALS][..L::N].fill(0.0);
             gs[ATTR_TEXTURED][..L::N].fill(0.0);
         }
-        for lane in 0..lanes {
+        // A flat scene's packet whose rays all hit one material (not a constant colour)
+        // takes its material rows at once, and its triangle's too when they all hit one (the
+        // seed room's walls): the same values and the same per-pixel additions as the lane
+        // loop below, which takes every other packet.
+        let one = if SMOOTH || TEXTURED {
+            None
+        } else {
+            one_material(prep, &hit_tri[start..start + lanes])
+        };
+        if let Some((mi, one_triangle)) = one {
+            let m = &prep.materials[mi as usize];
+            let first = hit_tri[start] as usize;
+            for k in 0..3 {
+                g[3 + k][..lanes].fill(m.kd_light[k]);
+                g[6 + k][..lanes].fill(m.ks_light[k]);
+                if one_triangle && edge_normals {
+                    ge[k][..lanes].fill(tri_geom[first].e1[k]);
+                    ge[3 + k][..lanes].fill(tri_geom[first].e2[k]);
+                } else if one_triangle {
+                    g[k][..lanes].fill(tri_normal[k][first]);
+                }
+            }
+            g[9][..lanes].fill(m.ns);
+            if m.kind.reflects() {
+                reflecting = u32::MAX >> (32 - lanes);
+            }
+            for lane in 0..lanes {
+                let i = start + lane;
+                let info = in_info[i];
+                let (px, w) = (info.pixel as usize, info.weight);
+                let t = hit_tri[i] as usize;
+                if record {
+                    path_sig[px] =
+                        path_sig[px].wrapping_add(path::hit(level, tri_source[t] as u64));
+                }
+                accum[px] += w * m.at_hit;
+                if !one_triangle && edge_normals {
+                    let geom = &tri_geom[t];
+                    for k in 0..3 {
+                        ge[k][lane] = geom.e1[k];
+                        ge[3 + k][lane] = geom.e2[k];
+                    }
+                } else if !one_triangle {
+                    for k in 0..3 {
+                        g[k][lane] = tri_normal[k][t];
+                    }
+                }
+                for k in 0..3 {
+                    g[10 + k][lane] = w[k];
+                }
+                out_info[i] = SurfaceInfo {
+                    pixel: info.pixel,
+                    material: mi,
+                    weight: w,
+                };
+            }
+        }
+        for lane in 0..if one.is_some() { 0 } else { lanes } {
             let i = start + lane;
             let info = in_info[i];
             let (px, w) = (info.pixel as usize, info.weight);
@@ -303,6 +360,33 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     if prep.fresnel_diffuse {
         fresnel_diffuse_shares(prep, sf, count, smooth);
     }
+}
+
+/// The material every ray of a packet hit (`hits`: their triangles, leaf order), and whether
+/// they all hit one triangle; `None` if some ray hit nothing, an emitter, a constant colour
+/// or another material.
+#[inline(always)]
+fn one_material(prep: &Prepared, hits: &[u32]) -> Option<(u32, bool)> {
+    let tris = &prep.accel.tris;
+    let first = *hits.first()?;
+    // NO_HIT and EMITTER_HIT, the two largest ids, are no triangle.
+    if first >= EMITTER_HIT {
+        return None;
+    }
+    let mi = tris.material[first as usize];
+    if prep.materials[mi as usize].kind == MaterialKind::Constant {
+        return None;
+    }
+    let mut one_triangle = true;
+    for &t in hits {
+        if t != first {
+            if t >= EMITTER_HIT || tris.material[t as usize] != mi {
+                return None;
+            }
+            one_triangle = false;
+        }
+    }
+    Some((mi, one_triangle))
 }
 
 /// Per lane, `TriangleSoa::normal` of a large scene's triangle from its edges (rows e1 x, y,
