@@ -481,7 +481,7 @@ impl<'a> Iterator for Words<'a> {
 
 /// A decimal number as `str::parse::<f32>` reads it, bit for bit. Plain decimals of at most
 /// 7 significant digits and 10 fractional digits (what OBJ exporters write) take the fast
-/// lines' reader ([`super::obj_fast::number`], Clinger's fast path: the digits as an integer
+/// lines' reader (`obj_fast::number`, Clinger's fast path: the digits as an integer
 /// below 2²⁴ and the power of ten are both exact in f32, so one correctly rounded division
 /// gives the correctly rounded value). Anything else (exponents, long mantissas, `inf`, bad
 /// text) goes to the standard parser.
