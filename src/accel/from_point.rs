@@ -34,9 +34,9 @@ struct FromPoint<L: Lanes> {
 /// triangles that does not depend on the rays' directions, computed once: per node its planes
 /// minus the origin, per triangle `s = o − v0`, `q = s × e1`, `e2 · q` and the edge tolerance
 /// `edge_tol · max |s|`. The same f32 operations as the packet kernels' `box_hit` and
-/// `intersect` do, so the answers are the same to the bit. Built for the lights' occluder trees, which are traced
-/// from their light only (a 48-triangle seed room's shadow rays spent about a sixth of their
-/// instructions recomputing them).
+/// `intersect` do, so the answers are the same to the bit. Built for the lights' occluder
+/// trees, which are traced from their light only (a 48-triangle seed room's shadow rays spent
+/// about a sixth of their instructions recomputing them).
 #[derive(Clone, Debug)]
 pub struct PointTables {
     pub origin: Vec3,
