@@ -1,7 +1,8 @@
 //! Shading a level in bulk: [`gather_surfaces`] turns hits into surface records (scalar
-//! gather of triangle and material, geometry in SIMD) and adds the background, constant,
-//! emitted and ambient terms; [`light_surfaces`] builds one shadow batch per point light,
-//! traces it from the light and adds the Phong terms of the unblocked surfaces.
+//! gather of triangle and material, a packet's rows at once where it hit one material,
+//! geometry in SIMD) and adds the background, constant, emitted and ambient terms;
+//! [`light_surfaces`] builds one shadow batch per point light, traces it from the light and
+//! adds the Phong terms of the unblocked surfaces.
 
 use glam::Vec3;
 
@@ -188,7 +189,8 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                 };
             }
         }
-        for lane in 0..if one.is_some() { 0 } else { lanes } {
+        let per_lane = if one.is_some() { 0 } else { lanes };
+        for lane in 0..per_lane {
             let i = start + lane;
             let info = in_info[i];
             let (px, w) = (info.pixel as usize, info.weight);
