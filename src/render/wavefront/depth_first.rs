@@ -28,11 +28,14 @@ use super::CameraBlocks;
 use super::batches::{RayInfo, Scratch};
 use super::begin_tile;
 use super::prepare::Prepared;
-use super::shade::{HitLanes, LaneSurface, LightConsts, edge_normal_lanes, hit_lanes, light_lanes};
+use super::shade::{
+    HitLanes, LaneSurface, LightConsts, edge_normal_lanes, geometry_rows, hit_lanes, light_lanes,
+    one_material,
+};
 use super::spawn::{child_lanes, mirror_rows};
 use crate::accel::lanes::{MAX_LANES, arr3};
 use crate::accel::packet::{ARRAY_STACK_DEPTH, ArrayStack, Packet, closest_packet};
-use crate::accel::{LaneMask, Lanes, NO_HIT, TriangleSoa};
+use crate::accel::{LaneMask, Lanes, NO_HIT};
 use crate::render::path;
 use crate::scene::MaterialKind;
 
@@ -244,28 +247,11 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
     // every lane at once, and if they all hit one triangle (most of the seed room's packets:
     // its walls are a few large triangles), that triangle's too.
     let first = ids[live.trailing_zeros() as usize];
-    let mut same = 0u32;
-    for (lane, &id) in ids[..L::N].iter().enumerate() {
-        same |= ((id == first) as u32) << lane;
-    }
-    let one_triangle = same & live == live;
-    let one = (first != NO_HIT)
-        .then(|| tris.material[first as usize])
-        .filter(|&mi| prep.materials[mi as usize].kind != MaterialKind::Constant)
-        .filter(|&mi| {
-            let mut b = if one_triangle { 0 } else { live };
-            while b != 0 {
-                let id = ids[b.trailing_zeros() as usize];
-                if id == NO_HIT || tris.material[id as usize] != mi {
-                    return false;
-                }
-                b &= b - 1;
-            }
-            true
-        });
+    let one_hit = one_material(prep, &ids[..L::N], live);
+    let one = one_hit.map(|(mi, _)| mi);
     // Otherwise each lane on its own (the loop after this).
     let mut b = if one.is_some() { 0 } else { live };
-    if let Some(mi) = one {
+    if let Some((mi, one_triangle)) = one_hit {
         let m = &prep.materials[mi as usize];
         let zero = L::splat(0.0);
         let fill =
@@ -354,30 +340,6 @@ fn hit_rows<L: Lanes, const RECORD: bool>(
         material,
         reflecting,
         one,
-    }
-}
-
-/// Lane `lane`'s geometry rows for triangle `t` (leaf order): with `edge_normals` (a large
-/// scene, which stores no normals) its edges into `ge`, else its stored normal into rows 0-2
-/// of `g`.
-#[inline(always)]
-fn geometry_rows(
-    (tris, edge_normals): (&TriangleSoa, bool),
-    t: usize,
-    lane: usize,
-    g: &mut [[f32; MAX_LANES]; 10],
-    ge: &mut [[f32; MAX_LANES]; 6],
-) {
-    if edge_normals {
-        let geom = &tris.geom[t];
-        for k in 0..3 {
-            ge[k][lane] = geom.e1[k];
-            ge[3 + k][lane] = geom.e2[k];
-        }
-    } else {
-        for (row, normal) in g.iter_mut().zip(&tris.normal) {
-            row[lane] = normal[t];
-        }
     }
 }
 

@@ -10,7 +10,7 @@ use super::batches::{NO_MATERIAL, Scratch, SurfaceInfo, SurfaceSoa};
 use super::prepare::Prepared;
 use super::sampled::EMITTER_HIT;
 use crate::accel::lanes::{MAX_LANES, answer_bits, arr3};
-use crate::accel::{LaneMask, Lanes, NO_HIT};
+use crate::accel::{LaneMask, Lanes, NO_HIT, TriangleSoa};
 use crate::render::offset::offset_distance_lanes;
 use crate::render::path;
 use crate::scene::MaterialKind;
@@ -139,7 +139,11 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
         let one = if SMOOTH || TEXTURED {
             None
         } else {
-            one_material(prep, &hit_tri[start..start + lanes])
+            one_material(
+                prep,
+                &hit_tri[start..start + lanes],
+                u32::MAX >> (32 - lanes),
+            )
         };
         if let Some((mi, one_triangle)) = one {
             let m = &prep.materials[mi as usize];
@@ -168,16 +172,8 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                         path_sig[px].wrapping_add(path::hit(level, tri_source[t] as u64));
                 }
                 accum[px] += w * m.at_hit;
-                if !one_triangle && edge_normals {
-                    let geom = &tri_geom[t];
-                    for k in 0..3 {
-                        ge[k][lane] = geom.e1[k];
-                        ge[3 + k][lane] = geom.e2[k];
-                    }
-                } else if !one_triangle {
-                    for k in 0..3 {
-                        g[k][lane] = tri_normal[k][t];
-                    }
+                if !one_triangle {
+                    geometry_rows((tris, edge_normals), t, lane, &mut g, &mut ge);
                 }
                 for k in 0..3 {
                     g[10 + k][lane] = w[k];
@@ -249,17 +245,7 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
                     accum[px] += w * if textured { m.ke } else { m.at_hit };
                     material = tri_material[t];
                     reflecting |= (m.kind.reflects() as u32) << lane;
-                    if edge_normals {
-                        let geom = &tri_geom[t];
-                        for k in 0..3 {
-                            ge[k][lane] = geom.e1[k];
-                            ge[3 + k][lane] = geom.e2[k];
-                        }
-                    } else {
-                        for k in 0..3 {
-                            g[k][lane] = tri_normal[k][t];
-                        }
-                    }
+                    geometry_rows((tris, edge_normals), t, lane, &mut g, &mut ge);
                     for k in 0..3 {
                         g[3 + k][lane] = m.kd_light[k];
                         g[6 + k][lane] = m.ks_light[k];
@@ -364,13 +350,17 @@ fn gather_surfaces_as<L: Lanes, const SMOOTH: bool, const TEXTURED: bool>(
     }
 }
 
-/// The material every ray of a packet hit (`hits`: their triangles, leaf order), and whether
-/// they all hit one triangle; `None` if some ray hit nothing, an emitter, a constant colour
-/// or another material.
+/// The material every ray of `live` hit (`ids`: each lane's triangle, leaf order; at most
+/// 32 lanes), and whether they all hit one triangle; `None` if some ray hit nothing, an
+/// emitter, a constant colour or another material. The gather and the depth-first hit rows
+/// both ask it.
 #[inline(always)]
-fn one_material(prep: &Prepared, hits: &[u32]) -> Option<(u32, bool)> {
+pub(super) fn one_material(prep: &Prepared, ids: &[u32], live: u32) -> Option<(u32, bool)> {
+    if live == 0 {
+        return None;
+    }
     let tris = &prep.accel.tris;
-    let first = *hits.first()?;
+    let first = ids[live.trailing_zeros() as usize];
     // NO_HIT and EMITTER_HIT, the two largest ids, are no triangle.
     if first >= EMITTER_HIT {
         return None;
@@ -379,16 +369,46 @@ fn one_material(prep: &Prepared, hits: &[u32]) -> Option<(u32, bool)> {
     if prep.materials[mi as usize].kind == MaterialKind::Constant {
         return None;
     }
-    let mut one_triangle = true;
-    for &t in hits {
-        if t != first {
-            if t >= EMITTER_HIT || tris.material[t as usize] != mi {
-                return None;
-            }
-            one_triangle = false;
+    // The lanes on the first one's triangle, without a branch per lane; only the others'
+    // materials are read.
+    let mut same = 0u32;
+    for (lane, &t) in ids.iter().enumerate() {
+        same |= ((t == first) as u32) << lane;
+    }
+    let mut b = live & !same;
+    let one_triangle = b == 0;
+    while b != 0 {
+        let t = ids[b.trailing_zeros() as usize];
+        b &= b - 1;
+        if t >= EMITTER_HIT || tris.material[t as usize] != mi {
+            return None;
         }
     }
     Some((mi, one_triangle))
+}
+
+/// Lane `lane`'s geometry rows for triangle `t` (leaf order): with `edge_normals` (a large
+/// scene, which stores no normals) its edges into `ge`, else its stored normal into the first
+/// three rows of `g`.
+#[inline(always)]
+pub(super) fn geometry_rows(
+    (tris, edge_normals): (&TriangleSoa, bool),
+    t: usize,
+    lane: usize,
+    g: &mut [[f32; MAX_LANES]],
+    ge: &mut [[f32; MAX_LANES]; 6],
+) {
+    if edge_normals {
+        let geom = &tris.geom[t];
+        for k in 0..3 {
+            ge[k][lane] = geom.e1[k];
+            ge[3 + k][lane] = geom.e2[k];
+        }
+    } else {
+        for (row, normal) in g.iter_mut().zip(&tris.normal) {
+            row[lane] = normal[t];
+        }
+    }
 }
 
 /// Per lane, `TriangleSoa::normal` of a large scene's triangle from its edges (rows e1 x, y,
